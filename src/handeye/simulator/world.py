@@ -127,6 +127,12 @@ def link_half_width(image: np.ndarray, observation: Observation) -> float:
     return float(np.median(values)) if values else 4.0
 
 
+def clearance_map(observation: Observation) -> np.ndarray:
+    """(H, W) float32: each pixel's distance to the nearest obstacle pixel [px]."""
+    free = (~observation.obstacle_mask).astype(np.uint8)
+    return cv2.distanceTransform(free, cv2.DIST_L2, 5).astype(np.float32)
+
+
 @njit(cache=True)
 def _segment_clearance(clearance: np.ndarray, ax: float, ay: float, bx: float, by: float) -> float:
     """Least obstacle clearance [px] sampled every half pixel along a segment."""
@@ -227,8 +233,7 @@ def build_world(
     """
     shape = known.shape
     height, width = image.shape[:2]
-    free = (~observation.obstacle_mask).astype(np.uint8)
-    clearance = cv2.distanceTransform(free, cv2.DIST_L2, 5).astype(np.float32)  # [px] to the nearest obstacle pixel
+    clearance = clearance_map(observation)
     half_width = link_half_width(image, observation)
     flat = np.ascontiguousarray(joints.reshape(-1, 4, 2), dtype=np.float64)
     flat = np.where(np.isnan(flat), -1e6, flat)
