@@ -510,6 +510,42 @@ def experiment_command(
     out.print(f"results in {out_dir / 'results.sqlite'}")
 
 
+@app.command("plan")
+def plan_command(
+    scene: str = typer.Argument(..., help="A built-in scene, a TOML file, or a picture."),
+    method: str = typer.Option("bfs", "--method", help="bfs (the optimum on the 5-degree lattice), rrtconnect or prm (OMPL, continuous joint space)."),
+    kinematics: str = typer.Option("table", "--kinematics", help="table or model."),
+    table: Optional[Path] = typer.Option(None, "--table", help="A look-up table file."),
+    time_limit: float = typer.Option(5.0, "--time-limit", min=0.001, help="The sampling planners' budget [s]."),
+    seed: int = typer.Option(1, "--seed", min=1, help="OMPL's random seed (the sampling planners)."),
+    as_json: bool = typer.Option(False, "--json", help="Print JSON."),
+) -> None:
+    """A planning baseline in the simulator: the shortest lattice path, or RRT-Connect / PRM."""
+    from handeye.planning import METHODS
+    from handeye.planning.scenes import plan_scene
+
+    if method not in METHODS:
+        raise fail(f"--method must be one of {', '.join(METHODS)}, got {method!r}")
+    prepared = _prepare(scene, kinematics, table, as_json)
+    try:
+        result = plan_scene(method, prepared, time_limit=time_limit, seed=seed)
+    except ImportError as exc:
+        raise fail(f"--method {method} needs OMPL (pip install ompl): {exc}", EXIT_FAILED)
+    except ValueError as exc:
+        raise fail(str(exc))
+    if as_json:
+        print(json.dumps({"scene": prepared.name, "kinematics": kinematics} | result.to_json(), indent=2))
+        return
+    if not result.found:
+        out.print(f"{prepared.name}, {method}: no path found in {result.seconds:.2f} s ({result.detail.get('status', 'no lattice path to the target')})")
+        return
+    unit = "moves" if method == "bfs" else "5-degree steps of joint travel"
+    check = "the simulator's move rules" if method == "bfs" else "the dense re-check"
+    out.print(f"{prepared.name}, {method}: a path of {result.path_steps:.4g} {unit}, fingertip {result.path_px:.1f} px, in {result.seconds:.2f} s; {check}: {'valid' if result.valid else 'INVALID'}")
+    poses = result.path
+    out.print("poses: " + " -> ".join(f"({a:g}, {b:g}, {c:g})" if method == "bfs" else f"({a:.1f}, {b:.1f}, {c:.1f})" for a, b, c in poses[:12]) + (" ..." if len(poses) > 12 else ""))
+
+
 @app.command("reproduce")
 def reproduce_command(
     out_dir: Path = typer.Option(Path("report"), "--out", help="Folder for report.html, results.json, the figures and the results database."),
