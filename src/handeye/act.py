@@ -11,11 +11,19 @@ some of them later); ``out?`` from the robot refusing a step at a joint
 limit or from the frame after a step (a joint at the image border, or the
 frame unreadable), in which case the controller steps back. Nothing here
 reads the look-up table or the lab's geometry.
+
+An optional ``on_pose(commanded_pose, joints)`` callback (for the online
+learner, :mod:`handeye.online`) is called after every step that moved,
+the controller's step back from out of view included, with the commanded
+pose and the (4, 2) joints vision located in the frame taken there, or None
+when vision could not read that frame. It sees only what the controller
+already computes: a run with it is the same as a run without.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Callable
 
 import numpy as np
 
@@ -47,9 +55,10 @@ class _Stop(Exception):
 class RobotController:
     """Executes a program's terminals on a robot, reading its camera."""
 
-    def __init__(self, robot: Robot, limits: RunLimits = RunLimits()):
+    def __init__(self, robot: Robot, limits: RunLimits = RunLimits(), on_pose: Callable[[tuple, np.ndarray | None], None] | None = None):
         self.robot = robot
         self.limits = limits
+        self.on_pose = on_pose
         first = observe(robot.capture())  # the target and obstacles, as the vision system sees them now
         self.target = first.target_center
         self.target_radius = first.target_radius
@@ -68,6 +77,10 @@ class RobotController:
         try:
             joints = locate_joints(frame)
         except VisionError:
+            joints = None
+        if self.on_pose is not None:
+            self.on_pose(tuple(self.robot.commanded), None if joints is None else joints.copy())
+        if joints is None:
             return None
         h, w = frame.shape[:2]
         if (joints < VIEW_MARGIN).any() or (joints[:, 0] > w - 1 - VIEW_MARGIN).any() or (joints[:, 1] > h - 1 - VIEW_MARGIN).any():
@@ -125,11 +138,11 @@ class RobotController:
         return not blocked[points[:, 1], points[:, 0]].any()
 
 
-def run_on_robot(robot: Robot, program: np.ndarray, limits: RunLimits = RunLimits()) -> RobotRun:
-    """Run a program on a robot standing at its initial pose."""
+def run_on_robot(robot: Robot, program: np.ndarray, limits: RunLimits = RunLimits(), on_pose: Callable[[tuple, np.ndarray | None], None] | None = None) -> RobotRun:
+    """Run a program on a robot standing at its initial pose; ``on_pose(pose, joints or None)`` after every step that moved."""
     program = np.asarray(program, dtype=np.int8)
     ends = subtree_ends(program)
-    controller = RobotController(robot, limits)
+    controller = RobotController(robot, limits, on_pose)
 
     def evaluate(i: int) -> bool:
         code = int(program[i])
