@@ -338,8 +338,17 @@ def _read_program(program: str):
     from handeye.program import ProgramError, parse
 
     path = Path(program)
+
+    def is_file() -> bool:
+        if program.lstrip().startswith("("):
+            return False  # an S-expression, however long
+        try:
+            return path.is_file()
+        except OSError:  # not a name the file system could hold
+            return False
+
     try:
-        if path.suffix in (".sexp", ".lisp", ".txt") or (path.exists() and path.is_file()):
+        if path.suffix in (".sexp", ".lisp", ".txt") or is_file():
             try:
                 text = path.read_text(encoding="utf-8")
             except OSError as exc:
@@ -444,6 +453,64 @@ def run_command(
     state = "reached the target" if outcome.reached else ("died" if outcome.dead else "stopped after the evaluation limit")
     out.print(f"{state}: {outcome.evaluations} evaluations, {outcome.moves} moves, final distance {outcome.final_distance:.1f} px, path {outcome.sum_distance:.1f} px")
     out.print("poses: " + " -> ".join(f"({a:g}, {b:g}, {c:g})" for a, b, c in outcome.trajectory[:12]) + (" ..." if len(outcome.trajectory) > 12 else ""))
+
+
+@app.command("show")
+def show_command(
+    program: str = typer.Argument(..., help="A program file (.sexp) or an S-expression."),
+    scene: str = typer.Argument(..., help="A built-in scene, a TOML file, or (without --robot) a picture."),
+    robot: bool = typer.Option(False, "--robot", help="Run the program on the lab's robot (vision in the loop) and film its camera, instead of the simulator."),
+    output: Optional[Path] = typer.Option(None, "-o", "--output", help="The GIF to write (default: SCENE-sim.gif or SCENE-robot.gif)."),
+    kinematics: str = typer.Option("table", "--kinematics", help="table or model (the simulator's kinematics)."),
+    table: Optional[Path] = typer.Option(None, "--table", help="A look-up table file."),
+    seed: int = typer.Option(0, "--seed", help="The robot's seed (servo errors and camera noise)."),
+    fps: float = typer.Option(12.0, "--fps", min=1.0, max=50.0, help="Frames per second."),
+    scale: int = typer.Option(2, "--scale", min=1, max=4, help="Enlarge the camera image this many times (simulator only)."),
+    as_json: bool = typer.Option(False, "--json", help="Print JSON."),
+) -> None:
+    """Write an animated GIF of one program's run, in the simulator or on the robot, for slides and papers."""
+    import cv2
+
+    from handeye.study import playback
+    from handeye.study.worlds import is_image
+
+    code = _read_program(program)
+    if robot and is_image(scene):
+        raise fail(f"{scene}: --robot needs a built-in scene or a TOML scene for the lab's robot, not a picture")
+    name = Path(scene).stem if (scene.endswith(".toml") or is_image(scene)) else scene
+    path = output or Path(f"{name}-{'robot' if robot else 'sim'}.gif")
+    if path.suffix.lower() != ".gif":
+        raise fail(f"{path}: the animation must end in .gif")
+    if robot:
+        from handeye.study.rig import Rig
+        from handeye.vision import VisionError
+
+        loaded = _load_scene(scene)
+        try:
+            run, film = playback.robot_film(Rig().robot(loaded, seed=seed), code, keep_images=True)
+        except VisionError as exc:
+            raise fail(f"{scene}: the robot's camera cannot be read: {exc}", EXIT_FAILED)
+        frames = []
+        for i, image in enumerate(film.images):
+            big = cv2.resize(image, None, fx=scale, fy=scale, interpolation=cv2.INTER_LINEAR)
+            cv2.putText(big, f"robot  {i}/{len(film.images) - 1}", (8, 18), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (20, 20, 20), 1, cv2.LINE_AA)
+            frames.append(big)
+        summary = {"reached": run.reached, "moves": run.moves, "contacts": run.contacts, "evaluations": run.evaluations}
+    else:
+        prepared = _prepare(scene, kinematics, table, as_json)
+        outcome, film = playback.sim_film(prepared.world, playback.kinematics_grid(prepared), code)
+        frames = playback.render_frames(prepared.image, film, playback.SIM_COLOUR, scale=scale, label="simulator")
+        summary = {"reached": outcome.reached, "moves": outcome.moves, "dead": outcome.dead, "evaluations": outcome.evaluations}
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        playback.write_gif(frames, path, fps=fps)
+    except OSError as exc:
+        raise fail(f"{path}: cannot write: {exc.strerror or exc}", EXIT_FAILED)
+    data = {"output": str(path), "frames": len(frames), "on": "robot" if robot else "simulator", **summary}
+    if as_json:
+        print(json.dumps(data, indent=2))
+        return
+    out.print(f"wrote {path}: {len(frames)} frames on the {data['on']}; {'reached the target' if data['reached'] else 'did not reach the target'} in {data['moves']} moves")
 
 
 def _open_results(out_dir: Path):

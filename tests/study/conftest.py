@@ -22,3 +22,17 @@ def lab_table(tmp_path_factory):
         else:
             os.environ["HANDEYE_CACHE"] = old
     return table, path
+
+
+@pytest.fixture(scope="session")
+def small_report(lab_table, tmp_path_factory):
+    """`handeye reproduce --runs-scale 0.1` on the session's table: (the output folder, the command's result)."""
+    import os
+    import subprocess
+    import sys
+
+    _, table_path = lab_table
+    env = {**os.environ, "HANDEYE_CACHE": str(table_path.parent.parent)}
+    out = tmp_path_factory.mktemp("small-report") / "report"
+    done = subprocess.run([sys.executable, "-m", "handeye.cli", "reproduce", "--out", str(out), "--runs-scale", "0.1"], capture_output=True, text=True, env=env)
+    return out, done

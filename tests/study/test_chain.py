@@ -142,19 +142,19 @@ def test_model_is_clearly_worse_than_the_table_where_the_camera_distorts(lab_tab
     assert model_error["grid_mean_px"][0][0] > 2.5 * table_error["grid_mean_px"][0][0]
 
 
-def test_reproduce_end_to_end_small(lab_table, tmp_path):
-    """`handeye reproduce --runs-scale 0.1` on the cached table writes report.html with Figs. 5-8 embedded, results.json with Tables 1
+def test_reproduce_end_to_end_small(lab_table, small_report):
+    """`handeye reproduce --runs-scale 0.1` on the cached table writes report.html with Figs. 5-8 and the viewer embedded, results.json with Tables 1
     and 2 and the findings, and the results database; a second call on the same folder redoes no run."""
     import os
     import sqlite3
 
     _, table_path = lab_table
     env = {**os.environ, "HANDEYE_CACHE": str(table_path.parent.parent)}
-    out = tmp_path / "report"
-    done = subprocess.run([sys.executable, "-m", "handeye.cli", "reproduce", "--out", str(out), "--runs-scale", "0.1"], capture_output=True, text=True, env=env)
+    out, done = small_report
     assert done.returncode == 0, done.stderr
     page = (out / "report.html").read_text()
     assert page.count("data:image/png;base64,") == 4 and "Table 1" in page and "Table 2" in page
+    assert 'id="viewer-data"' in page and "http://" not in page.replace("http://www.w3.org/2000/svg", "") and "https://" not in page
     data = json.loads((out / "results.json").read_text())
     assert {"table1", "table2", "findings", "problems", "distortion"} <= set(data)
     assert [row["problem"] for row in data["table1"]] == ["problem1", "problem2", "problem3"]

@@ -13,7 +13,8 @@ shell. Tables:
   target in the generation of the first solution; ``best_solution``: the same
   in the last generation that had one);
 - ``generations(experiment, run, generation, best_cost, mean_cost_top,
-  best_size, mean_size_top, solved, solutions)``.
+  best_size, mean_size_top, solved, solutions, best_program)``
+  (``best_program``: the generation's lowest-cost program).
 
 A run is written in one transaction when it finishes, so a run is either all
 there or not at all; a study started again skips the runs already there.
@@ -27,7 +28,7 @@ from pathlib import Path
 
 from handeye import __version__
 
-SCHEMA_VERSION = 2
+SCHEMA_VERSION = 3
 
 _SCHEMA = """
 CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
@@ -42,7 +43,7 @@ CREATE TABLE IF NOT EXISTS runs (
 CREATE TABLE IF NOT EXISTS generations (
     experiment INTEGER NOT NULL, run INTEGER NOT NULL, generation INTEGER NOT NULL,
     best_cost REAL NOT NULL, mean_cost_top REAL NOT NULL, best_size INTEGER NOT NULL,
-    mean_size_top REAL NOT NULL, solved INTEGER NOT NULL, solutions INTEGER NOT NULL,
+    mean_size_top REAL NOT NULL, solved INTEGER NOT NULL, solutions INTEGER NOT NULL, best_program TEXT NOT NULL,
     PRIMARY KEY (experiment, run, generation));
 """
 
@@ -97,8 +98,8 @@ class Results:
                 (experiment, run, json.dumps(record["seed"]), record["solved_generation"], record["best_program"], record["best_cost"], record["first_solution"], record["best_solution"], json.dumps(record["elite_sizes"]), record["seconds"]),
             )
             self.db.executemany(
-                "INSERT OR REPLACE INTO generations VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)",
-                [(experiment, run, g["generation"], g["best_cost"], g["mean_cost_top"], g["best_size"], g["mean_size_top"], int(g["solved"]), g["solutions"]) for g in record["generations"]],
+                "INSERT OR REPLACE INTO generations VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+                [(experiment, run, g["generation"], g["best_cost"], g["mean_cost_top"], g["best_size"], g["mean_size_top"], int(g["solved"]), g["solutions"], g.get("best_program", "")) for g in record["generations"]],
             )
 
     def runs(self, experiment: int) -> list[dict]:
@@ -106,8 +107,8 @@ class Results:
         out = []
         for row in self.db.execute("SELECT run, seed, solved_generation, best_program, best_cost, first_solution, best_solution, elite_sizes, seconds FROM runs WHERE experiment=? ORDER BY run", (experiment,)):
             generations = [
-                {"generation": g[0], "best_cost": g[1], "mean_cost_top": g[2], "best_size": g[3], "mean_size_top": g[4], "solved": bool(g[5]), "solutions": g[6]}
-                for g in self.db.execute("SELECT generation, best_cost, mean_cost_top, best_size, mean_size_top, solved, solutions FROM generations WHERE experiment=? AND run=? ORDER BY generation", (experiment, row[0]))
+                {"generation": g[0], "best_cost": g[1], "mean_cost_top": g[2], "best_size": g[3], "mean_size_top": g[4], "solved": bool(g[5]), "solutions": g[6], "best_program": g[7]}
+                for g in self.db.execute("SELECT generation, best_cost, mean_cost_top, best_size, mean_size_top, solved, solutions, best_program FROM generations WHERE experiment=? AND run=? ORDER BY generation", (experiment, row[0]))
             ]
             out.append({"run": row[0], "seed": json.loads(row[1]), "solved_generation": row[2], "best_program": row[3], "best_cost": row[4], "first_solution": row[5], "best_solution": row[6], "elite_sizes": json.loads(row[7]), "seconds": row[8], "generations": generations})
         return out

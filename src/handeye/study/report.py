@@ -16,6 +16,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from handeye.files import write_atomic  # noqa: E402
+from handeye.study import viewer as viewer_section  # noqa: E402
 
 PAPER_TABLE1 = {"problem1": {"size": 42, "effort": 16000}, "problem2": {"size": 36, "effort": 2800}, "problem3": {"size": 66, "effort": 72000}}
 PAPER_TABLE2 = {"problem1": {"ref15": 0.80, "paper": 0.90}, "problem2": {"ref15": 0.70, "paper": 0.90}, "problem3": {"ref15": 0.83, "paper": 0.80}}
@@ -115,8 +116,8 @@ def _fmt(v, digits=2):
     return str(v)
 
 
-def write_report(out_dir: Path, results: dict, figures: dict[str, Path]) -> Path:
-    """results.json and a self-contained report.html (figures embedded)."""
+def write_report(out_dir: Path, results: dict, figures: dict[str, Path], viewer: list[dict] | None = None) -> Path:
+    """results.json and a self-contained report.html (figures and, given its data, the viewer embedded)."""
     table1, table2 = tables(results)
     results = {**results, "table1": table1, "table2": table2}
     write_atomic(out_dir / "results.json", json.dumps(results, indent=2, default=float).encode())
@@ -135,7 +136,7 @@ def write_report(out_dir: Path, results: dict, figures: dict[str, Path]) -> Path
     page = f"""<!doctype html><html lang="en"><head><meta charset="utf-8"><title>handeye: reproduction report</title>
 <style>body{{font-family:sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;color:#222}}table{{border-collapse:collapse;margin:1em 0}}
 td,th{{border:1px solid #bbb;padding:4px 8px;text-align:right}}th{{background:#eee}}td:first-child{{text-align:left}}figure{{margin:1.5em 0}}img{{max-width:100%}}
-figcaption{{font-size:90%;color:#555}}code{{background:#f4f4f4;padding:1px 3px}}</style></head><body>
+figcaption{{font-size:90%;color:#555}}code{{background:#f4f4f4;padding:1px 3px}}{viewer_section.STYLE}</style></head><body>
 <h1>Learning a Visual Task by Genetic Programming: our reproduction</h1>
 <p>Chongstitvatana and Polvichai's hand-eye system rebuilt on a simulated lab (handeye {html.escape(results['version'])}).
 Seed {results['seed']}, runs x {results['runs_scale']}, {results['seconds']:.0f} s in all. Scenes, semantics and every choice where the paper is silent:
@@ -156,5 +157,6 @@ fitted mathematical model instead of the table (the paper's reference [15] used 
 {fig('fig6', 'Fig. 6: learning curve of a typical run of problem 1 (best cost and mean cost of the best 40)')}
 {fig('fig7', "Fig. 7: the fingertip's path of the first solution against that of the final generation's best solution, on the camera image (problem 1, same run)")}
 {fig('fig8', 'Fig. 8: the finger length in the image over the workspace against its average')}
+{viewer_section.section(viewer) if viewer else ''}
 </body></html>"""
     return write_atomic(out_dir / "report.html", page.encode())

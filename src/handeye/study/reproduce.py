@@ -27,6 +27,7 @@ from handeye.study.experiment import run_experiment, summarise
 from handeye.study.figures import distortion_figure
 from handeye.study.rig import Rig, table_for
 from handeye.study.transfer import PAPER_COUNTS, select_programs, transfer
+from handeye.study.viewer import problem_data
 from handeye.study.worlds import prepare
 
 PAPER_RUNS = {"problem1": 20, "problem2": 20, "problem3": 40}
@@ -75,6 +76,7 @@ def reproduce(
     table, _, built = table_for(load_scene(problems[0]), rig, workers=workers, progress=bar, log=status)
     config = GPConfig()
     problems_out = {}
+    viewer = []
     for name in problems:
         runs = max(1, int(round(PAPER_RUNS.get(name, 20) * runs_scale)))
         per = {}
@@ -103,6 +105,10 @@ def reproduce(
             "model_statistics": summarise(per["model"][1], config)["statistics"],
             "transfer": transfers,
         }
+        viewer.append(problem_data(name, prepared.world, prepared.image, prepared.table.all_joints(), records, transfers["table"]["trials"], summary["statistics"]))
+        for t in transfers.values():  # the films live in the viewer, not in results.json
+            for row in t["trials"]:
+                row.pop("film", None)
     results_db.close()
 
     # figures
@@ -146,7 +152,7 @@ def reproduce(
                         "first_solution_path_px": report.path_length(paths[0]), "final_best_path_px": report.path_length(paths[1])},
         "findings": findings,
     }
-    report.write_report(out_dir, results, figures)
+    report.write_report(out_dir, results, figures, viewer)
     results["seconds"] = time.perf_counter() - started
     return results
 

@@ -14,9 +14,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from handeye.act import run_on_robot
 from handeye.lab.scene import Scene
 from handeye.program import parse
+from handeye.study.playback import robot_film
 from handeye.study.rig import Rig
 from handeye.vision import VisionError
 
@@ -31,12 +31,14 @@ def select_programs(records: list[dict], count: int) -> list[tuple[int, str]]:
 
 def transfer(scene: Scene, programs: list[tuple[int, str]], rig: Rig = Rig(), seed: int = 0) -> list[dict]:
     """Run each program once on a fresh lab robot (seeded by (seed, run)); success is judged by ground truth:
-    the real fingertip within the target's radius [mm] when the program stops."""
+    the real fingertip within the target's radius [mm] when the program stops.
+    Each row keeps the run's film (where the real arm was imaged after each
+    step, for the viewer) under ``film``."""
     rows = []
     for run, text in programs:
         robot = rig.robot(scene, seed=np.random.SeedSequence([seed, run, 7]))
         try:
-            outcome = run_on_robot(robot, parse(text))
+            outcome, film = robot_film(robot, parse(text))
         except VisionError as exc:
             rows.append({"run": run, "success": False, "robot_reached": False, "error": str(exc)})
             continue
@@ -52,5 +54,7 @@ def transfer(scene: Scene, programs: list[tuple[int, str]], rig: Rig = Rig(), se
             "contacts": outcome.contacts,
             "miss_mm": miss,
             "trajectory": [list(p) for p in outcome.trajectory],
+            "program": text,
+            "film": film.to_json(),
         })
     return rows

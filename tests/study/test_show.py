@@ -1,0 +1,97 @@
+"""`handeye show PROGRAM SCENE [--robot] -o anim.gif`: an animation of one program, in the simulator or on the robot."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from handeye.program import parse
+from handeye.simulator.execute import Simulator
+from handeye.study.playback import FilmingRobot, kinematics_grid, robot_film, sim_film
+from handeye.study.rig import Rig
+from handeye.study.worlds import prepare
+from handeye.lab.scene import load_scene
+
+# reaches problem1's target in the simulator in 137 moves (the shortest of a seeded reproduce's solutions; checked below)
+WALK = ("(if-not (if-and (if-and (if-not see? s+ e-) (if-or w- w- w- out?) (if-or dec? e+ see? dec?) (if-and hit? e- see? dec?)) "
+        "(if-not e- (if-and w- e+ inc? see?) (if-or dec? dec? inc? e-)) (if-and (if-and w+ w- dec? w+) (if-and out? e- w+ s-) "
+        "(if-or hit? w- hit? hit?) (if-or w- w+ inc? s-)) s+) w+ see?)")
+
+
+def show(lab_table, *args):
+    import os
+
+    _, path = lab_table
+    env = {**os.environ, "HANDEYE_CACHE": str(path.parent.parent)}
+    return subprocess.run([sys.executable, "-m", "handeye.cli", "show", *map(str, args)], capture_output=True, text=True, env=env)
+
+
+def test_sim_film_follows_the_simulators_trajectory(lab_table, monkeypatch):
+    _, path = lab_table
+    monkeypatch.setenv("HANDEYE_CACHE", str(path.parent.parent))
+    prepared = prepare("problem1")
+    joints = kinematics_grid(prepared)
+    program = parse(WALK)
+    outcome, film = sim_film(prepared.world, joints, program)
+    assert outcome == Simulator(prepared.world).run(program)
+    assert len(film.frames) == outcome.moves + 1
+    for pose, frame in zip(outcome.trajectory, film.frames):
+        np.testing.assert_allclose(frame[3], prepared.world.tip[prepared.world.index(pose)], atol=1e-4)
+
+
+def test_filming_does_not_change_the_robots_run(lab_table):
+    """The filming wrapper only watches: the run is the one an unwatched robot of the same seed makes, and its frames are the real arm's."""
+    from handeye.act import run_on_robot
+
+    scene = load_scene("problem1")
+    program = parse(WALK)
+    plain = run_on_robot(Rig().robot(scene, seed=3), program)
+    robot = Rig().robot(scene, seed=3)
+    filmed, film = robot_film(robot, program)
+    assert filmed == plain
+    assert len(film.frames) == len(film.contacts) >= plain.moves + 1
+    np.testing.assert_allclose(film.frames[-1], robot.true_pixels())
+    assert sum(film.contacts) == plain.contacts
+
+
+def test_show_writes_a_gif_of_the_simulated_run(lab_table, tmp_path):
+    target = tmp_path / "anim.gif"
+    done = show(lab_table, WALK, "problem1", "-o", target, "--json")
+    assert done.returncode == 0, done.stderr
+    data = json.loads(done.stdout)
+    assert data["on"] == "simulator" and data["reached"] is True
+    with Image.open(target) as gif:
+        assert gif.n_frames == data["frames"] == data["moves"] + 1
+        assert gif.size == (640, 480)  # the camera image, twice as large
+        gif.seek(0)
+        first = np.asarray(gif.convert("RGB")).copy()
+        gif.seek(gif.n_frames - 1)
+        last = np.asarray(gif.convert("RGB"))
+    assert np.abs(first.astype(int) - last).sum() > 1000  # the arm moved
+
+
+def test_show_on_the_robot_films_its_camera(lab_table, tmp_path):
+    target = tmp_path / "robot.gif"
+    done = show(lab_table, WALK, "problem1", "--robot", "-o", target, "--json", "--seed", "1")
+    assert done.returncode == 0, done.stderr
+    data = json.loads(done.stdout)
+    assert data["on"] == "robot"
+    with Image.open(target) as gif:
+        assert gif.n_frames == data["frames"] >= data["moves"] + 1
+
+
+@pytest.mark.parametrize("args, message", [
+    ([WALK, "problem1", "-o", "anim.png"], "must end in .gif"),
+    (["(if-and see? s+)", "problem1", "-o", "a.gif"], "<PROGRAM>:1:"),
+    ([WALK, "no-such-scene", "-o", "a.gif"], "no-such-scene"),
+    ([WALK, "shot.png", "--robot", "-o", "a.gif"], "--robot needs a built-in scene or a TOML scene"),
+])
+def test_show_bad_input_exits_2_with_a_message(lab_table, tmp_path, args, message):
+    done = show(lab_table, *args)
+    assert done.returncode == 2
+    assert message in done.stderr
+    assert "Traceback" not in done.stderr
+    assert not (tmp_path / "a.gif").exists()
