@@ -12,6 +12,21 @@ numbers them; the paper's 10 generations are 0 to 9, 4000 programs run
 ("Consider that we evaluate 4000 programs for each problem"). Every random
 choice comes from one ``numpy.random.Generator`` seeded by the run's seed, so a
 run is the same bit for bit wherever and alongside whatever it runs.
+
+Robust evolution (beyond the paper; docs/semantics.md): with a
+:class:`~handeye.simulator.perturb.Perturbation`, every generation draws K
+fresh episodes (perturbed start, collision margin, slips, vision noise) from
+the run's generator, after the population is made, and runs every program,
+the elite included, on all of them. A program's cost is the mean over the
+episodes of the paper's cost of each episode, each with its own start's
+distance as initialDistance::
+
+    cost = 1/K sum_k cost(outcome_k, initialDistance_k)
+
+and it counts as reaching the target (``solved``, ``solutions``, the first
+and best solutions) only if it reaches it in every one of that generation's
+episodes. Fresh episodes make the elite's costs change from generation to
+generation, so the best cost need not fall monotonically.
 """
 
 from __future__ import annotations
@@ -23,7 +38,8 @@ import numpy as np
 from handeye.gp import operators
 from handeye.gp.fitness import cost
 from handeye.program import to_sexpr
-from handeye.simulator.execute import REACHED, Simulator
+from handeye.simulator.execute import OUTCOME_SIZE, REACHED, Simulator, motion_commands_bound
+from handeye.simulator.perturb import Episodes, Perturbation, sample_episodes
 
 
 @dataclass(frozen=True)
@@ -75,7 +91,6 @@ class Generation:
     mean_size_top: float
     solved: bool  # some program of this generation reached the target
     solutions: int
-    best_program: str = ""  # the generation's lowest-cost program, as an S-expression
 
 
 @dataclass
@@ -89,6 +104,7 @@ class RunResult:
     first_solution: np.ndarray | None = None  # the lowest-cost program that reached the target, in the generation of the first solution
     best_solution: np.ndarray | None = None  # the lowest-cost program that reached the target in the last generation that had one
     elite_sizes: list[int] = field(default_factory=list)  # sizes of the final elite
+    perturbation: Perturbation | None = None  # robust evolution's episodes (None: the paper's exact runs)
 
     @property
     def solved(self) -> bool:
@@ -105,6 +121,7 @@ class RunResult:
             "first_solution": to_sexpr(self.first_solution) if self.first_solution is not None else None,
             "best_solution": to_sexpr(self.best_solution) if self.best_solution is not None else None,
             "elite_sizes": self.elite_sizes,
+            "perturbation": self.perturbation.to_json() if self.perturbation is not None else None,
         }
 
 
@@ -114,16 +131,54 @@ def breed(rng: np.random.Generator, elite: list[np.ndarray], config: GPConfig) -
     return operators.breed_population(rng, elite, config.crossover, config.addition, config.extension, config.max_size)
 
 
-def evolve(simulator: Simulator, config: GPConfig = GPConfig(), seed: int | np.random.SeedSequence = 0, on_generation=None) -> RunResult:
-    """One GP run in a simulator; ``on_generation(Generation)`` after each generation."""
+def episode_costs(outcomes: np.ndarray, initial_distances: np.ndarray, formula: str = "text") -> np.ndarray:
+    """(N,) robust cost of (N, K, OUTCOME_SIZE) outcomes: the mean over the K
+    episodes of the paper's cost, episode k's initialDistance being
+    ``initial_distances[k]`` (its start's distance to the target)."""
+    count, episodes = outcomes.shape[:2]
+    per_episode = cost(outcomes.reshape(-1, OUTCOME_SIZE), np.tile(np.asarray(initial_distances, float), count), formula)
+    return per_episode.reshape(count, episodes).mean(axis=1)
+
+
+def evaluate_episodes(simulator: Simulator, population: list[np.ndarray], episodes: Episodes, formula: str = "text"):
+    """Every program run on every episode: (N,) robust costs, (N,) reached in
+    every episode, and the (N, K, OUTCOME_SIZE) outcomes."""
+    outcomes = simulator.run_episodes(population, episodes)
+    starts = simulator.world.distance[tuple(episodes.starts.T)]
+    return episode_costs(outcomes, starts, formula), (outcomes[:, :, REACHED] > 0).all(axis=1), outcomes
+
+
+def evaluate_robust(simulator: Simulator, population: list[np.ndarray], perturbation: Perturbation, rng: np.random.Generator, formula: str = "text"):
+    """Fresh episodes from ``rng`` (streams long enough for every program),
+    and :func:`evaluate_episodes` on them: (costs, reached, outcomes, episodes)."""
+    episodes = sample_episodes(simulator.world, perturbation, rng, commands=motion_commands_bound(population, simulator.limits))
+    return (*evaluate_episodes(simulator, population, episodes, formula), episodes)
+
+
+def evolve(
+    simulator: Simulator,
+    config: GPConfig = GPConfig(),
+    seed: int | np.random.SeedSequence = 0,
+    on_generation=None,
+    perturbation: Perturbation | None = None,
+) -> RunResult:
+    """One GP run in a simulator; ``on_generation(Generation)`` after each generation.
+
+    ``perturbation``: evolve under uncertainty (see the module's docstring);
+    None, the paper's exact runs, bit for bit as without it.
+    """
+    if perturbation is not None and not isinstance(perturbation, Perturbation):
+        raise TypeError(f"perturbation must be a Perturbation or None, got {type(perturbation).__name__}")
     sequence = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
     rng = np.random.default_rng(sequence)
     initial_distance = simulator.world.initial_distance
-    result = RunResult(seed=int(sequence.entropy) if isinstance(sequence.entropy, int) else 0, config=config)
+    result = RunResult(seed=int(sequence.entropy) if isinstance(sequence.entropy, int) else 0, config=config, perturbation=perturbation)
     population = operators.initial_population(rng, config.population, config.min_size, config.max_initial_size)
     known_costs: np.ndarray | None = None  # the elite's costs carry over: runs are deterministic
     for generation in range(config.generations):
-        if known_costs is None:
+        if perturbation is not None:
+            costs, reached, _, _ = evaluate_robust(simulator, population, perturbation, rng, config.fitness)
+        elif known_costs is None:
             outcomes = simulator.run_many(population)
             costs = cost(outcomes, initial_distance, config.fitness)
             reached = outcomes[:, REACHED] > 0
@@ -141,7 +196,6 @@ def evolve(simulator: Simulator, config: GPConfig = GPConfig(), seed: int | np.r
             mean_size_top=float(np.mean([len(population[i]) for i in top])),
             solved=bool(reached.any()),
             solutions=int(reached.sum()),
-            best_program=to_sexpr(population[order[0]]),
         )
         result.generations.append(record)
         if on_generation:

@@ -24,6 +24,13 @@ The semantics, each choice beside the paper's words in docs/semantics.md:
   after every motion command), or when PAIN exceeds 500 (dead), or after an
   evaluation that leaves the arm where it has stood for the last ``stuck``
   (10) evaluations (dead).
+
+Robust evolution (beyond the paper) runs a program on *episodes*
+(:mod:`handeye.simulator.perturb`): each its own start, collision margin
+(its own packed flags), slips (a step the world accepts does not happen: the
+arm stays, ``inc?`` / ``dec?`` / ``out?`` false, no PAIN) and noise on the
+distance read behind ``inc?`` / ``dec?``. Without slips and noise the run is
+exactly the one above.
 """
 
 from __future__ import annotations
@@ -34,6 +41,7 @@ import numpy as np
 from numba import njit
 
 from handeye.program import ARITY, FIRST_FUNCTION, IF_AND, IF_NOT, IF_OR, subtree_ends
+from handeye.simulator.perturb import Episodes, flags_for_margin
 from handeye.simulator.world import SimWorld
 
 # terminal opcodes (handeye.program.TERMINALS order)
@@ -69,11 +77,16 @@ def pack_flags(world: SimWorld) -> np.ndarray:
 
 
 @njit(cache=True)
-def _run(prog, ends, flags, tip, distance, start, limits, trace):
+def _run(prog, ends, flags, tip, distance, start, limits, trace, slips, noise):
     """Run one program from lattice pose ``start``; returns the outcome vector.
 
     ``flags`` packs each pose's facts (see :func:`pack_flags`); ``trace``
     (K, 3) receives the poses visited (row 0 the start) when K > 1.
+    ``slips`` (C,) bool: motion command c slips when ``slips[c]``; ``noise``
+    (C + 1,) [px]: added to the distance read at the start (entry 0) and after
+    motion command c (entry c + 1). Empty arrays: no slips, no noise, and the
+    run is deterministic (cycles are then skipped). Indices wrap around the
+    streams' length (callers size them so that they never do).
     """
     max_evals, stuck_limit, max_pain, pain_hit, pain_relief = limits[0], limits[1], limits[2], limits[3], limits[4]
     shape0, shape1, shape2 = flags.shape
@@ -92,6 +105,11 @@ def _run(prog, ends, flags, tip, distance, start, limits, trace):
     evaluations = 0
     stuck = 0
     recording = trace.shape[0] > 1
+    n_slips = slips.shape[0]
+    n_noise = noise.shape[0]
+    stochastic = n_slips > 0 or n_noise > 0
+    commands = 0  # motion commands so far: the index into the streams
+    r_here = d_here + noise[0] if n_noise > 0 else d_here  # the distance as read
     if recording:
         trace[0, 0], trace[0, 1], trace[0, 2] = s, e, w
     n = prog.shape[0]
@@ -129,6 +147,8 @@ def _run(prog, ends, flags, tip, distance, start, limits, trace):
                     hit = False
                     inc = False
                     dec = False
+                    command = commands
+                    commands += 1
                     if ns < 0 or ne < 0 or nw < 0 or ns >= shape0 or ne >= shape1 or nw >= shape2:
                         last_out = True
                     else:
@@ -141,6 +161,8 @@ def _run(prog, ends, flags, tip, distance, start, limits, trace):
                             low = here if direction > 0 else there
                             if (there & COLLIDE_BIT) or (low >> (EDGE_SHIFT + axis)) & 1:
                                 hit = True
+                            elif n_slips > 0 and slips[command % n_slips]:
+                                pass  # a slip: the servo does not move; no contact, so no PAIN
                             else:
                                 nx, ny = tip[ns, ne, nw, 0], tip[ns, ne, nw, 1]
                                 sum_distance += np.sqrt((nx - tx) ** 2 + (ny - ty) ** 2)
@@ -149,8 +171,14 @@ def _run(prog, ends, flags, tip, distance, start, limits, trace):
                                 here = there
                                 moves += 1
                                 d_new = distance[s, e, w]
-                                inc = d_new > d_here
-                                dec = d_new < d_here
+                                if n_noise > 0:
+                                    r_new = d_new + noise[(command + 1) % n_noise]
+                                    inc = r_new > r_here
+                                    dec = r_new < r_here
+                                    r_here = r_new
+                                else:
+                                    inc = d_new > d_here
+                                    dec = d_new < d_here
                                 d_here = d_new
                                 if recording and moves < trace.shape[0]:
                                     trace[moves, 0], trace[moves, 1], trace[moves, 2] = s, e, w
@@ -237,8 +265,8 @@ def _run(prog, ends, flags, tip, distance, start, limits, trace):
         step_moves[k] = moves - moves_before
         distance_before = sum_distance
         moves_before = moves
-        if recording:
-            continue
+        if recording or stochastic:
+            continue  # with slips or noise a repeated state need not repeat its future
         # The next evaluation depends only on this state (pose, PAIN and the
         # three flags). If it was seen after evaluation j, the run repeats
         # evaluations j+1..k for ever: play the rest out from the record.
@@ -289,10 +317,27 @@ def _run_many(codes, ends, offsets, flags, tip, distance, start, limits):
     count = offsets.shape[0] - 1
     results = np.empty((count, OUTCOME_SIZE))
     no_trace = np.zeros((1, 3), np.int32)
+    no_slips = np.zeros(0, np.bool_)
+    no_noise = np.zeros(0)
     for k in range(count):
         a, b = offsets[k], offsets[k + 1]
         local_ends = ends[a:b] - a
-        results[k] = _run(codes[a:b], local_ends, flags, tip, distance, start, limits, no_trace)
+        results[k] = _run(codes[a:b], local_ends, flags, tip, distance, start, limits, no_trace, no_slips, no_noise)
+    return results
+
+
+@njit(cache=True)
+def _run_episodes(codes, ends, offsets, flags, tip, distance, starts, limits, slips, noise):
+    """(N, K, OUTCOME_SIZE): every program on every episode; ``flags`` (K, S, E, W)."""
+    count = offsets.shape[0] - 1
+    episodes = starts.shape[0]
+    results = np.empty((count, episodes, OUTCOME_SIZE))
+    no_trace = np.zeros((1, 3), np.int32)
+    for k in range(count):
+        a, b = offsets[k], offsets[k + 1]
+        local_ends = ends[a:b] - a
+        for j in range(episodes):
+            results[k, j] = _run(codes[a:b], local_ends, flags[j], tip, distance, starts[j], limits, no_trace, slips[j], noise[j])
     return results
 
 
@@ -315,6 +360,10 @@ class Outcome:
         return cls(bool(v[REACHED]), bool(v[DEAD]), int(v[EVALUATIONS]), float(v[FINAL_DISTANCE]), float(v[SUM_DISTANCE]), bool(v[NOT_SEE]), int(v[PAIN]), int(v[MOVES]), trajectory)
 
 
+_NO_SLIPS = np.zeros(0, np.bool_)
+_NO_NOISE = np.zeros(0)
+
+
 class Simulator:
     """Runs robot programs in a :class:`SimWorld`."""
 
@@ -326,14 +375,28 @@ class Simulator:
         w = world
         self._arrays = (pack_flags(w), np.nan_to_num(w.tip, nan=-1e6), np.where(np.isfinite(w.distance), w.distance, 1e6))
 
-    def run(self, program: np.ndarray, start=None, trace: bool = True) -> Outcome:
-        """One program's run; with ``trace`` the poses it visited (degrees)."""
+    def run(self, program: np.ndarray, start=None, trace: bool = True, episode: Episodes | None = None) -> Outcome:
+        """One program's run; with ``trace`` the poses it visited (degrees).
+
+        ``start``: a lattice index to start from instead of the initial pose;
+        ``episode``: an :class:`Episodes` of one episode (``episodes[k]``) to
+        run on instead (its start, margin, slips and noise); not both.
+        """
         program = np.asarray(program, dtype=np.int8)
         ends = subtree_ends(program)
-        start_index = self._start if start is None else np.array(start, dtype=np.int64)
         capacity = self.limits.max_evaluations * max(1, int(np.sum(program < 6))) + 1 if trace else 1
         buffer = np.zeros((capacity, 3), np.int32)
-        vector = _run(program, ends, *self._arrays, start_index, self._limits, buffer)
+        if episode is None:
+            start_index = self._start if start is None else np.array(start, dtype=np.int64)
+            vector = _run(program, ends, *self._arrays, start_index, self._limits, buffer, _NO_SLIPS, _NO_NOISE)
+        else:
+            if start is not None:
+                raise ValueError("give a start or an episode (which has its own start), not both")
+            if len(episode) != 1:
+                raise ValueError(f"run traces one episode; got {len(episode)} (pass episodes[k])")
+            self._check_streams([program], episode)
+            flags = self.flags_for_margin(float(episode.margins[0]))
+            vector = _run(program, ends, flags, self._arrays[1], self._arrays[2], episode.starts[0], self._limits, buffer, episode.slips[0], episode.noise[0])
         trajectory = ()
         if trace:
             moves = int(vector[MOVES])
@@ -347,3 +410,38 @@ class Simulator:
         offsets = np.concatenate([[0], np.cumsum(lengths)]).astype(np.int64)
         ends = np.concatenate([subtree_ends(p) + o for p, o in zip(programs, offsets[:-1])]).astype(np.int32)
         return _run_many(codes, ends, offsets, *self._arrays, self._start, self._limits)
+
+    def flags_for_margin(self, margin: float) -> np.ndarray:
+        """The packed flags with collisions at ``margin`` px (the exact ones at 0)."""
+        return self._arrays[0] if margin == 0.0 else flags_for_margin(self.world, margin)
+
+    def _check_streams(self, programs, episodes: Episodes) -> None:
+        """Refuse episodes that start off the lattice or whose streams are too short for a program."""
+        if np.any(episodes.starts < 0) or np.any(episodes.starts >= np.array(self.world.shape)):
+            raise ValueError(f"episode starts must be lattice indices within {self.world.shape}")
+        capacity = episodes.commands
+        if capacity is None:
+            return
+        motions = max(int(np.sum(np.asarray(p) < 6)) for p in programs)
+        needed = self.limits.max_evaluations * motions
+        if needed > capacity:
+            raise ValueError(
+                f"the episodes' slip and noise streams cover {capacity} motion commands, but a program with {motions} motion terminals may issue {needed} in {self.limits.max_evaluations} evaluations; sample them with commands >= {needed}"
+            )
+
+    def run_episodes(self, programs: list[np.ndarray], episodes: Episodes) -> np.ndarray:
+        """(N, K, OUTCOME_SIZE) outcome vectors of N programs on K episodes, in one compiled loop."""
+        self._check_streams(programs, episodes)
+        codes = np.concatenate(programs).astype(np.int8)
+        lengths = np.array([len(p) for p in programs])
+        offsets = np.concatenate([[0], np.cumsum(lengths)]).astype(np.int64)
+        ends = np.concatenate([subtree_ends(p) + o for p, o in zip(programs, offsets[:-1])]).astype(np.int32)
+        flags = np.stack([self.flags_for_margin(float(m)) for m in episodes.margins])
+        return _run_episodes(codes, ends, offsets, flags, self._arrays[1], self._arrays[2], episodes.starts, self._limits, episodes.slips, episodes.noise)
+
+
+def motion_commands_bound(programs, limits: RunLimits = RunLimits()) -> int:
+    """The most motion commands any of ``programs`` can issue in one run: the
+    length the episodes' streams need (at least 1)."""
+    motions = max((int(np.sum(np.asarray(p) < 6)) for p in programs), default=0)
+    return max(1, limits.max_evaluations * motions)

@@ -28,7 +28,7 @@ from numba import njit
 from handeye.files import write_atomic
 from handeye.vision import Observation, link_mask
 
-WORLD_FORMAT = 1
+WORLD_FORMAT = 2  # 2: the clearance and edge_clearance arrays
 VIEW_MARGIN = 6.0  # [px] a joint nearer the image border than this is out of bound (its marker would be cut)
 
 
@@ -52,6 +52,26 @@ class SimWorld:
     half_width: float  # [px] half the links' apparent width
     kinematics: str  # "table" or "model"
     source_hash: str  # what the world was built from
+    # The raw least obstacle clearance [px] behind ``collide`` and ``blocked_edge``
+    # (float32; NaN where the pose or the edge was not checked: unknown poses,
+    # edges with an unknown end or leaving the lattice). At every pose and
+    # edge ``collide == (clearance <= half_width)`` and ``blocked_edge ==
+    # (edge_clearance <= half_width)`` (NaN compares false). They let a
+    # simulator judge collisions with a safety margin (handeye.simulator.perturb).
+    # A world made by hand without them gets -inf where it collides and +inf
+    # elsewhere: no margin changes its collisions.
+    clearance: np.ndarray | None = None  # (S, E, W) least clearance of the three links at the pose
+    edge_clearance: np.ndarray | None = None  # (3, S, E, W) the same half way along each +1 edge
+
+    def __post_init__(self):
+        if self.clearance is None:
+            object.__setattr__(self, "clearance", np.where(self.collide, -np.inf, np.inf).astype(np.float32))
+        if self.edge_clearance is None:
+            object.__setattr__(self, "edge_clearance", np.where(self.blocked_edge, -np.inf, np.inf).astype(np.float32))
+        if self.clearance.shape != self.collide.shape or self.edge_clearance.shape != self.blocked_edge.shape:
+            raise ValueError(
+                f"clearance {self.clearance.shape} and edge_clearance {self.edge_clearance.shape} must have the shapes of collide {self.collide.shape} and blocked_edge {self.blocked_edge.shape}"
+            )
 
     @property
     def shape(self) -> tuple[int, int, int]:
@@ -68,7 +88,7 @@ class SimWorld:
         return float(self.distance[self.initial])
 
     # -- cache ---------------------------------------------------------------
-    _ARRAYS = ("known", "collide", "out", "see", "tip", "distance", "reached", "blocked_edge")
+    _ARRAYS = ("known", "collide", "out", "see", "tip", "distance", "reached", "blocked_edge", "clearance", "edge_clearance")
 
     def save(self, path: str | Path) -> Path:
         path = Path(path)
@@ -153,7 +173,7 @@ def _segment_clearance(clearance: np.ndarray, ax: float, ay: float, bx: float, b
 
 
 @njit(cache=True)
-def _sense_all(joints, known, clearance, target_x, target_y, target_r, half_width, margin, width, height, collide, out, see, distance, reached):
+def _sense_all(joints, known, clearance, target_x, target_y, target_r, half_width, margin, width, height, collide, out, see, distance, reached, least):
     n = joints.shape[0]
     for i in range(n):
         if not known[i]:
@@ -166,12 +186,13 @@ def _sense_all(joints, known, clearance, target_x, target_y, target_r, half_widt
             if x < margin or y < margin or x > width - 1 - margin or y > height - 1 - margin:
                 outside = True
         out[i] = outside
-        hit = False
+        nearest = 1e9
         for j in range(3):
-            if _segment_clearance(clearance, joints[i, j, 0], joints[i, j, 1], joints[i, j + 1, 0], joints[i, j + 1, 1]) <= half_width:
-                hit = True
-                break
-        collide[i] = hit
+            c = _segment_clearance(clearance, joints[i, j, 0], joints[i, j, 1], joints[i, j + 1, 0], joints[i, j + 1, 1])
+            if c < nearest:
+                nearest = c
+        least[i] = nearest
+        collide[i] = nearest <= half_width
         tx = joints[i, 3, 0]
         ty = joints[i, 3, 1]
         d = np.hypot(tx - target_x, ty - target_y)
@@ -181,12 +202,13 @@ def _sense_all(joints, known, clearance, target_x, target_y, target_r, half_widt
 
 
 @njit(cache=True)
-def _blocked_edges(joints, known, clearance, half_width):
-    """(3, S, E, W): a link would touch an obstacle half way between pose and pose + 1 along each axis."""
+def _edge_clearances(joints, known, clearance):
+    """(3, S, E, W) float32: the least obstacle clearance of the three links half
+    way between pose and pose + 1 along each axis (NaN where an end is unknown
+    or off the lattice). The edge is blocked where it is <= the half width."""
     shape0, shape1, shape2 = known.shape
-    blocked = np.zeros((3, shape0, shape1, shape2), np.bool_)
+    least = np.full((3, shape0, shape1, shape2), np.nan, np.float32)
     mid = np.empty((4, 2))
-    height, width = clearance.shape
     for axis in range(3):
         for s in range(shape0 - (axis == 0)):
             for e in range(shape1 - (axis == 1)):
@@ -197,22 +219,13 @@ def _blocked_edges(joints, known, clearance, half_width):
                     for j in range(4):
                         mid[j, 0] = 0.5 * (joints[s, e, w, j, 0] + joints[ns, ne, nw, j, 0])
                         mid[j, 1] = 0.5 * (joints[s, e, w, j, 1] + joints[ns, ne, nw, j, 1])
+                    nearest = 1e9
                     for j in range(3):
-                        ax, ay, bx, by = mid[j, 0], mid[j, 1], mid[j + 1, 0], mid[j + 1, 1]
-                        length = np.hypot(bx - ax, by - ay)
-                        n = int(length * 2.0) + 2
-                        hit = False
-                        for k in range(n):
-                            t = k / (n - 1)
-                            x = int(ax + t * (bx - ax) + 0.5)
-                            y = int(ay + t * (by - ay) + 0.5)
-                            if 0 <= x < width and 0 <= y < height and clearance[y, x] <= half_width:
-                                hit = True
-                                break
-                        if hit:
-                            blocked[axis, s, e, w] = True
-                            break
-    return blocked
+                        c = _segment_clearance(clearance, mid[j, 0], mid[j, 1], mid[j + 1, 0], mid[j + 1, 1])
+                        if c < nearest:
+                            nearest = c
+                    least[axis, s, e, w] = nearest
+    return least
 
 
 def build_world(
@@ -244,12 +257,17 @@ def build_world(
     see = np.zeros(n, bool)
     distance = np.full(n, np.inf)
     reached = np.zeros(n, bool)
+    least = np.full(n, np.nan, np.float32)
     tx, ty = (float(v) for v in observation.target_center)
-    _sense_all(flat, known_flat, clearance, tx, ty, float(observation.target_radius), half_width, VIEW_MARGIN, width, height, collide, out, see, distance, reached)
+    _sense_all(flat, known_flat, clearance, tx, ty, float(observation.target_radius), half_width, VIEW_MARGIN, width, height, collide, out, see, distance, reached, least)
     tip = flat[:, 3, :].reshape(shape + (2,))
-    blocked = _blocked_edges(flat.reshape(shape + (4, 2)), np.ascontiguousarray(known), clearance, half_width)
+    edge_clearance = _edge_clearances(flat.reshape(shape + (4, 2)), np.ascontiguousarray(known), clearance)
+    with np.errstate(invalid="ignore"):
+        blocked = edge_clearance.astype(np.float64) <= half_width  # NaN (unchecked): not blocked
     return SimWorld(
         blocked_edge=blocked,
+        clearance=least.reshape(shape),
+        edge_clearance=edge_clearance,
         known=known.copy(),
         collide=collide.reshape(shape),
         out=out.reshape(shape),

@@ -1,0 +1,117 @@
+"""Robust evolution (beyond the paper): programs evolved on perturbed episodes against the paper's exact runs.
+
+The world is a hand-built (9, 9, 9) lattice (test_perturb.grid_world): the fingertip of pose (s, e, w) at
+(10 s + w, 10 e) px, no obstacles, the target 3 px in radius at (74, 60) px, the start at (2, 3, 4).
+"""
+
+import json
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from handeye.gp.evolve import GPConfig, episode_costs, evaluate_episodes, evaluate_robust, evolve
+from handeye.gp.fitness import cost
+from handeye.program import parse
+from handeye.simulator.execute import DEAD, FINAL_DISTANCE, NOT_SEE, OUTCOME_SIZE, REACHED, SUM_DISTANCE, Simulator, motion_commands_bound
+from handeye.simulator.perturb import Episodes, Perturbation, sample_episodes
+
+from test_perturb import grid_world
+
+CONFIG = GPConfig.scaled(100, generations=6)
+SEEDS = (0, 1, 2, 3)
+
+
+def open_world():
+    return grid_world(start=(2, 3, 4), target=(74.0, 60.0), radius=3.0)
+
+
+def success_rate(sim: Simulator, program: np.ndarray, seed: int, episodes: int = 50) -> float:
+    """How often a program reaches the target from fresh perturbed episodes (the default perturbation)."""
+    perturbation = replace(Perturbation(), episodes=episodes)
+    drawn = sample_episodes(sim.world, perturbation, np.random.default_rng([99, seed]), commands=motion_commands_bound([program]))
+    return float(sim.run_episodes([program], drawn)[0, :, REACHED].mean())
+
+
+def test_robust_programs_reach_from_fresh_perturbed_starts_more_often_than_paper_style_ones():
+    """On every seed the robust run's solution reaches from at least 80% of 50 fresh perturbed episodes and beats the
+    paper-style run's (which was only ever tried from the exact start); on average by far (measured: 0.27 against 0.93)."""
+    sim = Simulator(open_world())
+    paper, robust = [], []
+    for seed in SEEDS:
+        exact_run = evolve(sim, CONFIG, seed=seed)
+        robust_run = evolve(sim, CONFIG, seed=seed, perturbation=Perturbation())
+        assert exact_run.solved and robust_run.solved
+        assert sim.run(exact_run.best_solution).reached
+        paper.append(success_rate(sim, exact_run.best_solution, seed))
+        robust.append(success_rate(sim, robust_run.best_solution, seed))
+    assert all(r >= 0.8 for r in robust), robust
+    assert all(r > p for r, p in zip(robust, paper)), (robust, paper)
+    assert np.mean(robust) > np.mean(paper) + 0.4, (robust, paper)
+
+
+def test_robust_evolution_is_deterministic_by_seed_and_recorded():
+    """The same seed gives the same robust run bit for bit; another seed another; the perturbation is in the JSON."""
+    sim = Simulator(open_world())
+    perturbation = Perturbation(episodes=4)
+    first = evolve(sim, GPConfig.scaled(60, generations=4), seed=7, perturbation=perturbation)
+    again = evolve(sim, GPConfig.scaled(60, generations=4), seed=7, perturbation=perturbation)
+    other = evolve(sim, GPConfig.scaled(60, generations=4), seed=8, perturbation=perturbation)
+    assert first.to_json() == again.to_json()
+    assert first.to_json() != other.to_json()
+    data = json.loads(json.dumps(first.to_json()))
+    assert data["perturbation"] == {"episodes": 4, "start_steps": [1, 2], "slip": 0.05, "margin": 2.0, "distance_noise": 0.3}
+
+
+def test_no_perturbation_is_the_paper_run():
+    """perturbation=None is the paper's run: the same result as a call without the argument, no perturbation recorded."""
+    sim = Simulator(open_world())
+    plain = evolve(sim, CONFIG, seed=3)
+    none = evolve(sim, CONFIG, seed=3, perturbation=None)
+    assert plain.to_json() == none.to_json()
+    assert plain.to_json()["perturbation"] is None
+
+
+def test_robust_cost_is_the_mean_of_the_episodes_paper_costs():
+    """cost = 1/K sum_k cost(outcome_k, initialDistance_k), each episode's own start distance as initialDistance."""
+    outcomes = np.zeros((2, 3, OUTCOME_SIZE))
+    outcomes[..., FINAL_DISTANCE] = [[10.0, 20.0, 0.0], [5.0, 5.0, 5.0]]
+    outcomes[..., SUM_DISTANCE] = [[50.0, 40.0, 30.0], [0.0, 0.0, 0.0]]
+    outcomes[0, 1, DEAD] = 1.0
+    outcomes[1, 2, NOT_SEE] = 1.0
+    starts = np.array([100.0, 50.0, 80.0])
+    expected0 = np.mean([2000 * 10 / 100 + 100 * 50 / 100, 2000 * 20 / 50 + 100 * 40 / 50 + 4000, 2000 * 0 / 80 + 100 * 30 / 80])
+    expected1 = np.mean([2000 * 5 / 100, 2000 * 5 / 50, 2000 * 5 / 80 + 1000])
+    assert episode_costs(outcomes, starts) == pytest.approx([expected0, expected1])
+    assert episode_costs(outcomes[:, :1], starts[:1]) == pytest.approx(cost(outcomes[:, 0], 100.0))
+
+
+def test_a_program_counts_as_reaching_only_if_it_reaches_in_every_episode():
+    """Two episodes start in the target's column (s = 7), a third at the exact start (2, 3, 4): `e-` walks up the column
+    onto the target from the first two but not from the third; a fixed walk that reaches from the exact start overshoots
+    from the others. Neither reaches in all three, so neither counts; on the first two alone `e-` counts, and it costs less."""
+    world = open_world()
+    sim = Simulator(world)
+    walk = parse("(if-and s- s- (if-and s- s- (if-and s- e- (if-and e- e- w+ w-) w-) w-) w-)")  # 5 s-, 3 e-, then w+ or w-
+    assert sim.run(walk).reached
+    line = parse("e-")
+    episodes = Episodes([[7, 1, 4], [7, 2, 3], [2, 3, 4]], [0.0, 0.0, 0.0], np.zeros((3, 0), bool), np.zeros((3, 0)))
+    costs, reached, outcomes = evaluate_episodes(sim, [walk, line], episodes)
+    assert outcomes.shape == (2, 3, OUTCOME_SIZE)
+    assert outcomes[0, :, REACHED].tolist() == [0.0, 0.0, 1.0]
+    assert outcomes[1, :, REACHED].tolist() == [1.0, 1.0, 0.0]
+    assert reached.tolist() == [False, False]
+    costs, reached, _ = evaluate_episodes(sim, [walk, line], Episodes(episodes.starts[:2], [0.0, 0.0], np.zeros((2, 0), bool), np.zeros((2, 0))))
+    assert reached.tolist() == [False, True]
+    assert costs[0] > costs[1]
+
+
+def test_evaluate_robust_draws_fresh_episodes_long_enough_for_the_population():
+    """Each call draws new episodes from the generator, with streams covering the population's longest possible run."""
+    sim = Simulator(open_world())
+    population = [parse("s-"), parse("(if-and s- e- w- s+)")]
+    rng = np.random.default_rng(0)
+    *_, first = evaluate_robust(sim, population, Perturbation(), rng)
+    *_, second = evaluate_robust(sim, population, Perturbation(), rng)
+    assert first.commands == 400 and len(first) == 8
+    assert not np.array_equal(first.noise, second.noise)
