@@ -91,6 +91,7 @@ class Generation:
     mean_size_top: float
     solved: bool  # some program of this generation reached the target
     solutions: int
+    best_program: str = ""  # the generation's lowest-cost program, as an S-expression
 
 
 @dataclass
@@ -196,6 +197,7 @@ def evolve(
             mean_size_top=float(np.mean([len(population[i]) for i in top])),
             solved=bool(reached.any()),
             solutions=int(reached.sum()),
+            best_program=to_sexpr(population[order[0]]),
         )
         result.generations.append(record)
         if on_generation:
