@@ -359,6 +359,17 @@ def _read_program(program: str):
         raise fail(str(exc))
 
 
+def _perturbation(robust: bool, episodes: int, slip: float, margin: float, noise: float):
+    from handeye.simulator.perturb import Perturbation
+
+    if not robust:
+        return None
+    try:
+        return Perturbation(episodes=episodes, slip=slip, margin=margin, distance_noise=noise)
+    except ValueError as exc:
+        raise fail(f"--robust: {exc}")
+
+
 @app.command("evolve")
 def evolve_command(
     scene: str = typer.Argument(..., help="A built-in scene, a TOML file, or a picture (PNG/JPEG) of the arm among obstacles and target."),
@@ -369,9 +380,14 @@ def evolve_command(
     table: Optional[Path] = typer.Option(None, "--table", help="A look-up table file (default: the cached table of the lab's arm and camera)."),
     fitness: str = typer.Option("text", "--fitness", help="text (the cost as the paper's text reads it) or printed (as the paper prints it)."),
     output: Optional[Path] = typer.Option(None, "-o", "--output", help="Where to save the best program (default: evolved/SCENE-seedN.sexp)."),
+    robust: bool = typer.Option(False, "--robust", help="Robust evolution: every program run on perturbed episodes (start, collision margin, slips, vision noise); solved only if it reaches in all."),
+    episodes: int = typer.Option(16, "--episodes", help="With --robust: episodes per program and generation."),
+    slip: float = typer.Option(0.05, "--slip", help="With --robust: probability that an accepted step does not happen."),
+    margin: float = typer.Option(2.0, "--margin", help="With --robust: largest collision margin [px], drawn per episode."),
+    noise: float = typer.Option(0.3, "--noise", help="With --robust: sd of the distance reading's noise [px]."),
     as_json: bool = typer.Option(False, "--json", help="Print one JSON object."),
 ) -> None:
-    """Evolve robot programs by genetic programming in the simulator (paper, section 5)."""
+    """Evolve robot programs by genetic programming in the simulator (paper, section 5; --robust: beyond it)."""
     from handeye.gp.evolve import GPConfig, evolve
     from handeye.gp.fitness import FORMULAS
     from handeye.program import to_sexpr
@@ -384,6 +400,7 @@ def evolve_command(
         config = GPConfig(**{**config.__dict__, "generations": generations, "fitness": fitness})
     except ValueError as exc:
         raise fail(str(exc))
+    perturbation = _perturbation(robust, episodes, slip, margin, noise)
     prepared = _prepare(scene, kinematics, table, as_json)
     simulator = Simulator(prepared.world)
     table_view = None
@@ -394,7 +411,7 @@ def evolve_command(
         if table_view is not None:
             out.print(f"generation {g.generation:2d}  best {g.best_cost:9.1f}  mean of best {config.elite} {g.mean_cost_top:9.1f}  size {g.best_size:4d}  {'solution' if g.solved else '-'}", highlight=False)
 
-    result = evolve(simulator, config, seed=seed, on_generation=show)
+    result = evolve(simulator, config, seed=seed, on_generation=show, perturbation=perturbation)
     best = simulator.run(result.best_program)
     path = output or Path("evolved") / f"{prepared.name}-seed{seed}.sexp"
     try:
@@ -413,6 +430,7 @@ def evolve_command(
             "best_program": to_sexpr(result.best_program),
             "best_reached": best.reached,
             "trajectory": [list(p) for p in best.trajectory],
+            "perturbation": perturbation.to_json() if perturbation else None,
             "saved": str(path),
         }, indent=2))
         return
@@ -620,15 +638,23 @@ def reproduce_command(
     runs_scale: float = typer.Option(1.0, "--runs-scale", min=0.01, help="Multiply the paper's run counts (20, 20, 40)."),
     seed: int = typer.Option(0, "--seed"),
     dask: Optional[str] = typer.Option(None, "--dask", help="Send the GP runs to an existing Dask cluster (scheduler address)."),
+    paper_only: bool = typer.Option(False, "--paper-only", help="Only the paper: skip robust evolution, online learning and the planners."),
+    episodes: int = typer.Option(16, "--episodes", min=1, help="Robust evolution: episodes per program and generation."),
+    trials: int = typer.Option(50, "--trials", min=1, help="Robot trials from perturbed starts per program."),
+    robust_programs: int = typer.Option(5, "--robust-programs", min=1, help="Programs per problem and style taken to the robot from perturbed starts."),
+    online_seeds: int = typer.Option(3, "--online-seeds", min=1, help="Seeds of the online learner per problem."),
 ) -> None:
-    """Reproduce the paper end to end: table, GP runs, statistics, transfer to the robot, report."""
+    """Reproduce the paper end to end: table, GP runs, statistics, transfer to the robot, report; then the studies beyond it."""
     from handeye.kinematics.table import TableError
     from handeye.study.database import DatabaseError
     from handeye.study.reproduce import ReproduceError, check_folder, reproduce
 
+    from handeye.study.reproduce import Beyond
+
     try:
         check_folder(out_dir)
-    except ReproduceError as exc:
+        beyond = None if paper_only else Beyond(perturbation=_perturbation(True, episodes, 0.05, 2.0, 0.3), trials=trials, programs=robust_programs, online_seeds=online_seeds)
+    except (ReproduceError, ValueError) as exc:
         raise fail(str(exc))
     _open_results(out_dir).close()
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
@@ -639,7 +665,7 @@ def reproduce_command(
             return lambda done, total: bar.update(task, completed=done, total=total)
 
         try:
-            results = reproduce(out_dir, seed=seed, runs_scale=runs_scale, workers=workers, dask=dask, status=lambda m: bar.console.print(m, highlight=False), progress_factory=factory)
+            results = reproduce(out_dir, seed=seed, runs_scale=runs_scale, workers=workers, dask=dask, status=lambda m: bar.console.print(m, highlight=False), progress_factory=factory, beyond=beyond)
         except (DatabaseError, TableError, ReproduceError) as exc:
             raise fail(str(exc))
         except OSError as exc:

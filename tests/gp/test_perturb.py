@@ -70,10 +70,10 @@ def test_bad_perturbation_values_are_refused_naming_the_field(field, value):
 
 
 def test_defaults_are_the_documented_ones():
-    """8 episodes, 1 to 2 steps per joint, 5% slips, a margin up to 2 px, 0.3 px distance noise."""
+    """16 episodes, 1 to 2 steps per joint, 5% slips, a margin up to 2 px, 0.3 px distance noise."""
     p = Perturbation()
-    assert (p.episodes, p.start_steps, p.slip, p.margin, p.distance_noise) == (8, (1, 2), 0.05, 2.0, 0.3)
-    assert p.to_json() == {"episodes": 8, "start_steps": [1, 2], "slip": 0.05, "margin": 2.0, "distance_noise": 0.3}
+    assert (p.episodes, p.start_steps, p.slip, p.margin, p.distance_noise) == (16, (1, 2), 0.05, 2.0, 0.3)
+    assert p.to_json() == {"episodes": 16, "start_steps": [1, 2], "slip": 0.05, "margin": 2.0, "distance_noise": 0.3}
 
 
 # -- starts ----------------------------------------------------------------------------
@@ -126,7 +126,7 @@ def test_episodes_are_the_same_for_the_same_seed_and_differ_for_another():
     for name in ("starts", "margins", "slips", "noise"):
         assert np.array_equal(getattr(a, name), getattr(b, name))
         assert not np.array_equal(getattr(a, name), getattr(c, name))
-    assert a.slips.shape == (8, 300) and a.noise.shape == (8, 301)
+    assert a.slips.shape == (16, 300) and a.noise.shape == (16, 301)
     assert (a.margins >= 0).all() and (a.margins <= 2.0).all()
     assert 0.0 < a.slips.mean() < 0.1  # about 5%
 

@@ -113,5 +113,5 @@ def test_evaluate_robust_draws_fresh_episodes_long_enough_for_the_population():
     rng = np.random.default_rng(0)
     *_, first = evaluate_robust(sim, population, Perturbation(), rng)
     *_, second = evaluate_robust(sim, population, Perturbation(), rng)
-    assert first.commands == 400 and len(first) == 8
+    assert first.commands == 400 and len(first) == Perturbation().episodes == 16
     assert not np.array_equal(first.noise, second.noise)

@@ -19,6 +19,7 @@ import numpy as np
 from handeye.gp.evolve import GPConfig, evolve
 from handeye.program import to_sexpr
 from handeye.simulator.execute import Simulator
+from handeye.simulator.perturb import Perturbation
 from handeye.simulator.world import SimWorld
 from handeye.study.database import Results
 from handeye.study.statistics import effort_report
@@ -30,10 +31,11 @@ def _init_worker(world: SimWorld) -> None:
     _WORKER["simulator"] = Simulator(world)
 
 
-def run_one(simulator: Simulator, config: GPConfig, seed: int, run: int) -> dict:
-    """One seeded run as a plain record (what the database stores)."""
+def run_one(simulator: Simulator, config: GPConfig, seed: int, run: int, perturbation: Perturbation | None = None) -> dict:
+    """One seeded run as a plain record (what the database stores); with a
+    ``perturbation``, robust evolution."""
     started = time.perf_counter()
-    result = evolve(simulator, config, seed=np.random.SeedSequence([seed, run]))
+    result = evolve(simulator, config, seed=np.random.SeedSequence([seed, run]), perturbation=perturbation)
     return {
         "run": run,
         "seed": [seed, run],
@@ -48,16 +50,16 @@ def run_one(simulator: Simulator, config: GPConfig, seed: int, run: int) -> dict
     }
 
 
-def _run_in_worker(config: GPConfig, seed: int, run: int) -> dict:
-    return run_one(_WORKER["simulator"], config, seed, run)
+def _run_in_worker(config: GPConfig, seed: int, run: int, perturbation: Perturbation | None = None) -> dict:
+    return run_one(_WORKER["simulator"], config, seed, run, perturbation)
 
 
-def _run_with_world(world: SimWorld, config: GPConfig, seed: int, run: int) -> dict:
+def _run_with_world(world: SimWorld, config: GPConfig, seed: int, run: int, perturbation: Perturbation | None = None) -> dict:
     """A run on a Dask worker: the world comes scattered, the simulator is made here."""
     key = world.source_hash
     if _WORKER.get("key") != key:
         _WORKER["key"], _WORKER["simulator"] = key, Simulator(world)
-    return run_one(_WORKER["simulator"], config, seed, run)
+    return run_one(_WORKER["simulator"], config, seed, run, perturbation)
 
 
 def run_experiment(
@@ -72,15 +74,19 @@ def run_experiment(
     workers: int = 1,
     progress: Callable[[int, int], None] | None = None,
     dask: str | object | None = None,
+    perturbation: Perturbation | None = None,
 ) -> list[dict]:
     """Run the runs not yet in ``results`` and return every run, in order.
 
     Each finished run is written to the database at once, so an interrupted
     experiment started again does only the runs it had not finished. With
     ``dask`` (a scheduler address or a ``distributed.Client``) the runs go to
-    an existing Dask cluster instead of local worker processes.
+    an existing Dask cluster instead of local worker processes. With a
+    ``perturbation`` the runs are robust evolution; it is part of the
+    experiment's recorded configuration.
     """
-    experiment = results.experiment(name, scene, world.kinematics, asdict(config), seed, world.source_hash)
+    settings = asdict(config) if perturbation is None else {**asdict(config), "perturbation": perturbation.to_json()}
+    experiment = results.experiment(name, scene, world.kinematics, settings, seed, world.source_hash)
     todo = [k for k in range(runs) if k not in results.finished_runs(experiment)]
     done = runs - len(todo)
     if progress:
@@ -91,7 +97,7 @@ def run_experiment(
         client = dask if isinstance(dask, Client) else Client(dask)
         try:
             scattered = client.scatter(world, broadcast=True)
-            futures = {client.submit(_run_with_world, scattered, config, seed, k, pure=False): k for k in todo}
+            futures = {client.submit(_run_with_world, scattered, config, seed, k, perturbation, pure=False): k for k in todo}
             for future in as_completed(futures):
                 k = futures[future]
                 results.add_run(experiment, k, future.result())
@@ -104,13 +110,13 @@ def run_experiment(
     elif todo and workers <= 1:
         simulator = Simulator(world)
         for k in todo:
-            results.add_run(experiment, k, run_one(simulator, config, seed, k))
+            results.add_run(experiment, k, run_one(simulator, config, seed, k, perturbation))
             done += 1
             if progress:
                 progress(done, runs)
     elif todo:
         with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn"), initializer=_init_worker, initargs=(world,)) as pool:
-            pending = {pool.submit(_run_in_worker, config, seed, k): k for k in todo}
+            pending = {pool.submit(_run_in_worker, config, seed, k, perturbation): k for k in todo}
             while pending:
                 finished, _ = wait(pending, return_when=FIRST_COMPLETED)
                 for future in finished:

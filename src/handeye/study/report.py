@@ -108,6 +108,78 @@ def tables(results: dict) -> tuple[list[dict], list[dict]]:
     return table1, table2
 
 
+def beyond_tables(results: dict) -> dict:
+    """The studies past the paper, as rows: robust transfer, online learning, planners."""
+    robust, online, planners = [], [], []
+    for name, r in results["problems"].items():
+        b = r.get("beyond")
+        if not b:
+            continue
+        for style, data in b["robust"].items():
+            t, st = data["transfer"], data["statistics"]
+            robust.append({"problem": name, "style": style, "solved": st["solved"], "runs": st["runs"], "effort_koza": st["effort"]["koza"]["effort"],
+                           "programs": t["programs"], "starts": t["starts"], "trials": t["trials"], "successes": t["successes"], "rate": t["rate"],
+                           "interval": t.get("interval")})
+        rows = b["online"]
+        moves = [o["moves_until_transfer"] for o in rows if o["moves_until_transfer"] is not None]
+        first = [o["first_reached"] for o in rows if o["first_reached"]]
+        online.append({"problem": name, "seeds": len(rows), "transferred": len(moves), "moves_median": float(np.median(moves)) if moves else None,
+                       "moves_min": min(moves) if moves else None, "moves_max": max(moves) if moves else None,
+                       "first_reach_moves_median": float(np.median([f["moves"] for f in first])) if first else None,
+                       "first_reach_transfers": sum(bool(f["transfers"]) for f in first), "first_reaches": len(first),
+                       "seconds_median": float(np.median([o["seconds"] for o in rows])), "sweep_moves": rows[0]["sweep_moves"] if rows else None,
+                       "sweep_moves_one_repeat": rows[0].get("sweep_moves_one_repeat") if rows else None})
+        pl = b["planners"]
+        planners.append({"problem": name, "bfs_steps": pl["bfs"]["path_steps"], "bfs_seconds": pl["bfs"]["seconds"], **{f"gp_{k}": v for k, v in pl["gp"].items()},
+                         **{f"{m}_{k}": v for m in ("rrtconnect", "prm") for k, v in pl[m].items()}})
+    return {"robust": robust, "online": online, "planners": planners}
+
+
+def _beyond_html(tables: dict, results: dict) -> str:
+    if not tables["robust"]:
+        return ""
+    pert = results["beyond"]["perturbation"]
+    pct = lambda v: "-" if v is None else f"{100 * v:.0f}%"
+    rows_r = "".join(
+        f"<tr><td>{t['problem']}</td><td>{t['style']}</td><td>{t['solved']} / {t['runs']}</td><td>{_fmt(t['effort_koza'])}</td><td>{t['programs']}</td>"
+        f"<td>{t['starts']}</td><td>{t['successes']} / {t['trials']}</td><td>{pct(t['rate'])}</td>"
+        f"<td>{'-' if not t['interval'] or t['interval'][0] is None else pct(t['interval'][0]) + ' to ' + pct(t['interval'][1])}</td></tr>"
+        for t in tables["robust"])
+    rows_o = "".join(
+        f"<tr><td>{t['problem']}</td><td>{t['transferred']} / {t['seeds']}</td><td>{_fmt(t['moves_median'], 0)} ({_fmt(t['moves_min'])} to {_fmt(t['moves_max'])})</td>"
+        f"<td>{_fmt(t['first_reach_moves_median'], 0)}</td><td>{t['first_reach_transfers']} / {t['first_reaches']}</td><td>{_fmt(t['sweep_moves'])}</td>"
+        f"<td>{_fmt(t['sweep_moves_one_repeat'])}</td><td>{_fmt(t['seconds_median'], 1)}</td></tr>"
+        for t in tables["online"])
+    rows_p = "".join(
+        f"<tr><td>{t['problem']}</td><td>{_fmt(t['bfs_steps'])}</td><td>{_fmt(t['bfs_seconds'], 3)}</td>"
+        f"<td>{t['gp_solutions']} / {t['gp_runs']}</td><td>{_fmt(t['gp_moves_median'], 0)} ({_fmt(t['gp_moves_min'])})</td><td>{_fmt(t['gp_over_optimum_median'])}</td><td>{_fmt(t['gp_seconds_per_run_median'], 2)}</td>"
+        f"<td>{t['rrtconnect_found']} / {t['rrtconnect_runs']}</td><td>{_fmt(t['rrtconnect_path_steps_median'], 1)}</td><td>{_fmt(t['rrtconnect_seconds_median'], 3)}</td>"
+        f"<td>{t['prm_found']} / {t['prm_runs']}</td><td>{_fmt(t['prm_path_steps_median'], 1)}</td><td>{_fmt(t['prm_seconds_median'], 3)}</td></tr>"
+        for t in tables["planners"])
+    return f"""<h2>Beyond the paper</h2>
+<h3>Robust transfer: programs from perturbed starts</h3>
+<p>The paper: "it is not robust. The initial condition must be exactly the same as in the simulation". Paper-style programs (evolved from the one exact start)
+against robust ones (each program run on {pert['episodes']} fresh episodes a generation: the start moved {pert['start_steps'][0]} to {pert['start_steps'][1]} steps per joint,
+a collision margin up to {pert['margin']} px, {100 * pert['slip']:.0f}% of steps slipping, {pert['distance_noise']} px of noise on the distance reading; cost the mean over episodes;
+solved only when every episode reaches). The best solution of the first solved runs of each style, each run on the lab's robot from {results['beyond']['trials']} perturbed starts
+(every valid start 1 to 2 steps per joint from the initial pose, the same starts and robot seeds for both styles), success judged by ground truth; a 95% Wilson interval over trials.
+Effort: Koza's, as in Table 1, with "solved" meaning all episodes reached for the robust runs.</p>
+<table><tr><th>problem</th><th>style</th><th>runs solved</th><th>effort (Koza)</th><th>programs</th><th>starts</th><th>successes</th><th>robot success</th><th>95% interval</th></tr>{rows_r}</table>
+<h3>Learning on the robot (the paper's future work)</h3>
+<p>An online learner that starts with an empty table and map, babbles a few steps, then each cycle evolves in a simulator built from what it has seen (the table where
+visited, a model fitted to those poses elsewhere), runs the best program on the robot, and records every pose the robot visits. Robot moves (every step command:
+babbling, program runs, returns to the start) until a program that transfers (ground truth, checked after each run the robot's own vision called a reach), against the full sweep
+the paper's table needs (a move takes about a second on a real arm). The learner is not told by ground truth except through that check.</p>
+<table><tr><th>problem</th><th>transferring program found</th><th>robot moves until it (median, range)</th><th>moves to the first reach the robot saw (median)</th><th>first reaches that transfer</th>
+<th>full sweep, 3 repeats</th><th>full sweep, 1 repeat</th><th>seconds (median)</th></tr>{rows_o}</table>
+<h3>GP against the planners</h3>
+<p>In the same simulated world: breadth-first search over the 5-degree lattice (the optimum: no program reaches the target in fewer moves), GP's best solutions
+replayed (moves; a program also loops, senses and stops on its own), and OMPL's RRT-Connect and PRM in the continuous joint space with the same collision check
+(path length as total joint travel over 5 degrees; {results['beyond']['plan_repeats']} runs each, {results['beyond']['plan_time_limit']:g} s limit). GP's time is one run's, 4000 programs.</p>
+<table><tr><th>problem</th><th>BFS optimum (moves)</th><th>BFS seconds</th><th>GP solved</th><th>GP moves (median, best)</th><th>GP / optimum</th><th>GP seconds per run</th>
+<th>RRT-Connect found</th><th>steps</th><th>seconds</th><th>PRM found</th><th>steps</th><th>seconds</th></tr>{rows_p}</table>"""
+
+
 def _fmt(v, digits=2):
     if v is None:
         return "-"
@@ -119,7 +191,8 @@ def _fmt(v, digits=2):
 def write_report(out_dir: Path, results: dict, figures: dict[str, Path], viewer: list[dict] | None = None) -> Path:
     """results.json and a self-contained report.html (figures and, given its data, the viewer embedded)."""
     table1, table2 = tables(results)
-    results = {**results, "table1": table1, "table2": table2}
+    extra = beyond_tables(results)
+    results = {**results, "table1": table1, "table2": table2, "beyond_tables": extra}
     write_atomic(out_dir / "results.json", json.dumps(results, indent=2, default=float).encode())
     img = {k: base64.b64encode(p.read_bytes()).decode() for k, p in figures.items()}
     rows1 = "".join(
@@ -157,6 +230,7 @@ fitted mathematical model instead of the table (the paper's reference [15] used 
 {fig('fig6', 'Fig. 6: learning curve of a typical run of problem 1 (best cost and mean cost of the best 40)')}
 {fig('fig7', "Fig. 7: the fingertip's path of the first solution against that of the final generation's best solution, on the camera image (problem 1, same run)")}
 {fig('fig8', 'Fig. 8: the finger length in the image over the workspace against its average')}
+{_beyond_html(extra, results)}
 {viewer_section.section(viewer) if viewer else ''}
 </body></html>"""
     return write_atomic(out_dir / "report.html", page.encode())

@@ -10,6 +10,7 @@ reproduce started again on the same folder goes on where it stopped.
 from __future__ import annotations
 
 import time
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Callable
 
@@ -21,9 +22,13 @@ from handeye.lab.camera import Camera
 from handeye.lab.scene import load_scene
 from handeye.program import parse
 from handeye.simulator.execute import Simulator
+from handeye.simulator.perturb import Perturbation
 from handeye.study import report
 from handeye.study.database import Results
+from handeye.study.baselines import compare as compare_planners
 from handeye.study.experiment import run_experiment, summarise
+from handeye.study.online import online_study
+from handeye.study.robust import trial_programs
 from handeye.study.figures import distortion_figure
 from handeye.study.rig import Rig, table_for
 from handeye.study.transfer import PAPER_COUNTS, select_programs, transfer
@@ -31,6 +36,26 @@ from handeye.study.viewer import problem_data
 from handeye.study.worlds import prepare
 
 PAPER_RUNS = {"problem1": 20, "problem2": 20, "problem3": 40}
+
+
+@dataclass(frozen=True)
+class Beyond:
+    """The settings of the studies past the paper."""
+
+    perturbation: Perturbation = Perturbation()
+    trials: int = 50  # perturbed starts per program on the robot
+    programs: int = 5  # programs per problem and style taken to the robot
+    online_seeds: int = 3
+    online_cycles: int = 20
+    plan_repeats: int = 10  # runs of each sampling planner
+    plan_time_limit: float = 5.0  # [s]
+
+    def __post_init__(self):
+        for name in ("trials", "programs", "online_seeds", "online_cycles", "plan_repeats"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name} must be at least 1, got {getattr(self, name)}")
+        if self.plan_time_limit <= 0:
+            raise ValueError(f"plan_time_limit must be positive, got {self.plan_time_limit}")
 OWN_FILES = {"results.sqlite", "results.sqlite-wal", "results.sqlite-shm", "results.json", "report.html", "fig5.png", "fig6.png", "fig7.png", "fig8.png"}
 
 
@@ -67,7 +92,11 @@ def reproduce(
     problems=("problem1", "problem2", "problem3"),
     status: Callable[[str], None] = lambda m: None,
     progress_factory=None,
+    beyond: Beyond | None = Beyond(),
 ) -> dict:
+    """The paper end to end into ``out_dir``; with ``beyond`` (the default) also
+    the studies past the paper: robust evolution and its transfer from
+    perturbed starts, learning online on the robot, and the planners."""
     started = time.perf_counter()
     rig = Rig()
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -105,6 +134,8 @@ def reproduce(
             "model_statistics": summarise(per["model"][1], config)["statistics"],
             "transfer": transfers,
         }
+        if beyond is not None:
+            problems_out[name]["beyond"] = _beyond(name, prepared, records, results_db, runs, seed, config, workers, dask, rig, beyond, status, progress_factory)
         viewer.append(problem_data(name, prepared.world, prepared.image, prepared.table.all_joints(), records, transfers["table"]["trials"], summary["statistics"]))
         for t in transfers.values():  # the films live in the viewer, not in results.json
             for row in t["trials"]:
@@ -120,7 +151,7 @@ def reproduce(
     first = problems[0]
     prepared = prepare(first, rig=rig)
     records = Results(out_dir / "results.sqlite")
-    experiment = records.experiment(f"{first}/table", first, "table", __import__("dataclasses").asdict(config), seed, prepared.world.source_hash)
+    experiment = records.experiment(f"{first}/table", first, "table", asdict(config), seed, prepared.world.source_hash)
     typical = _typical(records.runs(experiment))
     records.close()
     figures["fig6"] = out_dir / "fig6.png"
@@ -151,10 +182,34 @@ def reproduce(
         "typical_run": {"problem": first, "run": typical["run"], "first_solution_generation": typical["solved_generation"],
                         "first_solution_path_px": report.path_length(paths[0]), "final_best_path_px": report.path_length(paths[1])},
         "findings": findings,
+        "beyond": None if beyond is None else {"perturbation": beyond.perturbation.to_json(), **{k: v for k, v in asdict(beyond).items() if k != "perturbation"}},
     }
     report.write_report(out_dir, results, figures, viewer)
     results["seconds"] = time.perf_counter() - started
     return results
+
+
+def _beyond(name, prepared, records, results_db, runs, seed, config, workers, dask, rig, beyond: Beyond, status, progress_factory) -> dict:
+    """Robust evolution and transfer from perturbed starts, online learning, and the planners, on one problem."""
+    bar = progress_factory(f"{name} (robust): GP runs") if progress_factory else None
+    robust = run_experiment(prepared.world, results_db, f"{name}/robust", name, runs=runs, seed=seed, config=config, workers=workers, progress=bar, dask=dask, perturbation=beyond.perturbation)
+    scene = load_scene(name)
+    status(f"{name}: paper-style and robust programs on the robot from perturbed starts")
+    styles = {}
+    for style, recs in (("paper", records), ("robust", robust)):
+        chosen = select_programs(recs, beyond.programs)
+        styles[style] = {"statistics": summarise(recs, config)["statistics"], "transfer": trial_programs(scene, chosen, rig=rig, trials=beyond.trials, seed=seed, workers=workers)}
+    status(f"{name}: learning online on the robot")
+    online = [online_study(name, seed=seed + k, rig=rig, max_cycles=beyond.online_cycles) for k in range(beyond.online_seeds)]
+    for row in online:
+        row.pop("history", None)
+    status(f"{name}: the planners")
+    planners = compare_planners(prepared, records, repeats=beyond.plan_repeats, time_limit=beyond.plan_time_limit)
+    return {"robust": styles, "online": online, "planners": planners}
+
+
+def _pct(v) -> str:
+    return "-" if v is None else f"{100 * v:.0f}%"
 
 
 def _findings(problems: dict, paths) -> list[str]:
@@ -176,6 +231,20 @@ def _findings(problems: dict, paths) -> list[str]:
     if table_n and model_n:
         holds = table / table_n > model / model_n
         out.append(f"Paper: programs evolved on the table transfer to the robot better than those evolved on a model. Ours: {table} of {table_n} against {model} of {model_n}: " + ("holds." if holds else "does not hold."))
+    rates = {n: {st: d["transfer"]["rate"] for st, d in p["beyond"]["robust"].items()} for n, p in problems.items() if p.get("beyond")}
+    if {"problem1", "problem2"} <= set(rates):
+        r = {n: rates[n] for n in ("problem1", "problem2")}
+        holds = all(v["robust"] is not None and v["robust"] >= 0.95 for v in r.values())
+        text = "; ".join(f"{n} robust {_pct(v['robust'])} against paper-style {_pct(v['paper'])}" for n, v in r.items())
+        out.append(f"Issue 7's target: robust evolution's programs succeed in at least 95% of robot trials from perturbed starts on problems 1 and 2. Ours: {text}: " + ("holds." if holds else "does not hold."))
+    online = {n: [o for o in p["beyond"]["online"]] for n, p in problems.items() if p.get("beyond")}
+    if online:
+        parts = []
+        for n, rows in online.items():
+            moves = [o["moves_until_transfer"] for o in rows if o["moves_until_transfer"] is not None]
+            parts.append(f"{n} {len(moves)} of {len(rows)} seeds" + (f", median {np.median(moves):.0f} moves" if moves else ""))
+        sweep = next(iter(online.values()))[0]["sweep_moves"]
+        out.append(f"Learning online on the robot: a program that transfers after {'; '.join(parts)}, against {sweep:,} moves for the full sweep (3 repeats) before paper-style evolution.")
     if len(paths[0]) and len(paths[1]):
         first_px, final_px = report.path_length(paths[0]), report.path_length(paths[1])
         verdict = "the same program (the first solution was never improved)." if first_px == final_px else ("holds." if final_px < first_px else "does not hold.")

@@ -1,0 +1,105 @@
+"""Robust transfer (issue 7, part 1): programs that survive the robot.
+
+The paper: "Although the result is satisfactory, it is not robust. The
+initial condition must be exactly the same as in the simulation, even a small
+deviation can lead to failure." Here both kinds of program, paper-style (one
+exact run per evaluation) and robust (evolved on perturbed episodes, see
+:mod:`handeye.simulator.perturb`), are run on the lab's robot from perturbed
+starts and graded by ground truth.
+
+The starts: every lattice pose whose joints each lie 1 or 2 steps (5 to 10
+degrees, either way) from the scene's initial pose, and where the real arm
+can stand (no contact), the camera reads all four joints inside the view, and
+the fingertip is not already on the target. Trial t of a program starts from
+the t-th of those poses in a seeded shuffle (cycling when there are fewer
+poses than trials), on a fresh robot seeded by (seed, run, t), so every
+program of a problem meets the same starts with the same servo and camera
+noise: the comparison is paired.
+"""
+
+from __future__ import annotations
+
+import itertools
+from concurrent.futures import ProcessPoolExecutor
+from multiprocessing import get_context
+
+import numpy as np
+
+from handeye.act import run_on_robot
+from handeye.lab.scene import Scene
+from handeye.program import parse
+from handeye.robot import RobotError, STEP_DEGREES
+from handeye.simulator.world import VIEW_MARGIN
+from handeye.study.rig import Rig
+from handeye.study.statistics import wilson_interval
+from handeye.vision import VisionError, locate_joints
+
+OFFSETS = (-2, -1, 1, 2)  # lattice steps per joint
+
+
+def perturbed_starts(scene: Scene, rig: Rig = Rig(), seed: int = 0) -> list[tuple[float, float, float]]:
+    """The valid perturbed starts of a scene, in a seeded order."""
+    robot = rig.robot(scene, seed=np.random.SeedSequence([seed, 13]))
+    starts = []
+    for offset in itertools.product(OFFSETS, repeat=3):
+        pose = tuple(float(a + STEP_DEGREES * k) for a, k in zip(scene.initial, offset))
+        if not all(low <= a <= high for a, (low, high) in zip(pose, scene.arm.ranges)):
+            continue
+        try:
+            robot.reset(pose)
+        except RobotError:
+            continue  # the real arm would touch an obstacle there
+        frame = robot.capture()
+        try:
+            joints = locate_joints(frame)
+        except VisionError:
+            continue
+        h, w = frame.shape[:2]
+        if (joints < VIEW_MARGIN).any() or (joints[:, 0] > w - 1 - VIEW_MARGIN).any() or (joints[:, 1] > h - 1 - VIEW_MARGIN).any():
+            continue
+        if np.hypot(*(robot.true_joints()[3] - np.asarray(scene.target.center))) <= scene.target.radius:
+            continue
+        starts.append(pose)
+    order = np.random.default_rng(np.random.SeedSequence([seed, 17])).permutation(len(starts))
+    return [starts[i] for i in order]
+
+
+def _trials(scene: Scene, rig: Rig, run: int, text: str, starts: list, trials: int, seed: int) -> list[dict]:
+    program = parse(text)
+    rows = []
+    for t in range(trials):
+        start = starts[t % len(starts)]
+        robot = rig.robot(scene, seed=np.random.SeedSequence([seed, run, t, 19]))
+        robot.reset(start)
+        try:
+            outcome = run_on_robot(robot, program)
+        except VisionError as exc:
+            rows.append({"start": list(start), "success": False, "error": str(exc)})
+            continue
+        miss = float(np.hypot(*(robot.true_joints()[3] - np.asarray(scene.target.center))))
+        rows.append({"start": list(start), "success": miss <= scene.target.radius, "robot_reached": outcome.reached,
+                     "contacts": outcome.contacts, "moves": outcome.moves, "miss_mm": round(miss, 2)})
+    return rows
+
+
+def trial_programs(scene: Scene, programs: list[tuple[int, str]], *, rig: Rig = Rig(), trials: int = 50, seed: int = 0, workers: int = 1) -> dict:
+    """Each (run, program) on the robot from ``trials`` perturbed starts: success rates, per program and in all."""
+    starts = perturbed_starts(scene, rig, seed)
+    if not starts:
+        return {"starts": 0, "programs": len(programs), "trials": 0, "successes": 0, "rate": None, "per_program": []}
+    jobs = [(scene, rig, run, text, starts, trials, seed) for run, text in programs]
+    if workers > 1 and len(jobs) > 1:
+        with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
+            results = list(pool.map(_trials, *zip(*jobs)))
+    else:
+        results = [_trials(*job) for job in jobs]
+    per_program = []
+    for (run, _), rows in zip(programs, results):
+        wins = sum(r["success"] for r in rows)
+        per_program.append({"run": run, "trials": len(rows), "successes": wins, "rate": wins / len(rows),
+                            "contacts_mean": float(np.mean([r.get("contacts", 0) for r in rows]))})
+    total = sum(p["trials"] for p in per_program)
+    wins = sum(p["successes"] for p in per_program)
+    low, high = wilson_interval(wins, total) if total else (None, None)
+    return {"starts": len(starts), "programs": len(programs), "trials": total, "successes": wins, "rate": wins / total if total else None,
+            "interval": [low, high], "per_program": per_program}
