@@ -136,6 +136,8 @@ def _weighted_centroid(image: np.ndarray, x: int, y: int, w: int, h: int) -> np.
     roi = image[y0 : y + h + 2, x0 : x + w + 2]
     weight = cv2.subtract(marker_strength(roi), MARKER_THRESHOLD // 2).astype(np.float32)
     m = cv2.moments(weight)
+    if m["m00"] <= 1e-9:  # a blob the binary mask kept but too faint to weigh (seen in a live frame): its box's centre
+        return np.array([x + (w - 1) / 2.0, y + (h - 1) / 2.0])
     return np.array([x0 + m["m10"] / m["m00"], y0 + m["m01"] / m["m00"]])
 
 

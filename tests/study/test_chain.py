@@ -160,8 +160,11 @@ def test_reproduce_end_to_end_small(lab_table, small_report):
     assert [row["problem"] for row in data["table1"]] == ["problem1", "problem2", "problem3"]
     with sqlite3.connect(out / "results.sqlite") as db:
         runs = db.execute("SELECT count(*) FROM runs").fetchone()[0]
-    assert runs == 2 * (2 + 2 + 4)  # table and model, 10% of 20, 20, 40
-    again = subprocess.run([sys.executable, "-m", "handeye.cli", "reproduce", "--out", str(out), "--runs-scale", "0.1"], capture_output=True, text=True, env=env)
+    assert runs == 3 * (2 + 2 + 4)  # table, model and robust, 10% of 20, 20, 40
+    assert {"robust", "online", "planners"} <= set(data["beyond_tables"]) and len(data["beyond_tables"]["robust"]) == 6
+    assert "Beyond the paper" in page
+    again = subprocess.run([sys.executable, "-m", "handeye.cli", "reproduce", "--out", str(out), "--runs-scale", "0.1",
+                            "--trials", "5", "--robust-programs", "2", "--online-seeds", "1"], capture_output=True, text=True, env=env)
     assert again.returncode == 0, again.stderr
     assert json.loads((out / "results.json").read_text())["table1"] == data["table1"]
 

@@ -190,3 +190,11 @@ def test_see_cli_bad_file_exits_2(tmp_path):
         assert done.returncode == 2
         assert path.name in done.stderr
         assert "Traceback" not in done.stderr
+
+
+def test_a_marker_too_faint_to_weigh_falls_back_to_its_box_centre():
+    """A blob with no blueness above half the threshold (seen once in a live frame, where it divided by zero) gets its box's centre."""
+    from handeye.vision import _weighted_centroid
+
+    grey = np.full((40, 40, 3), 128, np.uint8)
+    assert np.allclose(_weighted_centroid(grey, 10, 20, 5, 7), [12.0, 23.0])

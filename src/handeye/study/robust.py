@@ -12,7 +12,7 @@ degrees, either way) from the scene's initial pose, and where the real arm
 can stand (no contact), the camera reads all four joints inside the view, and
 the fingertip is not already on the target. Trial t of a program starts from
 the t-th of those poses in a seeded shuffle (cycling when there are fewer
-poses than trials), on a fresh robot seeded by (seed, run, t), so every
+poses than trials), on a fresh robot seeded by (seed, t), so every
 program of a problem meets the same starts with the same servo and camera
 noise: the comparison is paired.
 """
@@ -38,15 +38,19 @@ OFFSETS = (-2, -1, 1, 2)  # lattice steps per joint
 
 
 def perturbed_starts(scene: Scene, rig: Rig = Rig(), seed: int = 0) -> list[tuple[float, float, float]]:
-    """The valid perturbed starts of a scene, in a seeded order."""
-    robot = rig.robot(scene, seed=np.random.SeedSequence([seed, 13]))
+    """The valid perturbed starts of a scene, in a seeded order (which poses
+    are valid does not depend on the seed: each must take three robots of
+    fixed seeds, so that servo settling noise does not decide)."""
+    robots = [rig.robot(scene, seed=np.random.SeedSequence([13, k])) for k in range(3)]
+    robot = robots[0]
     starts = []
     for offset in itertools.product(OFFSETS, repeat=3):
         pose = tuple(float(a + STEP_DEGREES * k) for a, k in zip(scene.initial, offset))
         if not all(low <= a <= high for a, (low, high) in zip(pose, scene.arm.ranges)):
             continue
         try:
-            robot.reset(pose)
+            for r in reversed(robots):
+                r.reset(pose)
         except RobotError:
             continue  # the real arm would touch an obstacle there
         frame = robot.capture()
@@ -69,8 +73,12 @@ def _trials(scene: Scene, rig: Rig, run: int, text: str, starts: list, trials: i
     rows = []
     for t in range(trials):
         start = starts[t % len(starts)]
-        robot = rig.robot(scene, seed=np.random.SeedSequence([seed, run, t, 19]))
-        robot.reset(start)
+        robot = rig.robot(scene, seed=np.random.SeedSequence([seed, t, 19]))  # the same for every program: paired
+        try:
+            robot.reset(start)
+        except RobotError:  # a start that grazes an obstacle with this robot's servo error: not the program's trial
+            rows.append({"start": list(start), "skipped": True})
+            continue
         try:
             outcome = run_on_robot(robot, program)
         except VisionError as exc:
@@ -95,8 +103,9 @@ def trial_programs(scene: Scene, programs: list[tuple[int, str]], *, rig: Rig = 
         results = [_trials(*job) for job in jobs]
     per_program = []
     for (run, _), rows in zip(programs, results):
+        rows = [r for r in rows if not r.get("skipped")]
         wins = sum(r["success"] for r in rows)
-        per_program.append({"run": run, "trials": len(rows), "successes": wins, "rate": wins / len(rows),
+        per_program.append({"run": run, "trials": len(rows), "successes": wins, "rate": wins / len(rows) if rows else None,
                             "contacts_mean": float(np.mean([r.get("contacts", 0) for r in rows]))})
     total = sum(p["trials"] for p in per_program)
     wins = sum(p["successes"] for p in per_program)
