@@ -45,7 +45,7 @@ class Observation:
 
     joints: np.ndarray  # (4, 2) shoulder, elbow, wrist, fingertip
     target_center: np.ndarray  # (2,)
-    target_radius: float  # [px] radius of a disc of the target's imaged area
+    target_radius: float  # [px] radius of a disc of the target's imaged (sub-pixel) area
     target_mask: np.ndarray  # (H, W) bool
     obstacle_mask: np.ndarray  # (H, W) bool
     arm_mask: np.ndarray  # (H, W) bool
@@ -186,6 +186,27 @@ def locate_joints(image: np.ndarray) -> np.ndarray:
     return np.stack([shoulder, elbow, wrist, fingertip])
 
 
+def _target_disc(image: np.ndarray, region: np.ndarray) -> tuple[np.ndarray, float]:
+    """Centre and radius [px] of the target from its sub-pixel area.
+
+    A rim pixel the disc only partly covers is a blend of green and bench, so
+    counting every pixel of the thresholded region overstates the area by
+    about half a pixel all round (the radius by 0.5 px, 6% of the built-in
+    problems' targets). Each pixel of the region and the ring around it
+    counts instead by its coverage: its greenness over the interior's
+    (median of the region's inner pixels), clipped to [0, 1]."""
+    green = _difference(image[:, :, 1], cv2.max(image[:, :, 0], image[:, :, 2])).astype(np.float32)
+    ring = cv2.dilate(region.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
+    inner = cv2.erode(region.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
+    level = float(np.median(green[inner])) if inner.any() else float(green[region].max())
+    coverage = np.where(ring, np.clip(green / max(level, 1.0), 0.0, 1.0), 0.0)
+    area = float(coverage.sum())
+    ys, xs = np.nonzero(ring)
+    weights = coverage[ys, xs]
+    center = np.array([np.dot(xs, weights) / area, np.dot(ys, weights) / area])
+    return center, float(np.sqrt(area / np.pi))
+
+
 def observe(image: np.ndarray) -> Observation:
     """Everything the frame shows; :class:`VisionError` if it cannot be read."""
     image = _check_frame(image)
@@ -195,9 +216,7 @@ def observe(image: np.ndarray) -> Observation:
         raise VisionError("target", "no green target region in the frame")
     biggest = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
     region = labels == biggest
-    ys, xs = np.nonzero(region)
-    center = np.array([xs.mean(), ys.mean()])
-    radius = float(np.sqrt(region.sum() / np.pi))
+    center, radius = _target_disc(image, region)
     joints = locate_joints(image)
     arm = link_mask(image) | (marker_binary(image) > 0)
     return Observation(joints=joints, target_center=center, target_radius=radius, target_mask=region, obstacle_mask=obstacle_mask(image), arm_mask=arm)

@@ -198,3 +198,22 @@ def test_a_marker_too_faint_to_weigh_falls_back_to_its_box_centre():
 
     grey = np.full((40, 40, 3), 128, np.uint8)
     assert np.allclose(_weighted_centroid(grey, 10, 20, 5, 7), [12.0, 23.0])
+
+
+@pytest.mark.parametrize("name", ["problem1", "problem2", "problem3"])
+def test_the_target_is_seen_at_its_true_size(name):
+    """Vision's target radius and centre match the projection of the real 12 mm disc: within 0.15 px and 0.15 px.
+    (The lab once drew every shape half a pixel too large, so programs stopped on the image's rim of the target
+    12 to 13 mm from its centre: 'reached' by the robot's vision, a miss by ground truth.)"""
+    from handeye.lab.scene import load_scene
+    from handeye.study.rig import Rig
+
+    scene = load_scene(name)
+    robot = Rig().robot(scene, seed=0)
+    seen = observe(robot.capture())
+    angles = np.linspace(0, 2 * np.pi, 720, endpoint=False)
+    rim = robot.camera.project(np.asarray(scene.target.center) + scene.target.radius * np.stack([np.cos(angles), np.sin(angles)], 1))
+    x, y = rim[:, 0], rim[:, 1]
+    true_radius = np.sqrt(0.5 * abs(np.dot(x, np.roll(y, 1)) - np.dot(y, np.roll(x, 1))) / np.pi)
+    assert abs(seen.target_radius - true_radius) < 0.15
+    assert np.linalg.norm(seen.target_center - robot.camera.project(np.asarray(scene.target.center)[None])[0]) < 0.15

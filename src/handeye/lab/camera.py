@@ -76,7 +76,7 @@ _SHIFT = 4  # fixed-point bits for sub-pixel drawing
 _NOISE_MARGIN = 64  # [px] the noise pool is this much larger than the frame
 
 
-_CIRCLE = np.stack([np.cos(np.linspace(0, 2 * np.pi, 20, endpoint=False)), np.sin(np.linspace(0, 2 * np.pi, 20, endpoint=False))], axis=1)
+_CIRCLE = np.stack([np.cos(np.linspace(0, 2 * np.pi, 96, endpoint=False)), np.sin(np.linspace(0, 2 * np.pi, 96, endpoint=False))], axis=1)
 
 
 class Camera:
@@ -144,9 +144,7 @@ class Camera:
         return np.repeat(np.round(field * 255).astype(np.uint8)[:, :, None], 3, axis=2)
 
     def _fill(self, image: np.ndarray, world_polygon: np.ndarray, colour) -> None:
-        pixels = self.project(world_polygon)
-        pts = np.round(pixels * (1 << _SHIFT)).astype(np.int32)
-        cv2.fillPoly(image, [pts], colour, lineType=cv2.LINE_AA, shift=_SHIFT)
+        _fill_coverage(image, self.project(world_polygon), colour)
 
     def render_background(self, scene: Scene) -> np.ndarray:
         """The bench with its obstacles and target, before lighting and noise."""
@@ -280,6 +278,30 @@ class Backdrop:
 def _level(rng: np.random.Generator) -> int:
     """A standard normal quantised to halves and clipped to +-2: an integer in [-4, 4]."""
     return int(np.clip(np.round(rng.normal() * 2.0), -4, 4))
+
+
+_SUPERSAMPLE = 4  # sub-pixels per pixel side for the bench's shapes
+
+
+def _fill_coverage(image: np.ndarray, polygon: np.ndarray, colour) -> None:
+    """Fill a polygon [px] blending each pixel by the share of it the polygon
+    covers (4 x 4 sub-pixels), so that the imaged shape has the polygon's own
+    area. (OpenCV's anti-aliased fill also draws an anti-aliased outline,
+    which makes every shape about half a pixel larger all round: the target's
+    imaged radius came out 6% too large.) Pixel centres are at integer
+    coordinates, as in OpenCV."""
+    h, w = image.shape[:2]
+    x0, y0 = (max(int(np.floor(v)) - 1, 0) for v in polygon.min(axis=0))
+    x1, y1 = (min(int(np.ceil(v)) + 2, n) for v, n in zip(polygon.max(axis=0), (w, h)))
+    if x1 <= x0 or y1 <= y0:
+        return
+    k = _SUPERSAMPLE
+    fine = np.zeros(((y1 - y0) * k, (x1 - x0) * k), np.uint8)
+    local = ((polygon - [x0, y0]) + 0.5) * k - 0.5  # the fine grid's pixel centres at integers too
+    cv2.fillPoly(fine, [np.round(local * (1 << _SHIFT)).astype(np.int32)], 255, lineType=cv2.LINE_8, shift=_SHIFT)
+    alpha = fine.reshape(y1 - y0, k, x1 - x0, k).mean(axis=(1, 3), dtype=np.float32)[..., None] / 255.0
+    patch = image[y0:y1, x0:x1].astype(np.float32)
+    image[y0:y1, x0:x1] = np.round(patch * (1.0 - alpha) + np.asarray(colour, np.float32) * alpha).astype(np.uint8)
 
 
 def _fill_arm(image: np.ndarray, polygons: list[np.ndarray]) -> None:
