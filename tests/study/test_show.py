@@ -15,10 +15,8 @@ from handeye.study.rig import Rig
 from handeye.study.worlds import prepare
 from handeye.lab.scene import load_scene
 
-# reaches problem1's target in the simulator in 137 moves (the shortest of a seeded reproduce's solutions; checked below)
-WALK = ("(if-not (if-and (if-and (if-not see? s+ e-) (if-or w- w- w- out?) (if-or dec? e+ see? dec?) (if-and hit? e- see? dec?)) "
-        "(if-not e- (if-and w- e+ inc? see?) (if-or dec? dec? inc? e-)) (if-and (if-and w+ w- dec? w+) (if-and out? e- w+ s-) "
-        "(if-or hit? w- hit? hit?) (if-or w- w+ inc? s-)) s+) w+ see?)")
+# reaches problem1's target in the simulator in 85 moves (the shortest of a seeded reproduce's solutions; checked below)
+WALK = "(if-and (if-not (if-and out? e- s+ e+) hit? s+) w+ out? see?)"
 
 
 def show(lab_table, *args):

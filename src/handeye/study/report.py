@@ -119,7 +119,7 @@ def beyond_tables(results: dict) -> dict:
             t, st = data["transfer"], data["statistics"]
             robust.append({"problem": name, "style": style, "solved": st["solved"], "runs": st["runs"], "effort_koza": st["effort"]["koza"]["effort"],
                            "programs": t["programs"], "starts": t["starts"], "trials": t["trials"], "successes": t["successes"], "rate": t["rate"],
-                           "interval": t.get("interval")})
+                           "interval": t.get("interval"), "rim_misses": t.get("rim_misses")})
         rows = b["online"]
         moves = [o["moves_until_transfer"] for o in rows if o["moves_until_transfer"] is not None]
         first = [o["first_reached"] for o in rows if o["first_reached"]]
@@ -143,7 +143,7 @@ def _beyond_html(tables: dict, results: dict) -> str:
     rows_r = "".join(
         f"<tr><td>{t['problem']}</td><td>{t['style']}</td><td>{t['solved']} / {t['runs']}</td><td>{_fmt(t['effort_koza'])}</td><td>{t['programs']}</td>"
         f"<td>{t['starts']}</td><td>{t['successes']} / {t['trials']}</td><td>{pct(t['rate'])}</td>"
-        f"<td>{'-' if not t['interval'] or t['interval'][0] is None else pct(t['interval'][0]) + ' to ' + pct(t['interval'][1])}</td></tr>"
+        f"<td>{'-' if not t['interval'] or t['interval'][0] is None else pct(t['interval'][0]) + ' to ' + pct(t['interval'][1])}</td><td>{_fmt(t['rim_misses'])}</td></tr>"
         for t in tables["robust"])
     rows_o = "".join(
         f"<tr><td>{t['problem']}</td><td>{t['transferred']} / {t['seeds']}</td><td>{_fmt(t['moves_median'], 0)} ({_fmt(t['moves_min'])} to {_fmt(t['moves_max'])})</td>"
@@ -164,7 +164,9 @@ a collision margin up to {pert['margin']} px, {100 * pert['slip']:.0f}% of steps
 solved only when every episode reaches). The best solution of the first solved runs of each style, each run on the lab's robot from {results['beyond']['trials']} perturbed starts
 (every valid start 1 to 2 steps per joint from the initial pose, the same starts and robot seeds for both styles), success judged by ground truth; a 95% Wilson interval over trials.
 Effort: Koza's, as in Table 1, with "solved" meaning all episodes reached for the robust runs.</p>
-<table><tr><th>problem</th><th>style</th><th>runs solved</th><th>effort (Koza)</th><th>programs</th><th>starts</th><th>successes</th><th>robot success</th><th>95% interval</th></tr>{rows_r}</table>
+<table><tr><th>problem</th><th>style</th><th>runs solved</th><th>effort (Koza)</th><th>programs</th><th>starts</th><th>successes</th><th>robot success</th><th>95% interval</th><th>failures seen as a reach (rim misses)</th></tr>{rows_r}</table>
+<p>A rim miss: the robot's own vision saw the fingertip on the target and the program stopped, but the real fingertip is just outside the target's radius
+(runs stop as soon as the fingertip enters the target, so they end near its rim, where the camera's fraction of a pixel of error decides).</p>
 <h3>Learning on the robot (the paper's future work)</h3>
 <p>An online learner that starts with an empty table and map, babbles a few steps, then each cycle evolves in a simulator built from what it has seen (the table where
 visited, a model fitted to those poses elsewhere), runs the best program on the robot, and records every pose the robot visits. Robot moves (every step command:

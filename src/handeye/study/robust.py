@@ -94,7 +94,7 @@ def trial_programs(scene: Scene, programs: list[tuple[int, str]], *, rig: Rig = 
     """Each (run, program) on the robot from ``trials`` perturbed starts: success rates, per program and in all."""
     starts = perturbed_starts(scene, rig, seed)
     if not starts:
-        return {"starts": 0, "programs": len(programs), "trials": 0, "successes": 0, "rate": None, "per_program": []}
+        return {"starts": 0, "programs": len(programs), "trials": 0, "successes": 0, "rate": None, "interval": [None, None], "rim_misses": 0, "per_program": []}
     jobs = [(scene, rig, run, text, starts, trials, seed) for run, text in programs]
     if workers > 1 and len(jobs) > 1:
         with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
@@ -102,13 +102,17 @@ def trial_programs(scene: Scene, programs: list[tuple[int, str]], *, rig: Rig = 
     else:
         results = [_trials(*job) for job in jobs]
     per_program = []
+    results_by_run = {run: rows for (run, _), rows in zip(programs, results)}
     for (run, _), rows in zip(programs, results):
         rows = [r for r in rows if not r.get("skipped")]
         wins = sum(r["success"] for r in rows)
         per_program.append({"run": run, "trials": len(rows), "successes": wins, "rate": wins / len(rows) if rows else None,
-                            "contacts_mean": float(np.mean([r.get("contacts", 0) for r in rows]))})
+                            "contacts_mean": float(np.mean([r.get("contacts", 0) for r in rows])) if rows else None,
+                            # failures the robot's own vision saw as a reach: the fingertip stopped just off the target's rim
+                            "rim_misses": sum(1 for r in rows if not r["success"] and r.get("robot_reached")),
+                            "skipped": sum(1 for r in results_by_run[run] if r.get("skipped"))})
     total = sum(p["trials"] for p in per_program)
     wins = sum(p["successes"] for p in per_program)
     low, high = wilson_interval(wins, total) if total else (None, None)
     return {"starts": len(starts), "programs": len(programs), "trials": total, "successes": wins, "rate": wins / total if total else None,
-            "interval": [low, high], "per_program": per_program}
+            "interval": [low, high], "rim_misses": sum(p["rim_misses"] for p in per_program), "per_program": per_program}
