@@ -76,7 +76,8 @@ _SHIFT = 4  # fixed-point bits for sub-pixel drawing
 _NOISE_MARGIN = 64  # [px] the noise pool is this much larger than the frame
 
 
-_CIRCLE = np.stack([np.cos(np.linspace(0, 2 * np.pi, 96, endpoint=False)), np.sin(np.linspace(0, 2 * np.pi, 96, endpoint=False))], axis=1)
+_CIRCLE = np.stack([np.cos(np.linspace(0, 2 * np.pi, 20, endpoint=False)), np.sin(np.linspace(0, 2 * np.pi, 20, endpoint=False))], axis=1)
+_DISC = np.stack([np.cos(np.linspace(0, 2 * np.pi, 96, endpoint=False)), np.sin(np.linspace(0, 2 * np.pi, 96, endpoint=False))], axis=1)  # the target: fine enough that its area is the circle's
 
 
 class Camera:
@@ -154,7 +155,7 @@ class Camera:
         for polygon in scene.obstacle_arrays():
             self._fill(image, _densify(polygon, 4.0), OBSTACLE)
         center = np.asarray(scene.target.center)
-        self._fill(image, center + scene.target.radius * _CIRCLE, TARGET)
+        self._fill(image, center + scene.target.radius * _DISC, TARGET)
         return image
 
     def _arm_template(self, arm: ArmParams):

@@ -18,7 +18,7 @@ from handeye.lab.camera import Camera, CameraParams
 from handeye.lab.scene import Scene
 from handeye.robot import STEP_DEGREES, Joint, RobotError, StepResult
 
-LAB_VERSION = 3  # bumped whenever the lab's physics or rendering change, so cached tables are rebuilt
+LAB_VERSION = 4  # bumped whenever the lab's physics or rendering change, so cached tables are rebuilt
 SUBSTEP_DEGREES = 1.0  # [deg] contact is checked along the motion, not only at its end
 
 

@@ -164,6 +164,9 @@
     el("text", { x: (W + m.l - m.r) / 2, y: H - 4, "text-anchor": "middle", "font-size": 11 }, svg).textContent = opts.xlabel;
     el("text", { x: 12, y: m.t + 6, "font-size": 11, transform: "rotate(-90 12 " + (m.t + 6) + ")", "text-anchor": "end" }, svg).textContent = opts.ylabel;
     if (opts.right) el("text", { x: W - 4, y: m.t + 6, "font-size": 11, transform: "rotate(-90 " + (W - 4) + " " + (m.t + 6) + ")", "text-anchor": "end" }, svg).textContent = opts.right;
+    if (opts.marker !== undefined && opts.marker !== null) {  // under the points, and never in the way of a click
+      el("line", { x1: X(opts.marker), y1: m.t, x2: X(opts.marker), y2: H - m.b, stroke: "#999", "stroke-dasharray": "3 3", "pointer-events": "none" }, svg);
+    }
     series.forEach((s, n) => {
       const pts = s.xs.map((x, i) => [x, s.ys[i]]).filter((p) => p[1] !== null && isFinite(p[1]));
       if (pts.length) el("polyline", { points: pts.map((p) => X(p[0]) + "," + Y(p[1], s.right)).join(" "), fill: "none", stroke: s.colour, "stroke-width": 2, "stroke-dasharray": s.dash || "" }, svg);
@@ -173,9 +176,6 @@
       });
       el("text", { x: m.l + 8, y: m.t + 12 + 13 * n, "font-size": 10, fill: s.colour }, svg).textContent = s.name;
     });
-    if (opts.marker !== undefined && opts.marker !== null) {
-      el("line", { x1: X(opts.marker), y1: m.t, x2: X(opts.marker), y2: H - m.b, stroke: "#999", "stroke-dasharray": "3 3" }, svg);
-    }
   }
   function learning() {
     const r = run();
