@@ -83,11 +83,9 @@ class FilmingRobot:
 
 def kinematics_grid(prepared) -> np.ndarray:
     """(S, E, W, 4, 2): where a prepared scene's kinematics puts the arm at every lattice pose."""
-    from handeye.kinematics.model import fit_model
+    from handeye.planning.scenes import scene_inputs
 
-    if prepared.world.kinematics == "table":
-        return prepared.table.all_joints()
-    return fit_model(prepared.table).all_joints()
+    return scene_inputs(prepared)[0]
 
 
 def sim_film(world: SimWorld, joints: np.ndarray, program: np.ndarray) -> tuple[Outcome, Film]:

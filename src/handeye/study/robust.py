@@ -102,15 +102,15 @@ def trial_programs(scene: Scene, programs: list[tuple[int, str]], *, rig: Rig = 
     else:
         results = [_trials(*job) for job in jobs]
     per_program = []
-    results_by_run = {run: rows for (run, _), rows in zip(programs, results)}
     for (run, _), rows in zip(programs, results):
+        skipped = sum(1 for r in rows if r.get("skipped"))
         rows = [r for r in rows if not r.get("skipped")]
         wins = sum(r["success"] for r in rows)
         per_program.append({"run": run, "trials": len(rows), "successes": wins, "rate": wins / len(rows) if rows else None,
                             "contacts_mean": float(np.mean([r.get("contacts", 0) for r in rows])) if rows else None,
                             # failures the robot's own vision saw as a reach: the fingertip stopped just off the target's rim
                             "rim_misses": sum(1 for r in rows if not r["success"] and r.get("robot_reached")),
-                            "skipped": sum(1 for r in results_by_run[run] if r.get("skipped"))})
+                            "skipped": skipped})
     total = sum(p["trials"] for p in per_program)
     wins = sum(p["successes"] for p in per_program)
     low, high = wilson_interval(wins, total) if total else (None, None)
