@@ -18,6 +18,11 @@ the controller's step back from out of view included, with the commanded
 pose and the (4, 2) joints vision located in the frame taken there, or None
 when vision could not read that frame. It sees only what the controller
 already computes: a run with it is the same as a run without.
+
+``reach_margin`` [px] (0, the paper's rule, by default): the target counts as
+reached only when vision sees the fingertip at least that far inside the
+target's rim, the rule robust programs are evolved under
+(:class:`handeye.simulator.perturb.Perturbation`).
 """
 
 from __future__ import annotations
@@ -55,19 +60,22 @@ class _Stop(Exception):
 class RobotController:
     """Executes a program's terminals on a robot, reading its camera."""
 
-    def __init__(self, robot: Robot, limits: RunLimits = RunLimits(), on_pose: Callable[[tuple, np.ndarray | None], None] | None = None):
+    def __init__(self, robot: Robot, limits: RunLimits = RunLimits(), on_pose: Callable[[tuple, np.ndarray | None], None] | None = None, reach_margin: float = 0.0):
+        if not (isinstance(reach_margin, (int, float)) and 0.0 <= reach_margin < float("inf")):
+            raise ValueError(f"reach_margin must be a finite number of pixels >= 0, got {reach_margin!r}")
         self.robot = robot
         self.limits = limits
         self.on_pose = on_pose
         first = observe(robot.capture())  # the target and obstacles, as the vision system sees them now
         self.target = first.target_center
         self.target_radius = first.target_radius
+        self.reach_radius = first.target_radius - float(reach_margin)  # [px] the fingertip must be seen this near the centre
         self.obstacles = first.obstacle_mask  # obstacles do not move; the arm in later frames would hide some
         self.fingertip = first.fingertip
         self.distance = float(np.hypot(*(self.fingertip - self.target)))
         self.pain = 0
         self.inc = self.dec = self.last_out = False
-        self.reached = self.distance <= self.target_radius
+        self.reached = self.distance <= self.reach_radius
         self.moves = self.commands = self.contacts = 0
         self.trajectory = [tuple(robot.commanded)]
 
@@ -119,7 +127,7 @@ class RobotController:
                 self.inc, self.dec = distance > self.distance, distance < self.distance
                 self.distance = distance
         self.pain = self.pain + self.limits.pain_hit if hit else max(0, self.pain - self.limits.pain_relief)
-        if self.distance <= self.target_radius:
+        if self.distance <= self.reach_radius:
             self.reached = True
             raise _Stop
         if self.pain > self.limits.max_pain:
@@ -138,11 +146,12 @@ class RobotController:
         return not blocked[points[:, 1], points[:, 0]].any()
 
 
-def run_on_robot(robot: Robot, program: np.ndarray, limits: RunLimits = RunLimits(), on_pose: Callable[[tuple, np.ndarray | None], None] | None = None) -> RobotRun:
-    """Run a program on a robot standing at its initial pose; ``on_pose(pose, joints or None)`` after every step that moved."""
+def run_on_robot(robot: Robot, program: np.ndarray, limits: RunLimits = RunLimits(), on_pose: Callable[[tuple, np.ndarray | None], None] | None = None, reach_margin: float = 0.0) -> RobotRun:
+    """Run a program on a robot standing at its initial pose; ``on_pose(pose, joints or None)`` after every step that moved;
+    the target reached when the fingertip is seen ``reach_margin`` px inside its rim."""
     program = np.asarray(program, dtype=np.int8)
     ends = subtree_ends(program)
-    controller = RobotController(robot, limits, on_pose)
+    controller = RobotController(robot, limits, on_pose, reach_margin)
 
     def evaluate(i: int) -> bool:
         code = int(program[i])

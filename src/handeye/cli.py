@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import sys
+from dataclasses import replace
 from pathlib import Path
 from typing import Optional
 
@@ -359,13 +360,13 @@ def _read_program(program: str):
         raise fail(str(exc))
 
 
-def _perturbation(robust: bool, episodes: int, slip: float, margin: float, noise: float):
+def _perturbation(robust: bool, episodes: int, slip: float, margin: float, noise: float, reach_margin: float):
     from handeye.simulator.perturb import Perturbation
 
     if not robust:
         return None
     try:
-        return Perturbation(episodes=episodes, slip=slip, margin=margin, distance_noise=noise)
+        return Perturbation(episodes=episodes, slip=slip, margin=margin, distance_noise=noise, reach_margin=reach_margin)
     except ValueError as exc:
         raise fail(f"--robust: {exc}")
 
@@ -385,6 +386,7 @@ def evolve_command(
     slip: float = typer.Option(0.05, "--slip", help="With --robust: probability that an accepted step does not happen."),
     margin: float = typer.Option(2.0, "--margin", help="With --robust: largest collision margin [px], drawn per episode."),
     noise: float = typer.Option(0.3, "--noise", help="With --robust: sd of the distance reading's noise [px]."),
+    reach_margin: float = typer.Option(1.0, "--reach-margin", help="With --robust: the target counts as reached only this far inside its rim [px] (run such programs on the robot with the same --reach-margin)."),
     as_json: bool = typer.Option(False, "--json", help="Print one JSON object."),
 ) -> None:
     """Evolve robot programs by genetic programming in the simulator (paper, section 5; --robust: beyond it)."""
@@ -400,7 +402,7 @@ def evolve_command(
         config = GPConfig(**{**config.__dict__, "generations": generations, "fitness": fitness})
     except ValueError as exc:
         raise fail(str(exc))
-    perturbation = _perturbation(robust, episodes, slip, margin, noise)
+    perturbation = _perturbation(robust, episodes, slip, margin, noise, reach_margin)
     prepared = _prepare(scene, kinematics, table, as_json)
     simulator = Simulator(prepared.world)
     table_view = None
@@ -484,6 +486,7 @@ def show_command(
     seed: int = typer.Option(0, "--seed", help="The robot's seed (servo errors and camera noise)."),
     fps: float = typer.Option(12.0, "--fps", min=1.0, max=50.0, help="Frames per second."),
     scale: int = typer.Option(2, "--scale", min=1, max=4, help="Enlarge the camera image this many times (simulator only)."),
+    reach_margin: float = typer.Option(0.0, "--reach-margin", min=0.0, help="With --robot: the target counts as reached only when the fingertip is seen this far inside its rim [px] (the rule of `evolve --robust --reach-margin`)."),
     as_json: bool = typer.Option(False, "--json", help="Print JSON."),
 ) -> None:
     """Write an animated GIF of one program's run, in the simulator or on the robot, for slides and papers."""
@@ -505,7 +508,7 @@ def show_command(
 
         loaded = _load_scene(scene)
         try:
-            run, film = playback.robot_film(Rig().robot(loaded, seed=seed), code, keep_images=True)
+            run, film = playback.robot_film(Rig().robot(loaded, seed=seed), code, keep_images=True, reach_margin=reach_margin)
         except VisionError as exc:
             raise fail(f"{scene}: the robot's camera cannot be read: {exc}", EXIT_FAILED)
         frames = []
@@ -653,7 +656,7 @@ def reproduce_command(
 
     try:
         check_folder(out_dir)
-        beyond = None if paper_only else Beyond(perturbation=_perturbation(True, episodes, 0.05, 2.0, 0.3), trials=trials, programs=robust_programs, online_seeds=online_seeds)
+        beyond = None if paper_only else Beyond(perturbation=replace(Beyond().perturbation, episodes=episodes), trials=trials, programs=robust_programs, online_seeds=online_seeds)
     except (ReproduceError, ValueError) as exc:
         raise fail(str(exc))
     _open_results(out_dir).close()

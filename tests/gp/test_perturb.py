@@ -47,7 +47,7 @@ def grid_world(shape=(9, 9, 9), start=(4, 4, 4), target=(80.0, 40.0), radius=1.0
 
 def exact(**kwargs) -> Perturbation:
     """A perturbation that changes nothing unless told."""
-    values = dict(episodes=4, start_steps=(0, 0), slip=0.0, margin=0.0, distance_noise=0.0)
+    values = dict(episodes=4, start_steps=(0, 0), slip=0.0, margin=0.0, distance_noise=0.0, reach_margin=0.0)
     values.update(kwargs)
     return Perturbation(**values)
 
@@ -60,7 +60,7 @@ def exact(**kwargs) -> Perturbation:
     [
         ("episodes", 0), ("episodes", 2.5), ("start_steps", (2, 1)), ("start_steps", (-1, 1)), ("start_steps", (1,)),
         ("slip", -0.1), ("slip", 1.5), ("slip", float("nan")), ("margin", -1.0), ("margin", float("inf")),
-        ("distance_noise", -0.3), ("distance_noise", "loud"),
+        ("distance_noise", -0.3), ("distance_noise", "loud"), ("reach_margin", -0.5), ("reach_margin", float("nan")),
     ],
 )
 def test_bad_perturbation_values_are_refused_naming_the_field(field, value):
@@ -70,10 +70,10 @@ def test_bad_perturbation_values_are_refused_naming_the_field(field, value):
 
 
 def test_defaults_are_the_documented_ones():
-    """16 episodes, 1 to 2 steps per joint, 5% slips, a margin up to 2 px, 0.3 px distance noise."""
+    """16 episodes, 1 to 2 steps per joint, 5% slips, a margin up to 2 px, 0.3 px distance noise, 1 px inside the rim."""
     p = Perturbation()
-    assert (p.episodes, p.start_steps, p.slip, p.margin, p.distance_noise) == (16, (1, 2), 0.05, 2.0, 0.3)
-    assert p.to_json() == {"episodes": 16, "start_steps": [1, 2], "slip": 0.05, "margin": 2.0, "distance_noise": 0.3}
+    assert (p.episodes, p.start_steps, p.slip, p.margin, p.distance_noise, p.reach_margin) == (16, (1, 2), 0.05, 2.0, 0.3, 1.0)
+    assert p.to_json() == {"episodes": 16, "start_steps": [1, 2], "slip": 0.05, "margin": 2.0, "distance_noise": 0.3, "reach_margin": 1.0}
 
 
 # -- starts ----------------------------------------------------------------------------
@@ -386,3 +386,35 @@ def test_a_hand_built_world_without_clearances_gets_consistent_ones():
     w = world(collide=[(1, 3, 2)], blocked=[(0, (1, 2, 2))])
     assert w.clearance[1, 3, 2] == -np.inf and w.clearance[0, 0, 0] == np.inf
     assert np.array_equal(flags_for_margin(w, 10.0), pack_flags(w))
+
+
+# -- the reach margin -----------------------------------------------------------------
+
+
+def test_the_reach_margin_moves_the_goal_inside_the_rim():
+    """Hand-worked: target at (80, 40), radius 3 px; from (8, 4, 5) (tip (85, 40), 5 px off) w+ walks the
+    tip 1 px nearer per move. The exact rule stops at 3 px (2 moves); 1.5 px inside the rim, at 1 px
+    (4 moves); a margin wider than the target never reaches (the walk ends at the joint's limit)."""
+    from handeye.simulator.execute import REACHED_BIT
+
+    w = grid_world(start=(8, 4, 5), radius=3.0)
+    assert np.array_equal(flags_for_margin(w, 0.0, 0.0), pack_flags(w))
+    ring = flags_for_margin(w, 0.0, 1.5)
+    assert ring[8, 4, 1] & REACHED_BIT and not ring[8, 4, 2] & REACHED_BIT and pack_flags(w)[8, 4, 2] & REACHED_BIT
+    sim = Simulator(w)
+    for reach_margin, reached, moves in ((0.0, True, 2), (1.5, True, 4), (3.5, False, 5)):
+        episode = Episodes([[8, 4, 5]], [0.0], np.zeros((1, 0), bool), np.zeros((1, 0)), reach_margin)
+        outcome = sim.run(parse("w+"), episode=episode)
+        assert (outcome.reached, outcome.moves) == (reached, moves), reach_margin
+        assert outcome.final_distance == 5.0 - moves
+    batch = sim.run_episodes([parse("w+")], Episodes([[8, 4, 5]] * 2, [0.0, 0.0], np.zeros((2, 0), bool), np.zeros((2, 0)), 1.5))
+    assert batch[:, :, MOVES].tolist() == [[4.0, 4.0]]
+
+
+def test_sampled_episodes_carry_the_perturbation_reach_margin():
+    w = grid_world(start=(4, 4, 4))
+    episodes = sample_episodes(w, exact(reach_margin=0.75), np.random.default_rng(0))
+    assert episodes.reach_margin == 0.75 and episodes[1].reach_margin == 0.75
+    assert Episodes.exact(w).reach_margin == 0.0
+    with pytest.raises(ValueError, match="reach_margin"):
+        Episodes([[4, 4, 4]], [0.0], np.zeros((1, 0), bool), np.zeros((1, 0)), -1.0)

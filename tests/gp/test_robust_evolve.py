@@ -20,6 +20,9 @@ from test_perturb import grid_world
 
 CONFIG = GPConfig.scaled(100, generations=6)
 SEEDS = (0, 1, 2, 3)
+# Starts, margins, slips and noise as by default; the target's full radius (this world's tips are exact: the reach
+# margin, which covers vision's error on the robot, is tested in test_perturb).
+ROBUST = replace(Perturbation(), reach_margin=0.0)
 
 
 def open_world():
@@ -28,7 +31,7 @@ def open_world():
 
 def success_rate(sim: Simulator, program: np.ndarray, seed: int, episodes: int = 50) -> float:
     """How often a program reaches the target from fresh perturbed episodes (the default perturbation)."""
-    perturbation = replace(Perturbation(), episodes=episodes)
+    perturbation = replace(ROBUST, episodes=episodes)
     drawn = sample_episodes(sim.world, perturbation, np.random.default_rng([99, seed]), commands=motion_commands_bound([program]))
     return float(sim.run_episodes([program], drawn)[0, :, REACHED].mean())
 
@@ -40,7 +43,7 @@ def test_robust_programs_reach_from_fresh_perturbed_starts_more_often_than_paper
     paper, robust = [], []
     for seed in SEEDS:
         exact_run = evolve(sim, CONFIG, seed=seed)
-        robust_run = evolve(sim, CONFIG, seed=seed, perturbation=Perturbation())
+        robust_run = evolve(sim, CONFIG, seed=seed, perturbation=ROBUST)
         assert exact_run.solved and robust_run.solved
         assert sim.run(exact_run.best_solution).reached
         paper.append(success_rate(sim, exact_run.best_solution, seed))
@@ -60,7 +63,7 @@ def test_robust_evolution_is_deterministic_by_seed_and_recorded():
     assert first.to_json() == again.to_json()
     assert first.to_json() != other.to_json()
     data = json.loads(json.dumps(first.to_json()))
-    assert data["perturbation"] == {"episodes": 4, "start_steps": [1, 2], "slip": 0.05, "margin": 2.0, "distance_noise": 0.3}
+    assert data["perturbation"] == {"episodes": 4, "start_steps": [1, 2], "slip": 0.05, "margin": 2.0, "distance_noise": 0.3, "reach_margin": 1.0}
 
 
 def test_no_perturbation_is_the_paper_run():

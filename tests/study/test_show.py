@@ -93,3 +93,24 @@ def test_show_bad_input_exits_2_with_a_message(lab_table, tmp_path, args, messag
     assert message in done.stderr
     assert "Traceback" not in done.stderr
     assert not (tmp_path / "a.gif").exists()
+
+
+def test_the_robots_reach_margin_stops_the_arm_inside_the_rim(lab_table):
+    """With reach_margin the controller counts the target reached only when vision sees the fingertip that far
+    inside its rim. The walk's last moves go along the target: on robot seed 3 its run ends 1.05 px inside the
+    rim, deep enough for a 1 px margin (the same run); on seed 6 it enters 0.74 px inside, where the 1 px rule
+    does not stop it and it gets no deeper (the same poses, not reached)."""
+    from handeye.act import RobotController, run_on_robot
+    from handeye.vision import observe
+
+    scene = load_scene("problem1")
+    program = parse(WALK)
+    for seed, deep_enough in ((3, True), (6, False)):
+        radius = observe(Rig().robot(scene, seed=seed).capture()).target_radius
+        plain = run_on_robot(Rig().robot(scene, seed=seed), program)
+        inside = run_on_robot(Rig().robot(scene, seed=seed), program, reach_margin=1.0)
+        assert plain.reached and inside.reached == deep_enough
+        assert inside.trajectory == plain.trajectory
+        assert (plain.final_distance <= radius - 1.0) == deep_enough
+    with pytest.raises(ValueError, match="reach_margin"):
+        RobotController(Rig().robot(scene, seed=3), reach_margin=-1.0)

@@ -395,7 +395,7 @@ class Simulator:
             if len(episode) != 1:
                 raise ValueError(f"run traces one episode; got {len(episode)} (pass episodes[k])")
             self._check_streams([program], episode)
-            flags = self.flags_for_margin(float(episode.margins[0]))
+            flags = self.flags_for_margin(float(episode.margins[0]), episode.reach_margin)
             vector = _run(program, ends, flags, self._arrays[1], self._arrays[2], episode.starts[0], self._limits, buffer, episode.slips[0], episode.noise[0])
         trajectory = ()
         if trace:
@@ -411,9 +411,12 @@ class Simulator:
         ends = np.concatenate([subtree_ends(p) + o for p, o in zip(programs, offsets[:-1])]).astype(np.int32)
         return _run_many(codes, ends, offsets, *self._arrays, self._start, self._limits)
 
-    def flags_for_margin(self, margin: float) -> np.ndarray:
-        """The packed flags with collisions at ``margin`` px (the exact ones at 0)."""
-        return self._arrays[0] if margin == 0.0 else flags_for_margin(self.world, margin)
+    def flags_for_margin(self, margin: float, reach_margin: float = 0.0) -> np.ndarray:
+        """The packed flags with collisions at ``margin`` px and the target
+        ``reach_margin`` px inside its rim (the exact ones at 0 and 0)."""
+        if margin == 0.0 and reach_margin == 0.0:
+            return self._arrays[0]
+        return flags_for_margin(self.world, margin, reach_margin)
 
     def _check_streams(self, programs, episodes: Episodes) -> None:
         """Refuse episodes that start off the lattice or whose streams are too short for a program."""
@@ -436,7 +439,7 @@ class Simulator:
         lengths = np.array([len(p) for p in programs])
         offsets = np.concatenate([[0], np.cumsum(lengths)]).astype(np.int64)
         ends = np.concatenate([subtree_ends(p) + o for p, o in zip(programs, offsets[:-1])]).astype(np.int32)
-        flags = np.stack([self.flags_for_margin(float(m)) for m in episodes.margins])
+        flags = np.stack([self.flags_for_margin(float(m), episodes.reach_margin) for m in episodes.margins])
         return _run_episodes(codes, ends, offsets, flags, self._arrays[1], self._arrays[2], episodes.starts, self._limits, episodes.slips, episodes.noise)
 
 

@@ -16,7 +16,13 @@ instead of the one exact run: each episode has its own
   ``slip`` (the arm stays; no PAIN, as for any uncontacted command);
 - vision noise: the fingertip distance behind ``inc?`` and ``dec?`` is read
   with Gaussian noise of sd ``distance_noise`` px at the start and after each
-  move.
+  move;
+- a reach margin: the target counts as reached only where the fingertip lies
+  at least ``reach_margin`` px inside its rim (the same in every episode, and
+  the rule the robot's controller then uses for these programs: a run that
+  stops as soon as vision sees the fingertip on the target otherwise stops on
+  the rim, where vision's sub-pixel error decides whether the real fingertip
+  is in).
 
 Slips and noise are pre-drawn per episode as streams indexed by the motion
 command count (the k-th motion command of a run reads entry k), so an
@@ -68,6 +74,14 @@ class Perturbation:
       makes a distance change under about half a pixel (a step that barely
       moves the fingertip toward or away from the target) unreliable, as it
       is on the robot.
+    - ``reach_margin = 1.0`` px: what vision can get wrong about "the
+      fingertip is on the target", added up at the 99th percentile or worst
+      case: the fingertip's position 0.37 px (eye test), the target's centre
+      0.07 px and radius 0.05 px (against its projection), and the disc's
+      imaged radius varying 0.12 px with direction under the lens'
+      distortion: 0.6 px, rounded up to a whole pixel (about 1.4 mm on
+      the bench). It is a rule of the task, not a random draw: the robot's
+      controller must use it too (``run_on_robot(..., reach_margin=)``).
     """
 
     episodes: int = 16
@@ -75,6 +89,7 @@ class Perturbation:
     slip: float = 0.05
     margin: float = 2.0  # [px]
     distance_noise: float = 0.3  # [px]
+    reach_margin: float = 1.0  # [px]
 
     def __post_init__(self):
         if isinstance(self.episodes, bool) or not isinstance(self.episodes, (int, np.integer)) or self.episodes < 1:
@@ -95,7 +110,9 @@ class Perturbation:
             raise ValueError(f"margin must be a finite number of pixels >= 0, got {self.margin!r}")
         if not _is_number(self.distance_noise) or not 0.0 <= self.distance_noise < math.inf:
             raise ValueError(f"distance_noise must be a finite number of pixels >= 0, got {self.distance_noise!r}")
-        for name in ("slip", "margin", "distance_noise"):
+        if not _is_number(self.reach_margin) or not 0.0 <= self.reach_margin < math.inf:
+            raise ValueError(f"reach_margin must be a finite number of pixels >= 0, got {self.reach_margin!r}")
+        for name in ("slip", "margin", "distance_noise", "reach_margin"):
             object.__setattr__(self, name, float(getattr(self, name)))
 
     @property
@@ -121,12 +138,15 @@ class Episodes:
     when ``slips[k, c]``; shape (K, 0) when nothing slips. ``noise`` (K, C + 1)
     float64 [px]: entry 0 is added to the distance read at the start, entry
     c + 1 to the one read after motion command c; shape (K, 0) without noise.
+    ``reach_margin`` [px]: the target is reached only this far inside its rim
+    (all episodes alike).
     """
 
     starts: np.ndarray  # (K, 3) int64 lattice indices
     margins: np.ndarray  # (K,) float64 [px]
     slips: np.ndarray  # (K, C) bool, or (K, 0)
     noise: np.ndarray  # (K, C + 1) float64 [px], or (K, 0)
+    reach_margin: float = 0.0  # [px]
 
     def __post_init__(self):
         starts = np.ascontiguousarray(np.asarray(self.starts, dtype=np.int64).reshape(-1, 3))
@@ -140,7 +160,9 @@ class Episodes:
             raise ValueError("episode margins must be finite and >= 0")
         if slips.shape[1] and noise.shape[1] and noise.shape[1] != slips.shape[1] + 1:
             raise ValueError(f"noise must hold one more entry than slips per episode, got {noise.shape[1]} and {slips.shape[1]}")
-        for name, value in (("starts", starts), ("margins", margins), ("slips", slips), ("noise", noise)):
+        if not _is_number(self.reach_margin) or not 0.0 <= self.reach_margin < math.inf:
+            raise ValueError(f"reach_margin must be a finite number of pixels >= 0, got {self.reach_margin!r}")
+        for name, value in (("starts", starts), ("margins", margins), ("slips", slips), ("noise", noise), ("reach_margin", float(self.reach_margin))):
             object.__setattr__(self, name, value)
 
     def __len__(self) -> int:
@@ -149,7 +171,7 @@ class Episodes:
     def __getitem__(self, k: int) -> "Episodes":
         """Episode k alone (for tracing one run)."""
         k = range(len(self))[k]
-        return Episodes(self.starts[k : k + 1], self.margins[k : k + 1], self.slips[k : k + 1], self.noise[k : k + 1])
+        return Episodes(self.starts[k : k + 1], self.margins[k : k + 1], self.slips[k : k + 1], self.noise[k : k + 1], self.reach_margin)
 
     @property
     def stochastic(self) -> bool:
@@ -225,18 +247,22 @@ def sample_episodes(world: SimWorld, perturbation: Perturbation, rng: np.random.
         noise = rng.normal(0.0, perturbation.distance_noise, (count, commands + 1))
     else:
         noise = np.zeros((count, 0))
-    return Episodes(starts, margins, slips, noise)
+    return Episodes(starts, margins, slips, noise, perturbation.reach_margin)
 
 
-def flags_for_margin(world: SimWorld, margin: float) -> np.ndarray:
+def flags_for_margin(world: SimWorld, margin: float, reach_margin: float = 0.0) -> np.ndarray:
     """(S, E, W) uint8 like :func:`handeye.simulator.execute.pack_flags`, with
     a pose colliding where its clearance is <= half_width + margin (and only
-    where the kinematics knows it) and an edge blocked where its half-way
-    clearance is. At margin 0 it equals ``pack_flags(world)``."""
+    where the kinematics knows it), an edge blocked where its half-way
+    clearance is, and the target reached only where the fingertip is at
+    least ``reach_margin`` px inside its rim (distance <= radius -
+    reach_margin). At both margins 0 it equals ``pack_flags(world)``."""
     from handeye.simulator.execute import COLLIDE_BIT, EDGE_SHIFT, OUT_BIT, REACHED_BIT, SEE_BIT
 
     if not margin >= 0:
         raise ValueError(f"margin must be >= 0, got {margin!r}")
+    if not reach_margin >= 0:
+        raise ValueError(f"reach_margin must be >= 0, got {reach_margin!r}")
     limit = float(world.half_width) + float(margin)
     with np.errstate(invalid="ignore"):
         # float64 on both sides: a float32 comparison would round the limit
@@ -244,7 +270,10 @@ def flags_for_margin(world: SimWorld, margin: float) -> np.ndarray:
         blocked = world.blocked_edge | (world.edge_clearance.astype(np.float64) <= limit)
     flags = world.out.astype(np.uint8) * OUT_BIT
     flags |= collide.astype(np.uint8) * COLLIDE_BIT
-    flags |= world.reached.astype(np.uint8) * REACHED_BIT
+    reached = world.reached
+    if reach_margin > 0:
+        reached = reached & (world.distance <= float(world.target_radius) - float(reach_margin))
+    flags |= reached.astype(np.uint8) * REACHED_BIT
     flags |= world.see.astype(np.uint8) * SEE_BIT
     for axis in range(3):
         flags |= blocked[axis].astype(np.uint8) << (EDGE_SHIFT + axis)

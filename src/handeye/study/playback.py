@@ -96,12 +96,12 @@ def sim_film(world: SimWorld, joints: np.ndarray, program: np.ndarray) -> tuple[
     return outcome, Film(frames, [0] * len(frames))
 
 
-def robot_film(robot: LabRobot, program: np.ndarray, keep_images: bool = False) -> tuple[RobotRun, Film]:
-    """A program's run on a lab robot and where the real arm went."""
+def robot_film(robot: LabRobot, program: np.ndarray, keep_images: bool = False, reach_margin: float = 0.0) -> tuple[RobotRun, Film]:
+    """A program's run on a lab robot and where the real arm went (``reach_margin``: see :func:`handeye.act.run_on_robot`)."""
     filming = FilmingRobot(robot, keep_images)
     if keep_images:
         filming.capture()
-    run = run_on_robot(filming, program)
+    run = run_on_robot(filming, program, reach_margin=reach_margin)
     return run, filming.film
 
 

@@ -198,7 +198,8 @@ def _beyond(name, prepared, records, results_db, runs, seed, config, workers, da
     styles = {}
     for style, recs in (("paper", records), ("robust", robust)):
         chosen = select_programs(recs, beyond.programs)
-        styles[style] = {"statistics": summarise(recs, config)["statistics"], "transfer": trial_programs(scene, chosen, rig=rig, trials=beyond.trials, seed=seed, workers=workers)}
+        margin = beyond.perturbation.reach_margin if style == "robust" else 0.0  # each style under the reach rule it was evolved for
+        styles[style] = {"statistics": summarise(recs, config)["statistics"], "transfer": trial_programs(scene, chosen, rig=rig, trials=beyond.trials, seed=seed, workers=workers, reach_margin=margin)}
     status(f"{name}: learning online on the robot")
     online = [online_study(name, seed=seed + k, rig=rig, max_cycles=beyond.online_cycles) for k in range(beyond.online_seeds)]
     for row in online:

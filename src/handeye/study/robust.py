@@ -68,7 +68,7 @@ def perturbed_starts(scene: Scene, rig: Rig = Rig(), seed: int = 0) -> list[tupl
     return [starts[i] for i in order]
 
 
-def _trials(scene: Scene, rig: Rig, run: int, text: str, starts: list, trials: int, seed: int) -> list[dict]:
+def _trials(scene: Scene, rig: Rig, run: int, text: str, starts: list, trials: int, seed: int, reach_margin: float = 0.0) -> list[dict]:
     program = parse(text)
     rows = []
     for t in range(trials):
@@ -80,7 +80,7 @@ def _trials(scene: Scene, rig: Rig, run: int, text: str, starts: list, trials: i
             rows.append({"start": list(start), "skipped": True})
             continue
         try:
-            outcome = run_on_robot(robot, program)
+            outcome = run_on_robot(robot, program, reach_margin=reach_margin)
         except VisionError as exc:
             rows.append({"start": list(start), "success": False, "error": str(exc)})
             continue
@@ -90,12 +90,14 @@ def _trials(scene: Scene, rig: Rig, run: int, text: str, starts: list, trials: i
     return rows
 
 
-def trial_programs(scene: Scene, programs: list[tuple[int, str]], *, rig: Rig = Rig(), trials: int = 50, seed: int = 0, workers: int = 1) -> dict:
-    """Each (run, program) on the robot from ``trials`` perturbed starts: success rates, per program and in all."""
+def trial_programs(scene: Scene, programs: list[tuple[int, str]], *, rig: Rig = Rig(), trials: int = 50, seed: int = 0, workers: int = 1, reach_margin: float = 0.0) -> dict:
+    """Each (run, program) on the robot from ``trials`` perturbed starts: success rates, per program and in all.
+    ``reach_margin`` [px]: the controller's reach rule (0 for paper-style programs, the
+    perturbation's for robust ones: each program runs under the rule it was evolved for)."""
     starts = perturbed_starts(scene, rig, seed)
     if not starts:
-        return {"starts": 0, "programs": len(programs), "trials": 0, "successes": 0, "rate": None, "interval": [None, None], "rim_misses": 0, "per_program": []}
-    jobs = [(scene, rig, run, text, starts, trials, seed) for run, text in programs]
+        return {"starts": 0, "programs": len(programs), "trials": 0, "successes": 0, "rate": None, "interval": [None, None], "rim_misses": 0, "reach_margin": reach_margin, "per_program": []}
+    jobs = [(scene, rig, run, text, starts, trials, seed, reach_margin) for run, text in programs]
     if workers > 1 and len(jobs) > 1:
         with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
             results = list(pool.map(_trials, *zip(*jobs)))
@@ -115,4 +117,4 @@ def trial_programs(scene: Scene, programs: list[tuple[int, str]], *, rig: Rig = 
     wins = sum(p["successes"] for p in per_program)
     low, high = wilson_interval(wins, total) if total else (None, None)
     return {"starts": len(starts), "programs": len(programs), "trials": total, "successes": wins, "rate": wins / total if total else None,
-            "interval": [low, high], "rim_misses": sum(p["rim_misses"] for p in per_program), "per_program": per_program}
+            "interval": [low, high], "rim_misses": sum(p["rim_misses"] for p in per_program), "reach_margin": reach_margin, "per_program": per_program}
