@@ -160,13 +160,13 @@ def _beyond_html(tables: dict, results: dict) -> str:
 <h3>Robust transfer: programs from perturbed starts</h3>
 <p>The paper: "it is not robust. The initial condition must be exactly the same as in the simulation". Paper-style programs (evolved from the one exact start)
 against robust ones (each program run on {pert['episodes']} fresh episodes a generation: the start moved {pert['start_steps'][0]} to {pert['start_steps'][1]} steps per joint,
-a collision margin up to {pert['margin']} px, {100 * pert['slip']:.0f}% of steps slipping, {pert['distance_noise']} px of noise on the distance reading; cost the mean over episodes;
-solved only when every episode reaches). The best solution of the first solved runs of each style, each run on the lab's robot from {results['beyond']['trials']} perturbed starts
+a collision margin up to {pert['margin']} px, {100 * pert['slip']:.0f}% of steps slipping, {pert['distance_noise']} px of noise on the distance reading, the target reached only {pert.get('reach_margin', 0.0)} px inside its rim; cost the mean over episodes;
+solved only when every episode reaches; on the robot these programs stop only when vision sees the fingertip that far inside, paper-style ones as in the paper). The best solution of the first solved runs of each style, each run on the lab's robot from {results['beyond']['trials']} perturbed starts
 (every valid start 1 to 2 steps per joint from the initial pose, the same starts and robot seeds for both styles), success judged by ground truth; a 95% Wilson interval over trials.
 Effort: Koza's, as in Table 1, with "solved" meaning all episodes reached for the robust runs.</p>
 <table><tr><th>problem</th><th>style</th><th>runs solved</th><th>effort (Koza)</th><th>programs</th><th>starts</th><th>successes</th><th>robot success</th><th>95% interval</th><th>failures seen as a reach (rim misses)</th></tr>{rows_r}</table>
 <p>A rim miss: the robot's own vision saw the fingertip on the target and the program stopped, but the real fingertip is just outside the target's radius
-(runs stop as soon as the fingertip enters the target, so they end near its rim, where the camera's fraction of a pixel of error decides).</p>
+(runs stop as soon as the fingertip enters the target, so they end near its rim, where the camera's fraction of a pixel of error decides; the robust programs' reach margin is there to leave that error room).</p>
 <h3>Learning on the robot (the paper's future work)</h3>
 <p>An online learner that starts with an empty table and map, babbles a few steps, then each cycle evolves in a simulator built from what it has seen (the table where
 visited, a model fitted to those poses elsewhere), runs the best program on the robot, and records every pose the robot visits. Robot moves (every step command:
