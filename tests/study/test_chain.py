@@ -163,10 +163,14 @@ def test_reproduce_end_to_end_small(lab_table, small_report):
     assert runs == 3 * (2 + 2 + 4)  # table, model and robust, 10% of 20, 20, 40
     assert {"robust", "online", "planners"} <= set(data["beyond_tables"]) and len(data["beyond_tables"]["robust"]) == 6
     assert "Beyond the paper" in page
-    again = subprocess.run([sys.executable, "-m", "handeye.cli", "reproduce", "--out", str(out), "--runs-scale", "0.1",
-                            "--trials", "5", "--robust-programs", "2", "--online-seeds", "1"], capture_output=True, text=True, env=env)
+    # again, the paper's part alone (the studies beyond it keep no state between calls but their GP runs, which the
+    # same experiment code resumes): no GP run is redone and Table 1 is the same
+    again = subprocess.run([sys.executable, "-m", "handeye.cli", "reproduce", "--out", str(out), "--runs-scale", "0.1", "--paper-only"],
+                           capture_output=True, text=True, env=env)
     assert again.returncode == 0, again.stderr
     assert json.loads((out / "results.json").read_text())["table1"] == data["table1"]
+    with sqlite3.connect(out / "results.sqlite") as db:
+        assert db.execute("SELECT count(*) FROM runs").fetchone()[0] == runs
 
 
 def test_reproduce_refuses_a_folder_of_other_files(tmp_path):
