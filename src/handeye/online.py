@@ -109,7 +109,7 @@ from handeye.gp.evolve import GPConfig, evolve
 from handeye.kinematics.model import fit_model
 from handeye.kinematics.table import LookupTable
 from handeye.program import to_sexpr
-from handeye.robot import STEP_DEGREES, Joint, Robot, StepResult
+from handeye.robot import STEP_DEGREES, Joint, Robot, RobotProxy, StepResult
 from handeye.simulator.execute import RunLimits, Simulator
 from handeye.simulator.world import VIEW_MARGIN, SimWorld, build_world
 from handeye.vision import Observation, VisionError, locate_joints, obstacle_mask, observe
@@ -177,34 +177,20 @@ class OnlineResult:
         }
 
 
-class _Counting:
+class _Counting(RobotProxy):
     """A Robot that forwards to another and counts and reports every step command."""
 
     def __init__(self, robot: Robot, on_step: Callable[[tuple, Joint, int, StepResult], None]):
-        self._robot = robot
+        super().__init__(robot)
         self._on_step = on_step
         self.steps = 0
 
-    @property
-    def joint_ranges(self):
-        return self._robot.joint_ranges
-
-    @property
-    def commanded(self):
-        return self._robot.commanded
-
-    def reset(self, pose) -> None:
-        self._robot.reset(pose)
-
     def step(self, joint, direction) -> StepResult:
-        before = tuple(self._robot.commanded)
+        before = tuple(self.robot.commanded)
         self.steps += 1
-        result = self._robot.step(joint, direction)
+        result = self.robot.step(joint, direction)
         self._on_step(before, Joint(joint), int(direction), result)
         return result
-
-    def capture(self) -> np.ndarray:
-        return self._robot.capture()
 
 
 def _in_view(joints: np.ndarray, shape) -> bool:

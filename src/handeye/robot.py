@@ -96,6 +96,31 @@ class Robot(Protocol):
         """A camera frame: (H, W, 3) uint8, BGR."""
 
 
+class RobotProxy:
+    """A Robot that forwards every member to another robot: a base for
+    wrappers that watch or count what passes (override what you need)."""
+
+    def __init__(self, robot: Robot):
+        self.robot = robot
+
+    @property
+    def joint_ranges(self) -> tuple[tuple[float, float], ...]:
+        return self.robot.joint_ranges
+
+    @property
+    def commanded(self) -> tuple[float, float, float]:
+        return self.robot.commanded
+
+    def reset(self, pose: tuple[float, float, float]) -> None:
+        self.robot.reset(pose)
+
+    def step(self, joint: Joint, direction: int) -> StepResult:
+        return self.robot.step(joint, direction)
+
+    def capture(self) -> np.ndarray:
+        return self.robot.capture()
+
+
 def apply_motion(robot: Robot, command: str) -> StepResult:
     """Send one of the paper's motion terminals (``s+``, ``e-``, ...) to a robot."""
     joint, direction = MOTIONS[command]

@@ -12,30 +12,23 @@ from handeye.act import run_on_robot
 from handeye.lab.scene import load_scene
 from handeye.online import OnlineLearner, learn_online
 from handeye.program import parse
+from handeye.robot import RobotProxy
 from handeye.study.online import online_study, planned_sweep_moves
 from handeye.study.rig import Rig
 from handeye.vision import VisionError, locate_joints
 
 
-class Recorder:
+class Recorder(RobotProxy):
     """A Robot that forwards to another and keeps what it was asked: every step
     command, and at every camera frame the commanded pose and the joints vision
     locates there (None if it cannot read the frame)."""
 
     def __init__(self, robot):
-        self.robot = robot
+        super().__init__(robot)
         self.steps = 0
         self.resets = 0
         self.frames = []  # (commanded pose, joints or None)
         self.visited = {tuple(robot.commanded)}
-
-    @property
-    def joint_ranges(self):
-        return self.robot.joint_ranges
-
-    @property
-    def commanded(self):
-        return self.robot.commanded
 
     def reset(self, pose):
         self.resets += 1

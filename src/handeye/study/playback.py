@@ -22,7 +22,7 @@ from PIL import Image
 from handeye.act import RobotRun, run_on_robot
 from handeye.files import write_atomic
 from handeye.lab.robot import LabRobot
-from handeye.robot import Joint, StepResult
+from handeye.robot import Joint, RobotProxy, StepResult
 from handeye.simulator.execute import Outcome, Simulator
 from handeye.simulator.world import SimWorld
 
@@ -43,22 +43,14 @@ class Film:
         return {"frames": [np.round(f.reshape(-1), digits).tolist() for f in self.frames], "contacts": list(self.contacts)}
 
 
-class FilmingRobot:
+class FilmingRobot(RobotProxy):
     """A lab robot that remembers where the arm really was after every step
     (and, with ``keep_images``, the camera frames the controller took)."""
 
     def __init__(self, robot: LabRobot, keep_images: bool = False):
-        self.robot = robot
+        super().__init__(robot)
         self.keep_images = keep_images
         self.film = Film([robot.true_pixels()], [0])
-
-    @property
-    def joint_ranges(self):
-        return self.robot.joint_ranges
-
-    @property
-    def commanded(self):
-        return self.robot.commanded
 
     def reset(self, pose) -> None:
         self.robot.reset(pose)
