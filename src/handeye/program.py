@@ -20,6 +20,7 @@ SYMBOLS = TERMINALS + FUNCTIONS
 OPCODE = {name: code for code, name in enumerate(SYMBOLS)}
 ARITY = np.array([0] * len(TERMINALS) + [4, 4, 3], dtype=np.int8)
 
+_ARITY_LIST = ARITY.tolist()
 MOTION_OPS = tuple(range(6))  # s+ s- e+ e- w+ w-
 IF_AND, IF_OR, IF_NOT = OPCODE["if-and"], OPCODE["if-or"], OPCODE["if-not"]
 FIRST_FUNCTION = len(TERMINALS)
@@ -96,11 +97,12 @@ def to_sexpr(program: np.ndarray) -> str:
     """The S-expression text of a program, e.g. ``(if-not see? (if-and inc? hit? s- e+) w+)``."""
     words: list[str] = []
     waiting: list[int] = []  # arguments still to come at each open list
-    for code in program:
+    for code in np.asarray(program).tolist():
         name = SYMBOLS[code]
-        if ARITY[code]:
+        arity = _ARITY_LIST[code]
+        if arity:
             words.append("(" + name)
-            waiting.append(int(ARITY[code]))
+            waiting.append(arity)
             continue
         words.append(name)
         while waiting:  # a finished argument may finish its list, and that list its parent's

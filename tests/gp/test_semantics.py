@@ -9,8 +9,13 @@ import pytest
 
 from handeye.gp.fitness import cost
 from handeye.program import parse
-from handeye.simulator.execute import DEAD, EVALUATIONS, FINAL_DISTANCE, MOVES, REACHED, SUM_DISTANCE, RunLimits, Simulator
+from handeye.semantics import DEFAULT, PREVIOUS, Semantics
+from handeye.simulator.execute import CONTACTS, DEAD, EVALUATIONS, FINAL_DISTANCE, MOVES, OUTCOME_SIZE, REACHED, SUM_DISTANCE, RunLimits, Simulator
 from handeye.simulator.world import SimWorld
+
+MOVE = Semantics(termination="move")
+SHORT = Semantics(conditions="short-circuit")
+LENIENT = Semantics(solution="lenient")
 
 
 def world(target=(40.0, 20.0), radius=1.0, start=(0, 2, 2), collide=(), out=(), blocked=(), see=None) -> SimWorld:
@@ -35,8 +40,8 @@ def world(target=(40.0, 20.0), radius=1.0, start=(0, 2, 2), collide=(), out=(), 
     )
 
 
-def run(text, **kwargs):
-    return Simulator(world(**kwargs)).run(parse(text))
+def run(text, semantics=DEFAULT, **kwargs):
+    return Simulator(world(**kwargs), semantics=semantics).run(parse(text))
 
 
 def test_anticlockwise_motion_reaches_the_target():
@@ -49,10 +54,28 @@ def test_anticlockwise_motion_reaches_the_target():
     assert outcome.final_distance == pytest.approx(0.0)
 
 
-def test_success_stops_in_the_middle_of_an_evaluation():
-    """Reaching the target ends the run at once: the second of three motions inside one evaluation is the last."""
+def test_success_stops_in_the_middle_of_an_evaluation_when_tested_every_move():
+    """termination="move": reaching the target ends the run at once: the second of three motions inside one evaluation is the last."""
+    outcome = run("(if-and s- s- s- s-)", MOVE, target=(20.0, 20.0))
+    assert outcome.reached and outcome.solved and outcome.evaluations == 1 and outcome.moves == 2
+
+
+def test_a_sweep_through_the_target_is_no_solution_when_tested_per_evaluation():
+    """termination="evaluation" (the default): (if-and s- s- s- s-) passes the target at s=2 with its second
+    motion and leaves it with its third; the evaluation ends at s=3, off the target. Evaluation 2 takes s to 4
+    and is refused twice at the range; then the arm stands still and dies stuck after 10 more evaluations."""
     outcome = run("(if-and s- s- s- s-)", target=(20.0, 20.0))
-    assert outcome.reached and outcome.evaluations == 1 and outcome.moves == 2
+    assert not outcome.reached and not outcome.solved
+    assert outcome.trajectory == ((0.0, 10.0, 10.0), (5.0, 10.0, 10.0), (10.0, 10.0, 10.0), (15.0, 10.0, 10.0), (20.0, 10.0, 10.0))
+    assert outcome.dead and outcome.evaluations == 12
+
+
+def test_an_evaluation_that_ends_on_the_target_succeeds():
+    """termination="evaluation": (if-and s- s- w- w+): s- s- (both true) then w-; the fingertip of this world
+    ignores the wrist, so evaluation 1 ends on the target at (20, 20) and the run stops there, 3 moves made."""
+    outcome = run("(if-and s- s- w- w+)", target=(20.0, 20.0))
+    assert outcome.reached and outcome.evaluations == 1 and outcome.moves == 3
+    assert outcome.trajectory[-1] == (10.0, 10.0, 15.0)
 
 
 def test_clockwise_at_the_range_limit_is_refused_and_the_arm_dies_stuck():
@@ -89,13 +112,17 @@ def test_pain_memory_hit_and_relief():
 
 
 def test_pain_over_500_kills():
-    """Sixty-one contacts in one evaluation bring PAIN to 305; the 101st contact (PAIN 505 > 500) kills the arm in evaluation 2."""
+    """Sixty-one contacts in one evaluation bring PAIN to 305. Tested every move, the 101st contact (PAIN 505 > 500)
+    kills the arm in evaluation 2; tested per evaluation, evaluation 2 runs its 61 contacts (PAIN 610) and then dies."""
     text = "e-"
     for _ in range(30):
         text = f"(if-and e- e- {text} e-)"  # runs e-, e-, then the nested tree: 61 e- per evaluation
+    outcome = Simulator(world(collide=[(0, 3, 2)]), semantics=MOVE).run(parse(text))
+    assert outcome.dead and outcome.evaluations == 2
+    assert outcome.pain == 505 and outcome.contacts == 101
     outcome = Simulator(world(collide=[(0, 3, 2)])).run(parse(text))
     assert outcome.dead and outcome.evaluations == 2
-    assert outcome.pain == 505
+    assert outcome.pain == 610 and outcome.contacts == 122
 
 
 def test_a_step_through_a_blocked_edge_is_refused_as_contact():
@@ -131,16 +158,56 @@ def test_see_reads_the_line_to_the_target():
 
 
 def test_if_and_short_circuits_like_lisp_and():
-    """(if-and hit? s- e- w-): hit? is false, so s- is not run and the fourth argument w- runs."""
-    outcome = run("(if-and hit? s- e- w-)", target=(0.0, 40.0))
+    """conditions="short-circuit": (if-and hit? s- e- w-): hit? is false, so s- is not run and the fourth argument w- runs."""
+    outcome = run("(if-and hit? s- e- w-)", SHORT, target=(0.0, 40.0))
     assert all(p[0] == 0.0 for p in outcome.trajectory)
     assert outcome.trajectory[1] == (0.0, 10.0, 15.0)
 
 
+def test_if_and_evaluates_both_conditions_when_eager():
+    """conditions="eager" (the default): (if-and hit? s- e- w-) runs s- although hit? was false, then w-."""
+    outcome = run("(if-and hit? s- e- w-)", target=(0.0, 40.0))
+    assert outcome.trajectory[:3] == ((0.0, 10.0, 10.0), (5.0, 10.0, 10.0), (5.0, 10.0, 15.0))
+
+
 def test_if_or_runs_the_second_test_only_when_the_first_is_false():
-    """(if-or s- hit? e- w-): s- runs and is true, so hit? is skipped and e- runs: one shoulder and one elbow step per evaluation."""
-    outcome = run("(if-or s- hit? e- w-)", target=(100.0, 100.0))
+    """conditions="short-circuit": (if-or s- hit? e- w-): s- runs and is true, so hit? is skipped and e- runs: one shoulder and one elbow step per evaluation."""
+    outcome = run("(if-or s- hit? e- w-)", SHORT, target=(100.0, 100.0))
     assert outcome.trajectory[:3] == ((0.0, 10.0, 10.0), (5.0, 10.0, 10.0), (5.0, 15.0, 10.0))
+
+
+def test_if_or_eager_runs_a_motion_in_second_place():
+    """(if-or hit? s- e- w-): short-circuit runs s- (hit? was false) then e-, as eager does; but (if-or out? s- e- w-)
+    after a refused step differs: out? is true, so short-circuit skips s- and eager runs it."""
+    # start s=4 at the range's end: eval 1: s- refused (range) -> out? true ...
+    short = run("(if-and s- out? e- w-)", SHORT, start=(4, 0, 0), target=(0.0, 40.0))
+    eager = run("(if-and s- out? e- w-)", start=(4, 0, 0), target=(0.0, 40.0))
+    assert short.trajectory == eager.trajectory  # the first condition always runs: no difference
+    short = run("(if-or out? s+ e- w-)", SHORT, start=(4, 0, 0), target=(0.0, 40.0))
+    eager = run("(if-or out? s+ e- w-)", start=(4, 0, 0), target=(0.0, 40.0))
+    # eval 1: out? false -> s+ runs in both (s=3), true -> e- (e=1). From then on out? is false after e-: both run s+ again.
+    assert short.trajectory[:3] == eager.trajectory[:3] == ((20.0, 0.0, 0.0), (15.0, 0.0, 0.0), (15.0, 5.0, 0.0))
+    skip = run("(if-or w+ s- e- e+)", SHORT, start=(0, 2, 2), target=(0.0, 40.0))
+    both = run("(if-or w+ s- e- e+)", start=(0, 2, 2), target=(0.0, 40.0))
+    # w+ is a motion and true: short-circuit skips s-; eager runs it too.
+    assert skip.trajectory[:3] == ((0.0, 10.0, 10.0), (0.0, 10.0, 5.0), (0.0, 15.0, 5.0))
+    assert both.trajectory[:4] == ((0.0, 10.0, 10.0), (0.0, 10.0, 5.0), (5.0, 10.0, 5.0), (5.0, 15.0, 5.0))
+
+
+def test_a_run_that_touched_an_obstacle_is_no_solution_when_strict():
+    """(if-not hit? e- s-) bumps the obstacle at e=3 once, then reaches: a solution when lenient, not when strict (the default)."""
+    strict = run("(if-not hit? e- s-)", collide=[(0, 3, 2)])
+    lenient = run("(if-not hit? e- s-)", LENIENT, collide=[(0, 3, 2)])
+    assert strict.reached and lenient.reached and strict.contacts == lenient.contacts == 1
+    assert lenient.solved and not strict.solved
+    clean = run("s-")
+    assert clean.solved and clean.contacts == 0
+
+
+def test_the_previous_release_reads_move_lenient_short_circuit():
+    assert PREVIOUS == Semantics(termination="move", solution="lenient", conditions="short-circuit")
+    outcome = run("(if-and s- s- s- s-)", PREVIOUS, target=(20.0, 20.0))
+    assert outcome.reached and outcome.moves == 2
 
 
 def test_limits_are_parameters():
@@ -151,23 +218,24 @@ def test_limits_are_parameters():
     assert outcome.evaluations == 7
 
 
-def test_batch_and_single_runs_agree():
+@pytest.mark.parametrize("semantics", [DEFAULT, PREVIOUS, MOVE, SHORT], ids=lambda s: s.label())
+def test_batch_and_single_runs_agree(semantics):
     """run_many (the fast path, with cycle skipping) gives the same outcomes as single traced runs."""
-    sim = Simulator(world(collide=[(1, 3, 2), (2, 2, 3)], out=[(3, 1, 2)], target=(30.0, 40.0)))
+    sim = Simulator(world(collide=[(1, 3, 2), (2, 2, 3)], out=[(3, 1, 2)], target=(30.0, 40.0)), semantics=semantics)
     from handeye.gp.operators import initial_population
 
     programs = initial_population(np.random.default_rng(0), 300, min_size=5, max_size=60)
     batch = sim.run_many(programs)
     for vector, program in zip(batch, programs):
         single = sim.run(program)
-        assert (single.reached, single.dead, single.evaluations, single.moves) == (bool(vector[REACHED]), bool(vector[DEAD]), int(vector[EVALUATIONS]), int(vector[MOVES]))
+        assert (single.reached, single.dead, single.evaluations, single.moves, single.contacts) == (bool(vector[REACHED]), bool(vector[DEAD]), int(vector[EVALUATIONS]), int(vector[MOVES]), int(vector[CONTACTS]))
         assert single.sum_distance == pytest.approx(vector[SUM_DISTANCE])
         assert single.final_distance == pytest.approx(vector[FINAL_DISTANCE])
 
 
 def test_cost_as_the_text_reads_it_and_as_printed():
     """Text reading: 2000 final/initial + 100 sum/initial + 1000 notSee + 4000 die; the printed formula inverts the ratios."""
-    outcome = np.zeros((1, 8))
+    outcome = np.zeros((1, OUTCOME_SIZE))
     outcome[0, FINAL_DISTANCE] = 10.0
     outcome[0, SUM_DISTANCE] = 50.0
     outcome[0, DEAD] = 1.0

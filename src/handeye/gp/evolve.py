@@ -38,7 +38,8 @@ import numpy as np
 from handeye.gp import operators
 from handeye.gp.fitness import cost
 from handeye.program import to_sexpr
-from handeye.simulator.execute import OUTCOME_SIZE, REACHED, Simulator, motion_commands_bound
+from handeye.semantics import DEFAULT, Semantics
+from handeye.simulator.execute import OUTCOME_SIZE, Simulator, flatten, motion_commands_bound
 from handeye.simulator.perturb import Episodes, Perturbation, sample_episodes
 
 
@@ -50,17 +51,16 @@ class GPConfig:
     crossover: int = 160
     addition: int = 100
     extension: int = 100
-    min_size: int = 40  # "Each individual has at least 40 symbols"
-    max_initial_size: int = 100
     max_size: int = 1000  # a cap on crossover's growth; the paper sets none
-    fitness: str = "text"
+    # The initial sizes ("at least 40 symbols") and the fitness formula are
+    # readings of the paper: they are in handeye.semantics.Semantics.
 
     def __post_init__(self):
-        for name in ("elite", "crossover", "addition", "extension", "min_size"):
+        for name in ("elite", "crossover", "addition", "extension"):
             if getattr(self, name) < 0:
                 raise ValueError(f"{name} must not be negative, got {getattr(self, name)}")
-        if self.max_size < self.max_initial_size or self.max_initial_size < self.min_size:
-            raise ValueError("sizes must satisfy min_size <= max_initial_size <= max_size")
+        if self.max_size < 1:
+            raise ValueError(f"max_size must be at least 1, got {self.max_size}")
         if self.elite + self.crossover + self.addition + self.extension != self.population:
             raise ValueError(
                 f"elite + crossover + addition + extension must equal the population: {self.elite} + {self.crossover} + {self.addition} + {self.extension} != {self.population}"
@@ -106,6 +106,7 @@ class RunResult:
     best_solution: np.ndarray | None = None  # the lowest-cost program that reached the target in the last generation that had one
     elite_sizes: list[int] = field(default_factory=list)  # sizes of the final elite
     perturbation: Perturbation | None = None  # robust evolution's episodes (None: the paper's exact runs)
+    semantics: Semantics = DEFAULT
 
     @property
     def solved(self) -> bool:
@@ -123,6 +124,7 @@ class RunResult:
             "best_solution": to_sexpr(self.best_solution) if self.best_solution is not None else None,
             "elite_sizes": self.elite_sizes,
             "perturbation": self.perturbation.to_json() if self.perturbation is not None else None,
+            "semantics": self.semantics.to_json(),
         }
 
 
@@ -142,11 +144,11 @@ def episode_costs(outcomes: np.ndarray, initial_distances: np.ndarray, formula: 
 
 
 def evaluate_episodes(simulator: Simulator, population: list[np.ndarray], episodes: Episodes, formula: str = "text"):
-    """Every program run on every episode: (N,) robust costs, (N,) reached in
-    every episode, and the (N, K, OUTCOME_SIZE) outcomes."""
+    """Every program run on every episode: (N,) robust costs, (N,) solved in
+    every episode (under the simulator's semantics), and the (N, K, OUTCOME_SIZE) outcomes."""
     outcomes = simulator.run_episodes(population, episodes)
     starts = simulator.world.distance[tuple(episodes.starts.T)]
-    return episode_costs(outcomes, starts, formula), (outcomes[:, :, REACHED] > 0).all(axis=1), outcomes
+    return episode_costs(outcomes, starts, formula), simulator.solved(outcomes).all(axis=1), outcomes
 
 
 def evaluate_robust(simulator: Simulator, population: list[np.ndarray], perturbation: Perturbation, rng: np.random.Generator, formula: str = "text"):
@@ -154,6 +156,14 @@ def evaluate_robust(simulator: Simulator, population: list[np.ndarray], perturba
     and :func:`evaluate_episodes` on them: (costs, reached, outcomes, episodes)."""
     episodes = sample_episodes(simulator.world, perturbation, rng, commands=motion_commands_bound(population, simulator.limits))
     return (*evaluate_episodes(simulator, population, episodes, formula), episodes)
+
+
+def ranking(costs: np.ndarray, sizes: np.ndarray, semantics: Semantics) -> np.ndarray:
+    """Stage 4's order, best first: by cost, ties broken by position (under
+    lexicographic size pressure by size, then position)."""
+    if semantics.size_pressure == "lexicographic":
+        return np.lexsort((np.arange(len(costs)), sizes, costs))
+    return np.argsort(costs, kind="stable")
 
 
 def evolve(
@@ -165,56 +175,67 @@ def evolve(
 ) -> RunResult:
     """One GP run in a simulator; ``on_generation(Generation)`` after each generation.
 
-    ``perturbation``: evolve under uncertainty (see the module's docstring);
-    None, the paper's exact runs, bit for bit as without it.
+    The readings of the paper (:class:`handeye.semantics.Semantics`) are the
+    simulator's: what a solution is, the initial sizes, the size pressure and
+    the fitness formula among them. ``perturbation``: evolve under
+    uncertainty (see the module's docstring); None, the paper's exact runs,
+    bit for bit as without it.
     """
     if perturbation is not None and not isinstance(perturbation, Perturbation):
         raise TypeError(f"perturbation must be a Perturbation or None, got {type(perturbation).__name__}")
+    semantics = simulator.semantics
+    formula = semantics.fitness
     sequence = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
     rng = np.random.default_rng(sequence)
     initial_distance = simulator.world.initial_distance
-    result = RunResult(seed=int(sequence.entropy) if isinstance(sequence.entropy, int) else 0, config=config, perturbation=perturbation)
-    population = operators.initial_population(rng, config.population, config.min_size, config.max_initial_size)
+    result = RunResult(seed=int(sequence.entropy) if isinstance(sequence.entropy, int) else 0, config=config, perturbation=perturbation, semantics=semantics)
+    least, most = semantics.initial_sizes
+    codes, offsets = flatten(operators.initial_population(rng, config.population, least, most))
     known_costs: np.ndarray | None = None  # the elite's costs carry over: runs are deterministic
     for generation in range(config.generations):
+        sizes = np.diff(offsets)
         if perturbation is not None:
-            costs, reached, _, _ = evaluate_robust(simulator, population, perturbation, rng, config.fitness)
+            population = [codes[offsets[k] : offsets[k + 1]] for k in range(len(sizes))]
+            costs, reached, _, _ = evaluate_robust(simulator, population, perturbation, rng, formula)
         elif known_costs is None:
-            outcomes = simulator.run_many(population)
-            costs = cost(outcomes, initial_distance, config.fitness)
-            reached = outcomes[:, REACHED] > 0
+            outcomes = simulator.run_flat(codes, offsets)
+            costs = cost(outcomes, initial_distance, formula)
+            reached = simulator.solved(outcomes)
         else:
-            fresh = simulator.run_many(population[config.elite :])
-            costs = np.concatenate([known_costs, cost(fresh, initial_distance, config.fitness)])
-            reached = np.concatenate([known_reached, fresh[:, REACHED] > 0])
-        order = np.argsort(costs, kind="stable")
+            fresh_offsets = offsets[config.elite :] - offsets[config.elite]
+            fresh = simulator.run_flat(codes[offsets[config.elite] :], fresh_offsets)
+            costs = np.concatenate([known_costs, cost(fresh, initial_distance, formula)])
+            reached = np.concatenate([known_reached, simulator.solved(fresh)])
+        order = ranking(costs, sizes, semantics)
         top = order[: config.elite]
+        best = int(order[0])
         record = Generation(
             generation=generation,
-            best_cost=float(costs[order[0]]),
+            best_cost=float(costs[best]),
             mean_cost_top=float(costs[top].mean()),
-            best_size=int(len(population[order[0]])),
-            mean_size_top=float(np.mean([len(population[i]) for i in top])),
+            best_size=int(sizes[best]),
+            mean_size_top=float(sizes[top].mean()),
             solved=bool(reached.any()),
             solutions=int(reached.sum()),
-            best_program=to_sexpr(population[order[0]]),
+            best_program=to_sexpr(codes[offsets[best] : offsets[best + 1]]),
         )
         result.generations.append(record)
         if on_generation:
             on_generation(record)
         if record.solved:
-            best_reaching = population[int(next(i for i in order if reached[i]))].copy()
+            k = int(order[np.argmax(reached[order])])  # the best-ranked solution
+            best_reaching = codes[offsets[k] : offsets[k + 1]].copy()
             if result.solved_generation is None:
                 result.solved_generation = generation
                 result.first_solution = best_reaching
             result.best_solution = best_reaching
-        elite = [population[i] for i in top]
+        elite_codes, elite_offsets = operators.gather(codes, offsets, top)
         known_costs = costs[top]
         known_reached = reached[top]
         if generation == config.generations - 1:
-            result.best_program = elite[0].copy()
+            result.best_program = elite_codes[: elite_offsets[1]].copy()
             result.best_cost = float(known_costs[0])
-            result.elite_sizes = [int(len(p)) for p in elite]
+            result.elite_sizes = np.diff(elite_offsets).tolist()
             break
-        population = breed(rng, elite, config)
+        codes, offsets = operators.breed_flat(rng, elite_codes, elite_offsets, config.crossover, config.addition, config.extension, config.max_size)
     return result

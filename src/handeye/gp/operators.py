@@ -280,3 +280,28 @@ def breed_population(rng: np.random.Generator, elite: list[np.ndarray], crossove
     out_offsets = np.zeros(count + 1, np.int64)
     _breed_kernel(codes, offsets, crossovers, additions, extensions, max_size, uniform, out, out_offsets)
     return [out[out_offsets[k] : out_offsets[k + 1]].copy() for k in range(count)]
+
+
+def gather(codes: np.ndarray, offsets: np.ndarray, indices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The programs ``indices`` of a flat population, in that order, as a new flat population."""
+    starts, stops = offsets[indices], offsets[np.asarray(indices) + 1]
+    out_offsets = np.zeros(len(indices) + 1, np.int64)
+    np.cumsum(stops - starts, out=out_offsets[1:])
+    out = np.concatenate([codes[a:b] for a, b in zip(starts.tolist(), stops.tolist())]) if len(indices) else np.zeros(0, np.int8)
+    return out, out_offsets
+
+
+def breed_flat(rng: np.random.Generator, codes: np.ndarray, offsets: np.ndarray, crossovers: int, additions: int, extensions: int, max_size: int) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`breed_population` on a flat population (codes, offsets), returning
+    one: the same children from the same draws, without a list of arrays."""
+    n = len(offsets) - 1
+    if min(crossovers, additions, extensions) < 0 or (crossovers and n < 2):
+        raise ValueError("breeding needs non-negative counts and, for crossover, two elite programs")
+    if int(np.max(np.diff(offsets))) > max_size:
+        raise ValueError("an elite program is larger than max_size")
+    count = n + crossovers + additions + extensions
+    uniform = rng.random(2 * n + 34 * crossovers + 8 * (additions + extensions) + 8)
+    out = np.empty(count * (max_size + 8), np.int8)
+    out_offsets = np.zeros(count + 1, np.int64)
+    _breed_kernel(np.ascontiguousarray(codes, dtype=np.int8), np.asarray(offsets, np.int64), crossovers, additions, extensions, max_size, uniform, out, out_offsets)
+    return out[: out_offsets[-1]].copy(), out_offsets

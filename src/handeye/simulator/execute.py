@@ -40,16 +40,17 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from handeye.program import ARITY, FIRST_FUNCTION, IF_AND, IF_NOT, IF_OR, subtree_ends
+from handeye.program import ARITY, FIRST_FUNCTION, IF_AND, IF_NOT, IF_OR, _ends_into, subtree_ends
+from handeye.semantics import DEFAULT, Semantics
 from handeye.simulator.perturb import Episodes, flags_for_margin
 from handeye.simulator.world import SimWorld
 
 # terminal opcodes (handeye.program.TERMINALS order)
 _HIT, _SEE, _INC, _DEC, _OUT = 6, 7, 8, 9, 10
 
-# outcome vector layout
-REACHED, DEAD, EVALUATIONS, FINAL_DISTANCE, SUM_DISTANCE, NOT_SEE, PAIN, MOVES = range(8)
-OUTCOME_SIZE = 8
+# outcome vector layout (CONTACTS: motion commands refused by contact)
+REACHED, DEAD, EVALUATIONS, FINAL_DISTANCE, SUM_DISTANCE, NOT_SEE, PAIN, MOVES, CONTACTS = range(9)
+OUTCOME_SIZE = 9
 
 
 @dataclass(frozen=True)
@@ -89,6 +90,8 @@ def _run(prog, ends, flags, tip, distance, start, limits, trace, slips, noise):
     streams' length (callers size them so that they never do).
     """
     max_evals, stuck_limit, max_pain, pain_hit, pain_relief = limits[0], limits[1], limits[2], limits[3], limits[4]
+    every_move = limits[5] != 0  # the termination criteria tested after every motion command, not per evaluation
+    eager = limits[6] != 0  # if-and / if-or evaluate both conditions
     shape0, shape1, shape2 = flags.shape
     s, e, w = start[0], start[1], start[2]
     here = flags[s, e, w]
@@ -100,6 +103,7 @@ def _run(prog, ends, flags, tip, distance, start, limits, trace, slips, noise):
     dec = False
     sum_distance = 0.0
     moves = 0
+    contacts = 0
     done = (here & REACHED_BIT) != 0
     dead = False
     evaluations = 0
@@ -119,10 +123,13 @@ def _run(prog, ends, flags, tip, distance, start, limits, trace, slips, noise):
     step_moved = np.zeros(max_evals + 1, np.bool_)
     step_distance = np.zeros(max_evals + 1)
     step_moves = np.zeros(max_evals + 1, np.int64)
+    step_contacts = np.zeros(max_evals + 1, np.int64)
     distance_before = 0.0
     moves_before = 0
+    contacts_before = 0
     node_stack = np.empty(n + 1, np.int64)
     phase_stack = np.empty(n + 1, np.int64)
+    first_stack = np.zeros(n + 1, np.bool_)  # eager conditions: the first condition's value
     while not done and not dead and evaluations < max_evals:
         evaluations += 1
         before_s, before_e, before_w = s, e, w
@@ -184,14 +191,16 @@ def _run(prog, ends, flags, tip, distance, start, limits, trace, slips, noise):
                                     trace[moves, 0], trace[moves, 1], trace[moves, 2] = s, e, w
                     if hit:
                         pain += pain_hit
+                        contacts += 1
                     else:
                         pain = max(0, pain - pain_relief)
-                    if here & REACHED_BIT:
-                        done = True
-                        break
-                    if pain > max_pain:
-                        dead = True
-                        break
+                    if every_move:
+                        if here & REACHED_BIT:
+                            done = True
+                            break
+                        if pain > max_pain:
+                            dead = True
+                            break
                     value = True
                 elif op == _HIT:
                     value = pain != 0
@@ -215,7 +224,16 @@ def _run(prog, ends, flags, tip, distance, start, limits, trace, slips, noise):
             c1 = ends[i + 1]
             c2 = ends[c1]
             nxt = -1
-            if op == IF_AND:
+            if eager and op != IF_NOT:
+                if phase == 1:  # the first condition ran: always run the second
+                    first_stack[sp] = value
+                    phase_stack[sp] = 2
+                    nxt = c1
+                elif phase == 2:
+                    decided = (first_stack[sp] and value) if op == IF_AND else (first_stack[sp] or value)
+                    phase_stack[sp] = 4
+                    nxt = c2 if decided else ends[c2]
+            elif op == IF_AND:
                 if phase == 1:
                     if value:
                         phase_stack[sp] = 2
@@ -249,6 +267,13 @@ def _run(prog, ends, flags, tip, distance, start, limits, trace, slips, noise):
                 phase_stack[sp] = 0
         if done or dead:
             break
+        if not every_move:  # the paper's criteria, tested between evaluations
+            if here & REACHED_BIT:
+                done = True
+                break
+            if pain > max_pain:
+                dead = True
+                break
         moved = not (s == before_s and e == before_e and w == before_w)
         if moved:
             stuck = 0
@@ -263,8 +288,10 @@ def _run(prog, ends, flags, tip, distance, start, limits, trace, slips, noise):
         step_moved[k] = moved
         step_distance[k] = sum_distance - distance_before
         step_moves[k] = moves - moves_before
+        step_contacts[k] = contacts - contacts_before
         distance_before = sum_distance
         moves_before = moves
+        contacts_before = contacts
         if recording or stochastic:
             continue  # with slips or noise a repeated state need not repeat its future
         # The next evaluation depends only on this state (pose, PAIN and the
@@ -290,6 +317,7 @@ def _run(prog, ends, flags, tip, distance, start, limits, trace, slips, noise):
             last = j + 1 + (t - k - 1) % period
             sum_distance += step_distance[last]
             moves += step_moves[last]
+            contacts += step_contacts[last]
             if step_moved[last]:
                 stuck = 0
             else:
@@ -309,20 +337,23 @@ def _run(prog, ends, flags, tip, distance, start, limits, trace, slips, noise):
     result[NOT_SEE] = 0.0 if flags[s, e, w] & SEE_BIT else 1.0
     result[PAIN] = pain
     result[MOVES] = moves
+    result[CONTACTS] = contacts
     return result
 
 
 @njit(cache=True)
-def _run_many(codes, ends, offsets, flags, tip, distance, start, limits):
+def _run_many(codes, offsets, flags, tip, distance, start, limits):
+    """(N, OUTCOME_SIZE): the N programs ``codes[offsets[k]:offsets[k + 1]]``, one after another."""
     count = offsets.shape[0] - 1
     results = np.empty((count, OUTCOME_SIZE))
+    ends = np.empty(codes.shape[0], np.int64)
     no_trace = np.zeros((1, 3), np.int32)
     no_slips = np.zeros(0, np.bool_)
     no_noise = np.zeros(0)
     for k in range(count):
         a, b = offsets[k], offsets[k + 1]
-        local_ends = ends[a:b] - a
-        results[k] = _run(codes[a:b], local_ends, flags, tip, distance, start, limits, no_trace, no_slips, no_noise)
+        _ends_into(codes, a, b, ends)
+        results[k] = _run(codes[a:b], ends[a:b] - a, flags, tip, distance, start, limits, no_trace, no_slips, no_noise)
     return results
 
 
@@ -354,10 +385,15 @@ class Outcome:
     pain: int
     moves: int
     trajectory: tuple[tuple[float, float, float], ...] = ()
+    contacts: int = 0  # motion commands refused by contact
+    solved: bool = False  # a solution under the simulator's semantics (strict: reached with no contact)
 
     @classmethod
-    def from_vector(cls, v: np.ndarray, trajectory=()) -> "Outcome":
-        return cls(bool(v[REACHED]), bool(v[DEAD]), int(v[EVALUATIONS]), float(v[FINAL_DISTANCE]), float(v[SUM_DISTANCE]), bool(v[NOT_SEE]), int(v[PAIN]), int(v[MOVES]), trajectory)
+    def from_vector(cls, v: np.ndarray, trajectory=(), semantics: Semantics = DEFAULT) -> "Outcome":
+        return cls(
+            bool(v[REACHED]), bool(v[DEAD]), int(v[EVALUATIONS]), float(v[FINAL_DISTANCE]), float(v[SUM_DISTANCE]), bool(v[NOT_SEE]), int(v[PAIN]), int(v[MOVES]), trajectory,
+            int(v[CONTACTS]), bool(solved(v, semantics)),
+        )
 
 
 _NO_SLIPS = np.zeros(0, np.bool_)
@@ -367,10 +403,15 @@ _NO_NOISE = np.zeros(0)
 class Simulator:
     """Runs robot programs in a :class:`SimWorld`."""
 
-    def __init__(self, world: SimWorld, limits: RunLimits = RunLimits()):
+    def __init__(self, world: SimWorld, limits: RunLimits = RunLimits(), semantics: Semantics = DEFAULT):
+        if not isinstance(semantics, Semantics):
+            raise TypeError(f"semantics must be a Semantics, got {type(semantics).__name__}")
         self.world = world
         self.limits = limits
-        self._limits = np.array([limits.max_evaluations, limits.stuck, limits.max_pain, limits.pain_hit, limits.pain_relief], dtype=np.int64)
+        self.semantics = semantics
+        self._limits = np.array(
+            [limits.max_evaluations, limits.stuck, limits.max_pain, limits.pain_hit, limits.pain_relief, int(semantics.every_move), int(semantics.eager)], dtype=np.int64
+        )
         self._start = np.array(world.initial, dtype=np.int64)
         w = world
         self._arrays = (pack_flags(w), np.nan_to_num(w.tip, nan=-1e6), np.where(np.isfinite(w.distance), w.distance, 1e6))
@@ -401,15 +442,21 @@ class Simulator:
         if trace:
             moves = int(vector[MOVES])
             trajectory = tuple(self.world.pose(row) for row in buffer[: moves + 1])
-        return Outcome.from_vector(vector, trajectory)
+        return Outcome.from_vector(vector, trajectory, self.semantics)
 
     def run_many(self, programs: list[np.ndarray]) -> np.ndarray:
         """(N, OUTCOME_SIZE) outcome vectors of many programs, in one compiled loop."""
-        codes = np.concatenate(programs).astype(np.int8)
-        lengths = np.array([len(p) for p in programs])
-        offsets = np.concatenate([[0], np.cumsum(lengths)]).astype(np.int64)
-        ends = np.concatenate([subtree_ends(p) + o for p, o in zip(programs, offsets[:-1])]).astype(np.int32)
-        return _run_many(codes, ends, offsets, *self._arrays, self._start, self._limits)
+        codes, offsets = flatten(programs)
+        return self.run_flat(codes, offsets)
+
+    def run_flat(self, codes: np.ndarray, offsets: np.ndarray) -> np.ndarray:
+        """(N, OUTCOME_SIZE) outcome vectors of the programs ``codes[offsets[k]:offsets[k + 1]]``."""
+        return _run_many(codes, offsets, *self._arrays, self._start, self._limits)
+
+    def solved(self, outcomes: np.ndarray) -> np.ndarray:
+        """(...,) bool: the outcomes that are solutions under the semantics (the
+        target reached; under ``solution="strict"`` also no contact on the way)."""
+        return solved(outcomes, self.semantics)
 
     def flags_for_margin(self, margin: float, reach_margin: float = 0.0) -> np.ndarray:
         """The packed flags with collisions at ``margin`` px and the target
@@ -441,6 +488,22 @@ class Simulator:
         ends = np.concatenate([subtree_ends(p) + o for p, o in zip(programs, offsets[:-1])]).astype(np.int32)
         flags = np.stack([self.flags_for_margin(float(m), episodes.reach_margin) for m in episodes.margins])
         return _run_episodes(codes, ends, offsets, flags, self._arrays[1], self._arrays[2], episodes.starts, self._limits, episodes.slips, episodes.noise)
+
+
+def flatten(programs: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """(codes, offsets): programs as one int8 array and N + 1 offsets into it."""
+    codes = np.concatenate(programs).astype(np.int8, copy=False)
+    offsets = np.zeros(len(programs) + 1, np.int64)
+    np.cumsum([len(p) for p in programs], out=offsets[1:])
+    return codes, offsets
+
+
+def solved(outcomes: np.ndarray, semantics: Semantics = DEFAULT) -> np.ndarray:
+    """(...,) bool: outcome vectors that are solutions under ``semantics``."""
+    reached = outcomes[..., REACHED] > 0
+    if semantics.strict:
+        return reached & (outcomes[..., CONTACTS] == 0)
+    return reached
 
 
 def motion_commands_bound(programs, limits: RunLimits = RunLimits()) -> int:
