@@ -53,13 +53,34 @@ def test_summary_counts_and_effort(tmp_path):
     assert {"paper", "koza"} == set(summary["effort"])
 
 
-def test_other_settings_on_the_same_database_are_refused(tmp_path):
-    """Starting an experiment of the same name with another seed or configuration is refused, nothing overwritten."""
+def test_a_second_seed_or_setting_is_a_second_experiment(tmp_path):
+    """One database holds many experiments: another seed, configuration, semantics or method under the same name
+    is an experiment of its own; the first keeps its runs, and the same settings again find the first."""
+    from handeye.semantics import PREVIOUS
+
     results = Results(tmp_path / "r.sqlite")
-    run_experiment(synthetic(), results, "x", "synthetic", runs=2, seed=1, config=CONFIG)
-    with pytest.raises(DatabaseError, match="other settings"):
-        run_experiment(synthetic(), results, "x", "synthetic", runs=2, seed=2, config=CONFIG)
-    assert len(results.runs(1)) == 2
+    first = run_experiment(synthetic(), results, "x", "synthetic", runs=2, seed=1, config=CONFIG)
+    second = run_experiment(synthetic(), results, "x", "synthetic", runs=3, seed=2, config=CONFIG)
+    run_experiment(synthetic(), results, "x", "synthetic", runs=2, seed=1, config=CONFIG, semantics=PREVIOUS)
+    run_experiment(synthetic(), results, "x", "synthetic", runs=2, seed=1, config=CONFIG, method="random")
+    listing = results.experiments()
+    assert [(e["id"], e["seed"], e["runs"], e["method"]) for e in listing] == [(1, 1, 2, "gp"), (2, 2, 3, "gp"), (3, 1, 2, "gp"), (4, 1, 2, "random")]
+    assert listing[2]["semantics"] == PREVIOUS.to_json()
+    assert len({e["digest"] for e in listing}) == 4
+    again = run_experiment(synthetic(), results, "x", "synthetic", runs=2, seed=1, config=CONFIG)
+    assert again == first and len(second) == 3
+
+
+def test_extending_an_experiment_keeps_its_runs_and_equals_a_fresh_one(tmp_path):
+    """--runs 6 after --runs 3 runs only 3..5; the 6 equal those of an experiment run at 6 from the start."""
+    results = Results(tmp_path / "r.sqlite")
+    run_experiment(synthetic(), results, "x", "synthetic", runs=3, seed=4, config=CONFIG)
+    seen = []
+    extended = run_experiment(synthetic(), results, "x", "synthetic", runs=6, seed=4, config=CONFIG, progress=lambda d, t: seen.append(d))
+    fresh = run_experiment(synthetic(), Results(tmp_path / "fresh.sqlite"), "x", "synthetic", runs=6, seed=4, config=CONFIG, workers=2)
+    strip = lambda records: [{k: v for k, v in r.items() if k != "seconds"} for r in records]
+    assert seen[0] == 3 and strip(extended) == strip(fresh)
+    assert len(results.experiments()) == 1
 
 
 def test_foreign_corrupt_and_future_databases_are_refused(tmp_path):
@@ -168,5 +189,6 @@ def test_runs_from_another_world_are_not_mixed_in(tmp_path):
     results = Results(tmp_path / "r.sqlite")
     run_experiment(synthetic(), results, "x", "synthetic", runs=2, seed=1, config=CONFIG)
     other = replace(synthetic(), source_hash="another-world")
-    with pytest.raises(DatabaseError, match="other settings"):
+    with pytest.raises(DatabaseError, match="another simulated world"):
         run_experiment(other, results, "x", "synthetic", runs=3, seed=1, config=CONFIG)
+    assert results.experiments()[0]["runs"] == 2

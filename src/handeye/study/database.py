@@ -1,40 +1,61 @@
 """The results database: every run, generation and best program, in SQLite.
 
-One file, ``results.sqlite``, in the output folder; query it with the sqlite3
-shell. Tables:
+One file, ``results.sqlite``, in the output folder, holding any number of
+experiments (as an Optuna storage or an MLflow tracking folder does); query it
+with the sqlite3 shell. Tables:
 
 - ``meta(key, value)``: ``schema`` (the format version) and ``handeye``;
-- ``experiments(id, name, scene, kinematics, config, seed, world)``: one row
-  per scene studied (``config`` is the GP configuration as JSON, ``world`` the
-  hash of the simulated world the runs ran in);
+- ``experiments(id, name, scene, kinematics, method, config, semantics,
+  perturbation, seed, world, digest)``: one row per experiment. An
+  experiment is identified by everything that changes its results: the
+  scene, the kinematics, the method (``gp`` or ``random``), the GP
+  configuration, the semantics, the perturbation (robust evolution; ``null``
+  for the paper's runs) and the seed (``digest`` is a hash of them). The
+  world (the hash of the simulated world the runs ran in) must then match:
+  another table, image or code version under the same settings would mix
+  results silently, and is refused. ``name`` is a label (``problem1/table``).
 - ``runs(experiment, run, seed, solved_generation, best_program, best_cost,
   first_solution, best_solution, elite_sizes, seconds)``: one row per
-  finished run (``first_solution``: the lowest-cost program that reached the
-  target in the generation of the first solution; ``best_solution``: the same
-  in the last generation that had one);
+  finished run, identified by its index within the experiment
+  (``first_solution``: the lowest-cost program that reached the target in
+  the generation of the first solution; ``best_solution``: the same in the
+  last generation that had one);
 - ``generations(experiment, run, generation, best_cost, mean_cost_top,
-  best_size, mean_size_top, solved, solutions, best_program)``
-  (``best_program``: the generation's lowest-cost program).
+  best_size, mean_size_top, solved, solutions, best_program)``;
+- ``trials(study, key, record)``: robot trials and other studies' records,
+  by a key that names everything they depend on (JSON), so that a
+  ``reproduce`` started again does not run them again.
 
-A run is written in one transaction when it finishes, so a run is either all
-there or not at all; a study started again skips the runs already there.
+Runs are written in one transaction each (or a chunk of whole runs in one),
+so a run is either all there or not at all; an experiment started again
+skips the runs already there, and ``--runs 40`` after ``--runs 20`` runs the
+20 missing ones. Schema-3 databases (release 0.1) are migrated in place on
+open: their experiments keep their runs and get the semantics they ran under
+(:data:`handeye.semantics.PREVIOUS`).
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 import sqlite3
 from pathlib import Path
 
 from handeye import __version__
+from handeye.program import ProgramError, parse
+from handeye.semantics import DEFAULT, PREVIOUS
 
-SCHEMA_VERSION = 3
+SCHEMA_VERSION = 4
+
+_EXPERIMENTS = """CREATE TABLE IF NOT EXISTS experiments (
+    id INTEGER PRIMARY KEY, name TEXT NOT NULL, scene TEXT NOT NULL,
+    kinematics TEXT NOT NULL, method TEXT NOT NULL DEFAULT 'gp', config TEXT NOT NULL,
+    semantics TEXT NOT NULL, perturbation TEXT NOT NULL DEFAULT 'null', seed INTEGER NOT NULL,
+    world TEXT NOT NULL, digest TEXT NOT NULL UNIQUE)"""
 
 _SCHEMA = """
 CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
-CREATE TABLE IF NOT EXISTS experiments (
-    id INTEGER PRIMARY KEY, name TEXT NOT NULL UNIQUE, scene TEXT NOT NULL,
-    kinematics TEXT NOT NULL, config TEXT NOT NULL, seed INTEGER NOT NULL, world TEXT NOT NULL);
+""" + _EXPERIMENTS + """;
 CREATE TABLE IF NOT EXISTS runs (
     experiment INTEGER NOT NULL REFERENCES experiments(id), run INTEGER NOT NULL,
     seed TEXT NOT NULL, solved_generation INTEGER, best_program TEXT NOT NULL,
@@ -45,11 +66,19 @@ CREATE TABLE IF NOT EXISTS generations (
     best_cost REAL NOT NULL, mean_cost_top REAL NOT NULL, best_size INTEGER NOT NULL,
     mean_size_top REAL NOT NULL, solved INTEGER NOT NULL, solutions INTEGER NOT NULL, best_program TEXT NOT NULL,
     PRIMARY KEY (experiment, run, generation));
+CREATE TABLE IF NOT EXISTS trials (study TEXT NOT NULL, key TEXT NOT NULL, record TEXT NOT NULL, PRIMARY KEY (study, key));
 """
+
+_RUN_COLUMNS = "run, seed, solved_generation, best_program, best_cost, first_solution, best_solution, elite_sizes, seconds"
 
 
 class DatabaseError(ValueError):
     """A database that is not ours, of another version, or corrupt."""
+
+
+def settings_digest(scene: str, kinematics: str, method: str, config: dict, semantics: dict, perturbation: dict | None, seed: int) -> str:
+    blob = json.dumps({"scene": scene, "kinematics": kinematics, "method": method, "config": config, "semantics": semantics, "perturbation": perturbation, "seed": seed}, sort_keys=True)
+    return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
 
 class Results:
@@ -60,58 +89,163 @@ class Results:
         try:
             self.db = sqlite3.connect(self.path, timeout=30)
             self.db.execute("PRAGMA journal_mode=WAL")
+            self.db.execute("PRAGMA synchronous=NORMAL")  # WAL: a commit survives a crash of the program, not of the machine
             tables = {row[0] for row in self.db.execute("SELECT name FROM sqlite_master WHERE type='table'")}
+            if tables:
+                check = self.db.execute("PRAGMA quick_check").fetchall()
+                if [tuple(r) for r in check] != [("ok",)]:
+                    raise DatabaseError(f"{self.path}: the database is damaged (SQLite's integrity check: {check[0][0]}); restore it from a copy or start a new folder")
         except sqlite3.DatabaseError as exc:
             raise DatabaseError(f"{self.path}: not a readable SQLite database ({exc})") from None
         if tables and "meta" not in tables:
             raise DatabaseError(f"{self.path}: a SQLite database, but not a handeye results database (tables: {', '.join(sorted(tables))})")
         if "meta" in tables:
             row = self.db.execute("SELECT value FROM meta WHERE key='schema'").fetchone()
-            if row is None or int(row[0]) != SCHEMA_VERSION:
-                raise DatabaseError(f"{self.path}: results database of schema {row[0] if row else 'unknown'}, this version writes {SCHEMA_VERSION}; use another folder")
+            version = row[0] if row else "unknown"
+            if version == "3":
+                self._migrate_from_3()
+            elif version != str(SCHEMA_VERSION):
+                raise DatabaseError(f"{self.path}: results database of schema {version}, this version reads 3 and {SCHEMA_VERSION}; use another folder")
         with self.db:
             self.db.executescript(_SCHEMA)
             self.db.execute("INSERT OR IGNORE INTO meta VALUES ('schema', ?)", (str(SCHEMA_VERSION),))
             self.db.execute("INSERT OR REPLACE INTO meta VALUES ('handeye', ?)", (__version__,))
 
-    def experiment(self, name: str, scene: str, kinematics: str, config: dict, seed: int, world: str = "") -> int:
-        """The id of an experiment, made if new; an existing one must match exactly,
-        the simulated world included (another table, image or code version is refused)."""
-        blob = json.dumps(config, sort_keys=True)
-        row = self.db.execute("SELECT id, scene, kinematics, config, seed, world FROM experiments WHERE name=?", (name,)).fetchone()
+    def _migrate_from_3(self) -> None:
+        """Schema 3 -> 4 in one transaction: the experiments get a method, the
+        semantics they ran under (release 0.1's), their perturbation out of
+        the config, and a digest; runs and generations are kept as they are."""
+        rows = self.db.execute("SELECT id, name, scene, kinematics, config, seed, world FROM experiments").fetchall()
+        try:
+            with self.db:
+                self.db.execute("ALTER TABLE experiments RENAME TO experiments_v3")
+                self.db.execute(_EXPERIMENTS)
+                for id_, name, scene, kinematics, config, seed, world in rows:
+                    settings = json.loads(config)
+                    perturbation = settings.pop("perturbation", None)
+                    fitness = settings.pop("fitness", "text")
+                    least, most = settings.pop("min_size", 40), settings.pop("max_initial_size", 100)
+                    sem = dict(PREVIOUS.to_json(), fitness=fitness, initial_sizes=[least, most])
+                    digest = settings_digest(scene, kinematics, "gp", settings, sem, perturbation, seed)
+                    self.db.execute(
+                        "INSERT INTO experiments (id, name, scene, kinematics, method, config, semantics, perturbation, seed, world, digest) VALUES (?, ?, ?, ?, 'gp', ?, ?, ?, ?, ?, ?)",
+                        (id_, name, scene, kinematics, json.dumps(settings, sort_keys=True), json.dumps(sem, sort_keys=True), json.dumps(perturbation, sort_keys=True), seed, world, digest),
+                    )
+                self.db.execute("DROP TABLE experiments_v3")
+                self.db.execute("UPDATE meta SET value=? WHERE key='schema'", (str(SCHEMA_VERSION),))
+        except sqlite3.DatabaseError as exc:
+            raise DatabaseError(f"{self.path}: could not migrate the schema-3 database ({exc}); its runs are untouched; open it with release 0.1 or use another folder") from None
+
+    # -- experiments --------------------------------------------------------
+    def experiment(self, name: str, scene: str, kinematics: str, config: dict, seed: int, world: str = "", *, method: str = "gp", semantics: dict | None = None, perturbation: dict | None = None) -> int:
+        """The id of the experiment with these settings, made if new. An
+        existing one must have been run in the same simulated world: another
+        table, image or code version under the same settings is refused,
+        naming it."""
+        semantics = DEFAULT.to_json() if semantics is None else semantics
+        digest = settings_digest(scene, kinematics, method, config, semantics, perturbation, seed)
+        row = self.db.execute("SELECT id, world FROM experiments WHERE digest=?", (digest,)).fetchone()
         if row is not None:
-            if (row[1], row[2], row[3], row[4], row[5]) != (scene, kinematics, blob, seed, world):
-                raise DatabaseError(f"{self.path}: experiment '{name}' was started with other settings (scene, kinematics, GP configuration, seed, or a simulated world from another table, image or version); use another folder")
+            if row[1] != world:
+                raise DatabaseError(
+                    f"{self.path}: experiment {row[0]} ({name}, seed {seed}) has the same settings but was run in another simulated world "
+                    f"(world {row[1][:12]}, now {world[:12]}: another look-up table, scene image or code version); its runs would mix with these: use another folder"
+                )
             return int(row[0])
         with self.db:
-            cursor = self.db.execute("INSERT INTO experiments (name, scene, kinematics, config, seed, world) VALUES (?, ?, ?, ?, ?, ?)", (name, scene, kinematics, blob, seed, world))
+            cursor = self.db.execute(
+                "INSERT INTO experiments (name, scene, kinematics, method, config, semantics, perturbation, seed, world, digest) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+                (name, scene, kinematics, method, json.dumps(config, sort_keys=True), json.dumps(semantics, sort_keys=True), json.dumps(perturbation, sort_keys=True), seed, world, digest),
+            )
         return int(cursor.lastrowid)
 
+    def experiments(self) -> list[dict]:
+        """Every experiment, in id order, with its run and solution counts."""
+        out = []
+        for row in self.db.execute(
+            "SELECT e.id, e.name, e.scene, e.kinematics, e.method, e.config, e.semantics, e.perturbation, e.seed, e.world, e.digest, "
+            "count(r.run), sum(r.solved_generation IS NOT NULL) FROM experiments e LEFT JOIN runs r ON r.experiment = e.id GROUP BY e.id ORDER BY e.id"
+        ):
+            out.append(self._experiment_row(row))
+        return out
+
+    def experiment_info(self, experiment: int) -> dict | None:
+        row = self.db.execute(
+            "SELECT e.id, e.name, e.scene, e.kinematics, e.method, e.config, e.semantics, e.perturbation, e.seed, e.world, e.digest, "
+            "count(r.run), sum(r.solved_generation IS NOT NULL) FROM experiments e LEFT JOIN runs r ON r.experiment = e.id WHERE e.id=? GROUP BY e.id",
+            (experiment,),
+        ).fetchone()
+        return None if row is None else self._experiment_row(row)
+
+    @staticmethod
+    def _experiment_row(row) -> dict:
+        return {
+            "id": row[0], "name": row[1], "scene": row[2], "kinematics": row[3], "method": row[4], "config": json.loads(row[5]),
+            "semantics": json.loads(row[6]), "perturbation": json.loads(row[7]), "seed": row[8], "world": row[9], "digest": row[10],
+            "runs": int(row[11] or 0), "solved": int(row[12] or 0),
+        }
+
+    # -- runs ---------------------------------------------------------------
     def finished_runs(self, experiment: int) -> set[int]:
         return {int(r[0]) for r in self.db.execute("SELECT run FROM runs WHERE experiment=?", (experiment,))}
 
     def add_run(self, experiment: int, run: int, record: dict) -> None:
         """Write one finished run and its generations in one transaction."""
+        self.add_runs(experiment, [record | {"run": run}])
+
+    def add_runs(self, experiment: int, records: list[dict]) -> None:
+        """Write whole runs (each record carries its ``run``) in one transaction."""
         with self.db:
-            self.db.execute(
+            self.db.executemany(
                 "INSERT OR REPLACE INTO runs VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
-                (experiment, run, json.dumps(record["seed"]), record["solved_generation"], record["best_program"], record["best_cost"], record["first_solution"], record["best_solution"], json.dumps(record["elite_sizes"]), record["seconds"]),
+                [(experiment, r["run"], json.dumps(r["seed"]), r["solved_generation"], r["best_program"], r["best_cost"], r["first_solution"], r["best_solution"], json.dumps(r["elite_sizes"]), r["seconds"]) for r in records],
             )
             self.db.executemany(
                 "INSERT OR REPLACE INTO generations VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
-                [(experiment, run, g["generation"], g["best_cost"], g["mean_cost_top"], g["best_size"], g["mean_size_top"], int(g["solved"]), g["solutions"], g.get("best_program", "")) for g in record["generations"]],
+                [(experiment, r["run"], g["generation"], g["best_cost"], g["mean_cost_top"], g["best_size"], g["mean_size_top"], int(g["solved"]), g["solutions"], g.get("best_program", "")) for r in records for g in r["generations"]],
             )
 
-    def runs(self, experiment: int) -> list[dict]:
-        """Every finished run of an experiment, in run order, with its generations."""
+    def _checked(self, text, experiment: int, run: int, column: str):
+        """A stored program read back: it must still parse."""
+        if text is None or text == "":
+            return text
+        try:
+            parse(text)
+        except ProgramError as exc:
+            raise DatabaseError(f"{self.path}: experiment {experiment}, run {run}: the stored {column} is not a program ({exc})") from None
+        return text
+
+    def runs(self, experiment: int, generations: bool = True, limit: int | None = None) -> list[dict]:
+        """Every finished run of an experiment (the first ``limit`` by index), in
+        run order, with its generations; every stored program is checked."""
+        query = f"SELECT {_RUN_COLUMNS} FROM runs WHERE experiment=? " + ("AND run < ? " if limit is not None else "") + "ORDER BY run"
+        rows = self.db.execute(query, (experiment,) if limit is None else (experiment, limit)).fetchall()
+        per_run: dict[int, list] = {}
+        if generations:
+            gquery = "SELECT run, generation, best_cost, mean_cost_top, best_size, mean_size_top, solved, solutions, best_program FROM generations WHERE experiment=? ORDER BY run, generation"
+            for g in self.db.execute(gquery, (experiment,)):
+                per_run.setdefault(g[0], []).append(
+                    {"generation": g[1], "best_cost": g[2], "mean_cost_top": g[3], "best_size": g[4], "mean_size_top": g[5], "solved": bool(g[6]), "solutions": g[7], "best_program": g[8]}
+                )
         out = []
-        for row in self.db.execute("SELECT run, seed, solved_generation, best_program, best_cost, first_solution, best_solution, elite_sizes, seconds FROM runs WHERE experiment=? ORDER BY run", (experiment,)):
-            generations = [
-                {"generation": g[0], "best_cost": g[1], "mean_cost_top": g[2], "best_size": g[3], "mean_size_top": g[4], "solved": bool(g[5]), "solutions": g[6], "best_program": g[7]}
-                for g in self.db.execute("SELECT generation, best_cost, mean_cost_top, best_size, mean_size_top, solved, solutions, best_program FROM generations WHERE experiment=? AND run=? ORDER BY generation", (experiment, row[0]))
-            ]
-            out.append({"run": row[0], "seed": json.loads(row[1]), "solved_generation": row[2], "best_program": row[3], "best_cost": row[4], "first_solution": row[5], "best_solution": row[6], "elite_sizes": json.loads(row[7]), "seconds": row[8], "generations": generations})
+        for row in rows:
+            run = row[0]
+            out.append({
+                "run": run, "seed": json.loads(row[1]), "solved_generation": row[2],
+                "best_program": self._checked(row[3], experiment, run, "best_program"), "best_cost": row[4],
+                "first_solution": self._checked(row[5], experiment, run, "first_solution"), "best_solution": self._checked(row[6], experiment, run, "best_solution"),
+                "elite_sizes": json.loads(row[7]), "seconds": row[8], "generations": per_run.get(run, []),
+            })
         return out
+
+    # -- other studies' records --------------------------------------------
+    def trial(self, study: str, key: dict) -> dict | None:
+        row = self.db.execute("SELECT record FROM trials WHERE study=? AND key=?", (study, json.dumps(key, sort_keys=True))).fetchone()
+        return None if row is None else json.loads(row[0])
+
+    def add_trial(self, study: str, key: dict, record: dict) -> None:
+        with self.db:
+            self.db.execute("INSERT OR REPLACE INTO trials VALUES (?, ?, ?)", (study, json.dumps(key, sort_keys=True), json.dumps(record)))
 
     def close(self) -> None:
         self.db.close()

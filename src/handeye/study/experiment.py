@@ -1,13 +1,22 @@
-"""Many seeded GP runs of one scene, and Koza's statistics over them (paper,
-section 6): steps 2 and 3 of ``handeye reproduce``.
+"""Experiments: many seeded runs of one scene (GP, or random search at GP's
+cost), and Koza's statistics over them (paper, section 6).
 
 Run ``k`` of an experiment with seed ``S`` is seeded by
 ``SeedSequence([S, k])``, so a run's result depends on (S, k) alone, never on
-how many workers share the experiment or in which order they finish.
+how many workers share the experiment, how the runs are chunked, or in which
+order they finish.
+
+Runs go to worker processes in chunks (a few dozen runs per task), and a
+:class:`RunPool` can serve many experiments (the ablation's, the
+reproduction's) without starting its processes again. Each finished chunk is
+written to the database at once; Ctrl-C stops the workers and raises
+:class:`Interrupted` with what was saved.
 """
 
 from __future__ import annotations
 
+import math
+import signal
 import time
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import asdict
@@ -17,25 +26,45 @@ from typing import Callable
 import numpy as np
 
 from handeye.gp.evolve import GPConfig, evolve
+from handeye.gp.random_search import random_search
 from handeye.program import to_sexpr
+from handeye.semantics import DEFAULT, Semantics
 from handeye.simulator.execute import Simulator
 from handeye.simulator.perturb import Perturbation
 from handeye.simulator.world import SimWorld
 from handeye.study.database import Results
 from handeye.study.statistics import effort_report
 
-_WORKER: dict = {}
+METHODS = ("gp", "random")
+
+_WORKER: dict = {"worlds": {}, "simulators": {}}
 
 
-def _init_worker(world: SimWorld) -> None:
-    _WORKER["simulator"] = Simulator(world)
+class Interrupted(Exception):
+    """Ctrl-C during an experiment: the workers are stopped; ``saved`` of ``total`` runs are in the database."""
+
+    def __init__(self, saved: int, total: int):
+        super().__init__(f"interrupted: {saved} of {total} runs saved; run the same command again to go on")
+        self.saved, self.total = saved, total
 
 
-def run_one(simulator: Simulator, config: GPConfig, seed: int, run: int, perturbation: Perturbation | None = None) -> dict:
-    """One seeded run as a plain record (what the database stores); with a
-    ``perturbation``, robust evolution."""
+def _simulator(world: SimWorld, semantics: Semantics) -> Simulator:
+    key = (world.source_hash, semantics)
+    sims = _WORKER["simulators"]
+    if key not in sims:
+        sims[key] = Simulator(world, semantics=semantics)
+    return sims[key]
+
+
+def run_one(simulator: Simulator, config: GPConfig, seed: int, run: int, perturbation: Perturbation | None = None, method: str = "gp") -> dict:
+    """One seeded run as a plain record (what the database stores): GP (with
+    a ``perturbation``, robust evolution) or random search."""
     started = time.perf_counter()
-    result = evolve(simulator, config, seed=np.random.SeedSequence([seed, run]), perturbation=perturbation)
+    sequence = np.random.SeedSequence([seed, run])
+    if method == "random":
+        result = random_search(simulator, config, seed=sequence)
+    else:
+        result = evolve(simulator, config, seed=sequence, perturbation=perturbation)
     return {
         "run": run,
         "seed": [seed, run],
@@ -50,16 +79,62 @@ def run_one(simulator: Simulator, config: GPConfig, seed: int, run: int, perturb
     }
 
 
-def _run_in_worker(config: GPConfig, seed: int, run: int, perturbation: Perturbation | None = None) -> dict:
-    return run_one(_WORKER["simulator"], config, seed, run, perturbation)
+def _init_worker(worlds: list[SimWorld]) -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle: it stops the workers
+    for world in worlds:
+        _WORKER["worlds"][world.source_hash] = world
 
 
-def _run_with_world(world: SimWorld, config: GPConfig, seed: int, run: int, perturbation: Perturbation | None = None) -> dict:
+def _run_chunk(world_key: str, semantics: Semantics, config: GPConfig, seed: int, runs: list[int], perturbation: Perturbation | None, method: str) -> list[dict]:
+    simulator = _simulator(_WORKER["worlds"][world_key], semantics)
+    return [run_one(simulator, config, seed, k, perturbation, method) for k in runs]
+
+
+def _run_with_world(world: SimWorld, semantics: Semantics, config: GPConfig, seed: int, run: int, perturbation: Perturbation | None = None, method: str = "gp") -> dict:
     """A run on a Dask worker: the world comes scattered, the simulator is made here."""
-    key = world.source_hash
-    if _WORKER.get("key") != key:
-        _WORKER["key"], _WORKER["simulator"] = key, Simulator(world)
-    return run_one(_WORKER["simulator"], config, seed, run, perturbation)
+    return run_one(_simulator(world, semantics), config, seed, run, perturbation, method)
+
+
+class RunPool:
+    """Worker processes that hold the given worlds and run chunks of runs in
+    them; one pool serves any number of experiments on those worlds."""
+
+    def __init__(self, worlds: list[SimWorld], workers: int):
+        self.worlds = {w.source_hash for w in worlds}
+        self.workers = workers
+        self._pool = ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn"), initializer=_init_worker, initargs=(list(worlds),))
+
+    def submit(self, world: SimWorld, *args):
+        if world.source_hash not in self.worlds:
+            raise ValueError("this pool was not started with that world")
+        return self._pool.submit(_run_chunk, world.source_hash, *args)
+
+    def stop(self) -> None:
+        """Stop at once: pending chunks are dropped, running workers killed."""
+        processes = list(getattr(self._pool, "_processes", {}).values())
+        self._pool.shutdown(wait=False, cancel_futures=True)
+        for process in processes:
+            if process.is_alive():
+                process.terminate()
+        for process in processes:
+            process.join(5)
+
+    def close(self) -> None:
+        self._pool.shutdown(wait=True)
+
+    def __enter__(self) -> "RunPool":
+        return self
+
+    def __exit__(self, kind, value, tb) -> None:
+        if kind is None:
+            self.close()
+        else:
+            self.stop()
+
+
+def chunk_size(todo: int, workers: int) -> int:
+    """Runs per task: about four tasks per worker, at most 25 runs each."""
+    return max(1, min(25, math.ceil(todo / max(1, 4 * workers))))
 
 
 def run_experiment(
@@ -75,57 +150,87 @@ def run_experiment(
     progress: Callable[[int, int], None] | None = None,
     dask: str | object | None = None,
     perturbation: Perturbation | None = None,
+    semantics: Semantics = DEFAULT,
+    method: str = "gp",
+    pool: RunPool | None = None,
 ) -> list[dict]:
-    """Run the runs not yet in ``results`` and return every run, in order.
+    """Run the runs not yet in ``results`` and return the first ``runs`` runs, in order.
 
-    Each finished run is written to the database at once, so an interrupted
-    experiment started again does only the runs it had not finished. With
-    ``dask`` (a scheduler address or a ``distributed.Client``) the runs go to
-    an existing Dask cluster instead of local worker processes. With a
-    ``perturbation`` the runs are robust evolution; it is part of the
-    experiment's recorded configuration.
+    Each finished run (or chunk of runs) is written to the database at once,
+    so an interrupted experiment started again does only the runs it had not
+    finished, and a larger ``runs`` extends it. With ``dask`` (a scheduler
+    address or a ``distributed.Client``) the runs go to an existing Dask
+    cluster; with ``pool`` to that :class:`RunPool`; else to ``workers``
+    local processes (none when 1). ``method``: ``"gp"`` or ``"random"``
+    (random search at GP's cost). With a ``perturbation`` the runs are robust
+    evolution. The method, configuration, semantics, perturbation and seed
+    identify the experiment in the database.
     """
-    settings = asdict(config) if perturbation is None else {**asdict(config), "perturbation": perturbation.to_json()}
-    experiment = results.experiment(name, scene, world.kinematics, settings, seed, world.source_hash)
-    todo = [k for k in range(runs) if k not in results.finished_runs(experiment)]
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
+    if method == "random" and perturbation is not None:
+        raise ValueError("random search has no robust variant")
+    experiment = results.experiment(
+        name, scene, world.kinematics, asdict(config), seed, world.source_hash,
+        method=method, semantics=semantics.to_json(), perturbation=None if perturbation is None else perturbation.to_json(),
+    )
+    finished = results.finished_runs(experiment)
+    todo = [k for k in range(runs) if k not in finished]
     done = runs - len(todo)
     if progress:
         progress(done, runs)
-    if todo and dask is not None:
-        from distributed import Client, as_completed
+    try:
+        if todo and dask is not None:
+            from distributed import Client, as_completed
 
-        client = dask if isinstance(dask, Client) else Client(dask)
-        try:
-            scattered = client.scatter(world, broadcast=True)
-            futures = {client.submit(_run_with_world, scattered, config, seed, k, perturbation, pure=False): k for k in todo}
-            for future in as_completed(futures):
-                k = futures[future]
-                results.add_run(experiment, k, future.result())
-                done += 1
-                if progress:
-                    progress(done, runs)
-        finally:
-            if not isinstance(dask, Client):
-                client.close()
-    elif todo and workers <= 1:
-        simulator = Simulator(world)
-        for k in todo:
-            results.add_run(experiment, k, run_one(simulator, config, seed, k, perturbation))
-            done += 1
-            if progress:
-                progress(done, runs)
-    elif todo:
-        with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn"), initializer=_init_worker, initargs=(world,)) as pool:
-            pending = {pool.submit(_run_in_worker, config, seed, k, perturbation): k for k in todo}
-            while pending:
-                finished, _ = wait(pending, return_when=FIRST_COMPLETED)
-                for future in finished:
-                    k = pending.pop(future)
-                    results.add_run(experiment, k, future.result())
+            client = dask if isinstance(dask, Client) else Client(dask)
+            try:
+                scattered = client.scatter(world, broadcast=True)
+                futures = {client.submit(_run_with_world, scattered, semantics, config, seed, k, perturbation, method, pure=False): k for k in todo}
+                for future in as_completed(futures):
+                    results.add_run(experiment, futures[future], future.result())
                     done += 1
                     if progress:
                         progress(done, runs)
-    return [r for r in results.runs(experiment) if r["run"] < runs]
+            finally:
+                if not isinstance(dask, Client):
+                    client.close()
+        elif todo and pool is None and workers <= 1:
+            simulator = Simulator(world, semantics=semantics)
+            size = chunk_size(len(todo), 1)
+            for i in range(0, len(todo), size):
+                batch = [run_one(simulator, config, seed, k, perturbation, method) for k in todo[i : i + size]]
+                results.add_runs(experiment, batch)
+                done += len(batch)
+                if progress:
+                    progress(done, runs)
+        elif todo:
+            own = pool is None
+            active = RunPool([world], workers) if own else pool
+            try:
+                size = chunk_size(len(todo), active.workers)
+                pending = {active.submit(world, semantics, config, seed, todo[i : i + size], perturbation, method) for i in range(0, len(todo), size)}
+                while pending:
+                    finished_now, pending = wait(pending, return_when=FIRST_COMPLETED)
+                    for future in finished_now:
+                        batch = future.result()
+                        results.add_runs(experiment, batch)
+                        done += len(batch)
+                        if progress:
+                            progress(done, runs)
+            except BaseException:
+                if own:
+                    active.stop()
+                else:
+                    for future in pending:
+                        future.cancel()
+                raise
+            else:
+                if own:
+                    active.close()
+    except KeyboardInterrupt:
+        raise Interrupted(len(results.finished_runs(experiment) & set(range(runs))), runs) from None
+    return results.runs(experiment, limit=runs)
 
 
 def summarise(records: list[dict], config: GPConfig) -> dict:

@@ -861,3 +861,135 @@ def _json(value: int | float | None) -> int | float | None:
     if value is None or (isinstance(value, float) and not math.isfinite(value)):
         return None
     return value
+
+
+# ------------------------------------------------------------------ verdicts
+#
+# Every finding of the report reads "holds", "does not hold" or
+# "inconclusive", decided by a 95% interval named beside it.
+
+HOLDS, DOES_NOT_HOLD, INCONCLUSIVE = "holds", "does not hold", "inconclusive"
+
+
+def decide(lower: float, upper: float, threshold: float = 0.0) -> str:
+    """The verdict on "the quantity exceeds ``threshold``" from its interval."""
+    if lower > threshold:
+        return HOLDS
+    if upper < threshold:
+        return DOES_NOT_HOLD
+    return INCONCLUSIVE
+
+
+def newcombe_interval(successes_a: int, runs_a: int, successes_b: int, runs_b: int, confidence: float = 0.95) -> tuple[float, float, float]:
+    """(difference, lower, upper): Newcombe's hybrid score interval (his method
+    10, from the two Wilson intervals) for p_a - p_b."""
+    if runs_a < 1 or runs_b < 1:
+        raise ValueError("both proportions need at least one trial")
+    pa, pb = successes_a / runs_a, successes_b / runs_b
+    la, ua = wilson_interval(successes_a, runs_a, confidence)
+    lb, ub = wilson_interval(successes_b, runs_b, confidence)
+    d = pa - pb
+    return d, d - math.sqrt((pa - la) ** 2 + (ub - pb) ** 2), d + math.sqrt((ua - pa) ** 2 + (pb - lb) ** 2)
+
+
+def _bootstrap_efforts(solved: np.ndarray, population: int, generations: int, rng: np.random.Generator, resamples: int, convention: Convention, z: float) -> tuple[np.ndarray, np.ndarray]:
+    """(efforts, resampled run indices) of ``resamples`` bootstrap resamples of one set of runs."""
+    runs = solved.size
+    width = generations + 2
+    picks = rng.integers(0, runs, size=(resamples, runs))
+    sample = solved[picks]
+    offsets = (np.arange(resamples) * width)[:, np.newaxis]
+    counts = np.bincount((sample + offsets).ravel(), minlength=resamples * width).reshape(resamples, width)
+    p = np.cumsum(counts, axis=1)[:, : generations + 1] / runs
+    return _individuals(_runs_required_array(p, z), population, convention).min(axis=1), picks
+
+
+def effort_ordering(
+    first_solved: dict[str, Sequence[int | None]],
+    order: Sequence[str],
+    population: int,
+    generations: int,
+    *,
+    seed: int = 0,
+    resamples: int = 10_000,
+    convention: Convention = "koza",
+    z: float = PAPER_Z,
+    confidence: float = 0.95,
+) -> dict:
+    """Does E(order[0]) < E(order[1]) < ... hold? A bootstrap over each
+    problem's runs (resampled independently): for each neighbouring pair the
+    percentile interval of log(E_b / E_a), its verdict ("holds" when the
+    interval lies above 0), the ordering's verdict (holds if every pair
+    holds, does not hold if any pair's interval lies below 0, else
+    inconclusive), and the share of resamples in which the whole ordering
+    holds (``p_order``). Infinite efforts compare as larger than any finite."""
+    rng = np.random.default_rng(seed)
+    efforts = {}
+    for name in order:
+        solved = _first_solved_array(first_solved[name], generations)
+        efforts[name], _ = _bootstrap_efforts(solved, population, generations, rng, resamples, convention, z)
+    alpha = 1.0 - confidence
+    pairs = []
+    holds_all = np.ones(resamples, bool)
+    for a, b in zip(order, order[1:]):
+        ea, eb = efforts[a], efforts[b]
+        holds_all &= ea < eb
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratio = np.where(np.isinf(ea) & np.isinf(eb), 0.0, np.log(eb) - np.log(ea))
+        lower, upper = np.quantile(ratio, [alpha / 2, 1 - alpha / 2], method="inverted_cdf")
+        pairs.append({"smaller": a, "larger": b, "log_ratio_ci": [_json(float(lower)), _json(float(upper))], "verdict": decide(float(lower), float(upper))})
+    verdicts = [p["verdict"] for p in pairs]
+    overall = HOLDS if all(v == HOLDS for v in verdicts) else (DOES_NOT_HOLD if DOES_NOT_HOLD in verdicts else INCONCLUSIVE)
+    return {"order": list(order), "p_order": float(holds_all.mean()), "pairs": pairs, "verdict": overall, "test": f"bootstrap over runs, {resamples} resamples, {int(confidence * 100)}% percentile intervals of log effort ratios ({convention} effort)"}
+
+
+def size_effort_correlation(
+    first_solved: dict[str, Sequence[int | None]],
+    sizes: dict[str, Sequence[float]],
+    population: int,
+    generations: int,
+    *,
+    seed: int = 0,
+    resamples: int = 2_000,
+    convention: Convention = "koza",
+    z: float = PAPER_Z,
+    confidence: float = 0.95,
+) -> dict:
+    """Spearman's rank correlation across problems between the mean size of
+    the solved runs' final best 40 (``sizes[name][k]`` is run k's, NaN when
+    run k did not solve) and the effort, with a bootstrap interval over runs
+    (each problem's runs resampled; a resample with no solved run, or with
+    tied efforts, is left out). Verdict "holds" when the interval lies above 0."""
+    from scipy.stats import spearmanr
+
+    names = list(first_solved)
+    rng = np.random.default_rng(seed)
+    per_effort, per_size = [], []
+    point_e, point_s = [], []
+    for name in names:
+        solved = _first_solved_array(first_solved[name], generations)
+        size = np.asarray(sizes[name], float)
+        e, picks = _bootstrap_efforts(solved, population, generations, rng, resamples, convention, z)
+        per_effort.append(e)
+        chosen = size[picks]
+        with np.errstate(invalid="ignore"):
+            per_size.append(np.nanmean(np.where(np.isfinite(chosen), chosen, np.nan), axis=1) if chosen.size else np.full(resamples, np.nan))
+        point = effort_report(list(first_solved[name]), population, generations, z)
+        point_e.append(float(point.effort_koza.effort if convention == "koza" else point.effort_paper.effort))
+        point_s.append(float(np.nanmean(size)) if np.isfinite(size).any() else math.nan)
+    E = np.stack(per_effort, axis=1)
+    S = np.stack(per_size, axis=1)
+    rhos = []
+    for k in range(resamples):
+        if np.isfinite(S[k]).all() and len(set(E[k])) == len(names) and len(set(S[k])) == len(names):
+            rhos.append(spearmanr(S[k], E[k]).statistic)
+    point_rho = float(spearmanr(point_s, point_e).statistic) if all(math.isfinite(v) for v in point_s) else math.nan
+    if not rhos:
+        return {"rho": _json(point_rho), "ci": [None, None], "verdict": INCONCLUSIVE, "test": "Spearman rank correlation, bootstrap over runs (no usable resample)"}
+    alpha = 1.0 - confidence
+    lower, upper = np.quantile(rhos, [alpha / 2, 1 - alpha / 2], method="inverted_cdf")
+    return {
+        "rho": _json(point_rho), "ci": [float(lower), float(upper)], "verdict": decide(float(lower), float(upper)),
+        "usable_resamples": len(rhos),
+        "test": f"Spearman rank correlation across {len(names)} problems, bootstrap over runs ({resamples} resamples, {int(confidence * 100)}% percentile interval)",
+    }
