@@ -35,6 +35,12 @@ def fail(message: str, code: int = EXIT_BAD_INPUT) -> "typer.Exit":
     return typer.Exit(code)
 
 
+def _interrupted(exc) -> "typer.Exit":
+    """Ctrl-C: what was saved, and how to go on; exit 130."""
+    err.print(str(exc), highlight=False, soft_wrap=True)
+    return typer.Exit(130)
+
+
 def _load_scene(name: str):
     from handeye.lab.scene import SceneError, load_scene
 
@@ -360,6 +366,21 @@ def _read_program(program: str):
         raise fail(str(exc))
 
 
+SEMANTICS_HELP = "The paper's ambiguous readings: a variant (default, v0.1, termination=move, ...) or readings KEY=VALUE joined by commas (docs/semantics.md, 'Readings')."
+
+
+def _semantics(text: str, fitness: str | None = None):
+    from dataclasses import replace as _replace
+
+    from handeye.semantics import SemanticsError, parse_semantics
+
+    try:
+        semantics = parse_semantics(text)
+        return _replace(semantics, fitness=fitness) if fitness is not None else semantics
+    except SemanticsError as exc:
+        raise fail(f"--semantics: {exc}")
+
+
 def _perturbation(robust: bool, episodes: int, slip: float, margin: float, noise: float, reach_margin: float):
     from handeye.simulator.perturb import Perturbation
 
@@ -387,6 +408,7 @@ def evolve_command(
     margin: float = typer.Option(2.0, "--margin", help="With --robust: largest collision margin [px], drawn per episode."),
     noise: float = typer.Option(0.3, "--noise", help="With --robust: sd of the distance reading's noise [px]."),
     reach_margin: float = typer.Option(1.0, "--reach-margin", help="With --robust: the target counts as reached only this far inside its rim [px] (run such programs on the robot with the same --reach-margin)."),
+    semantics_text: str = typer.Option("default", "--semantics", help=SEMANTICS_HELP),
     as_json: bool = typer.Option(False, "--json", help="Print one JSON object."),
 ) -> None:
     """Evolve robot programs by genetic programming in the simulator (paper, section 5; --robust: beyond it)."""
@@ -399,12 +421,13 @@ def evolve_command(
         raise fail(f"--fitness must be one of {', '.join(FORMULAS)}, got {fitness!r}")
     try:
         config = GPConfig() if population == 400 else GPConfig.scaled(population)
-        config = GPConfig(**{**config.__dict__, "generations": generations, "fitness": fitness})
+        config = GPConfig(**{**config.__dict__, "generations": generations})
     except ValueError as exc:
         raise fail(str(exc))
+    semantics = _semantics(semantics_text, fitness)
     perturbation = _perturbation(robust, episodes, slip, margin, noise, reach_margin)
     prepared = _prepare(scene, kinematics, table, as_json)
-    simulator = Simulator(prepared.world)
+    simulator = Simulator(prepared.world, semantics=semantics)
     table_view = None
     if not as_json:
         table_view = Table("generation", "best cost", "mean cost (best 40)", "best size", "solution")
@@ -431,6 +454,8 @@ def evolve_command(
             "generations": [{"generation": g.generation, "best_cost": g.best_cost, "mean_cost_top": g.mean_cost_top, "best_size": g.best_size, "solved": g.solved} for g in result.generations],
             "best_program": to_sexpr(result.best_program),
             "best_reached": best.reached,
+            "best_solved": best.solved,
+            "semantics": semantics.to_json(),
             "trajectory": [list(p) for p in best.trajectory],
             "perturbation": perturbation.to_json() if perturbation else None,
             "saved": str(path),
@@ -448,16 +473,20 @@ def run_command(
     scene: str = typer.Argument(..., help="A built-in scene, a TOML file, or a picture."),
     kinematics: str = typer.Option("table", "--kinematics", help="table or model."),
     table: Optional[Path] = typer.Option(None, "--table", help="A look-up table file."),
+    semantics_text: str = typer.Option("default", "--semantics", help=SEMANTICS_HELP),
     as_json: bool = typer.Option(False, "--json", help="Print JSON."),
 ) -> None:
     """Run one robot program in the simulator."""
     from handeye.simulator.execute import Simulator
 
     code = _read_program(program)
+    semantics = _semantics(semantics_text)
     prepared = _prepare(scene, kinematics, table, as_json)
-    outcome = Simulator(prepared.world).run(code)
+    outcome = Simulator(prepared.world, semantics=semantics).run(code)
     data = {
         "reached": outcome.reached,
+        "solved": outcome.solved,
+        "contacts": outcome.contacts,
         "dead": outcome.dead,
         "evaluations": outcome.evaluations,
         "final_distance": outcome.final_distance,
@@ -470,7 +499,7 @@ def run_command(
     if as_json:
         print(json.dumps(data, indent=2))
         return
-    state = "reached the target" if outcome.reached else ("died" if outcome.dead else "stopped after the evaluation limit")
+    state = ("reached the target" + ("" if outcome.solved else f" but touched obstacles {outcome.contacts} times: no solution under strict semantics")) if outcome.reached else ("died" if outcome.dead else "stopped after the evaluation limit")
     out.print(f"{state}: {outcome.evaluations} evaluations, {outcome.moves} moves, final distance {outcome.final_distance:.1f} px, path {outcome.sum_distance:.1f} px")
     out.print("poses: " + " -> ".join(f"({a:g}, {b:g}, {c:g})" for a, b, c in outcome.trajectory[:12]) + (" ..." if len(outcome.trajectory) > 12 else ""))
 
@@ -562,29 +591,35 @@ def experiment_command(
     kinematics: str = typer.Option("table", "--kinematics", help="table or model."),
     table: Optional[Path] = typer.Option(None, "--table", help="A look-up table file."),
     dask: Optional[str] = typer.Option(None, "--dask", help="Send the runs to an existing Dask cluster (scheduler address, e.g. tcp://host:8786)."),
+    random_search: bool = typer.Option(False, "--random-search", help="Random search at GP's cost instead of GP: population x generations fresh programs per run from generation 0's generator, counted in blocks of the population."),
+    semantics_text: str = typer.Option("default", "--semantics", help=SEMANTICS_HELP),
     as_json: bool = typer.Option(False, "--json", help="Print JSON."),
 ) -> None:
-    """N seeded GP runs of one scene and Koza's statistics over them (paper, section 6)."""
+    """N seeded GP runs of one scene (or random search at GP's cost) and Koza's statistics over them (paper, section 6)."""
     from handeye.gp.evolve import GPConfig
-    from handeye.study.experiment import run_experiment, summarise
+    from handeye.study.experiment import Interrupted, run_experiment, summarise
 
     config = GPConfig() if population == 400 else GPConfig.scaled(population)
     config = GPConfig(**{**config.__dict__, "generations": generations})
+    semantics = _semantics(semantics_text)
+    method = "random" if random_search else "gp"
     results = _open_results(out_dir)
     prepared = _prepare(scene, kinematics, table, as_json)
-    bar, update = _progress(f"{prepared.name}: runs")
+    bar, update = _progress(f"{prepared.name}: {'random search' if random_search else 'GP'} runs")
     from handeye.study.database import DatabaseError
 
     try:
         with bar:
-            records = run_experiment(prepared.world, results, f"{prepared.name}/{kinematics}", scene, runs=runs, seed=seed, config=config, workers=workers, progress=update, dask=dask)
+            records = run_experiment(prepared.world, results, f"{prepared.name}/{kinematics}" + ("/random" if random_search else ""), scene, runs=runs, seed=seed, config=config, workers=workers, progress=update, dask=dask, semantics=semantics, method=method)
+    except Interrupted as exc:
+        raise _interrupted(exc)
     except DatabaseError as exc:
         raise fail(str(exc))
     except OSError as exc:
         raise fail(f"--dask {dask}: cannot reach the scheduler: {exc}", EXIT_FAILED)
     finally:
         results.close()
-    summary = summarise(records, config)
+    summary = summarise(records, config) | {"method": method, "semantics": semantics.to_json()}
     if as_json:
         print(json.dumps(summary, indent=2))
         return
@@ -689,6 +724,136 @@ def reproduce_command(
     for finding in results["findings"]:
         out.print("- " + finding, highlight=False)
     out.print(f"report: {out_dir / 'report.html'} ({results['seconds']:.0f} s)")
+
+
+def _effort_text(value) -> str:
+    return "-" if value is None else f"{value:,}"
+
+
+@app.command("results")
+def results_command(
+    out_dir: Path = typer.Argument(..., help="A results folder (holding results.sqlite)."),
+    experiment: Optional[int] = typer.Option(None, "--experiment", help="One experiment's summary, as `experiment --json` gives it."),
+    as_json: bool = typer.Option(False, "--json", help="Print JSON."),
+) -> None:
+    """The experiments in a results database: scene, settings digest, seed, runs, solved, effort."""
+    from handeye.gp.evolve import GPConfig
+    from handeye.study.database import DatabaseError, Results
+    from handeye.study.experiment import summarise
+
+    path = out_dir / "results.sqlite" if out_dir.is_dir() else out_dir
+    if not path.is_file():
+        raise fail(f"{out_dir}: no results database there (expected {path})")
+    try:
+        db = Results(path)
+    except DatabaseError as exc:
+        raise fail(str(exc))
+    try:
+        listing = db.experiments()
+        if experiment is not None:
+            info = db.experiment_info(experiment)
+            if info is None:
+                raise fail(f"--experiment {experiment}: no such experiment in {path} (ids: {', '.join(str(e['id']) for e in listing) or 'none'})")
+            config = GPConfig(**info["config"])
+            records = db.runs(experiment)
+            summary = (summarise(records, config) if records else {"runs": 0}) | {k: info[k] for k in ("id", "name", "scene", "kinematics", "method", "seed", "digest", "semantics", "perturbation", "config")}
+            print(json.dumps(summary, indent=2))
+            return
+        rows = []
+        for e in listing:
+            effort = None
+            if e["runs"]:
+                config = GPConfig(**e["config"])
+                effort = summarise(db.runs(e["id"], generations=False), config)["effort"]["koza"]["effort"]
+            rows.append({k: e[k] for k in ("id", "name", "scene", "kinematics", "method", "seed", "runs", "solved", "digest")} | {"semantics": e["semantics"], "effort": effort})
+    except DatabaseError as exc:
+        raise fail(str(exc))
+    finally:
+        db.close()
+    if as_json:
+        print(json.dumps({"database": str(path), "experiments": rows}, indent=2))
+        return
+    from handeye.semantics import Semantics
+
+    t = Table("id", "name", "method", "semantics", "seed", "runs", "solved", "effort (Koza)", "settings")
+    for r in rows:
+        t.add_row(str(r["id"]), r["name"], r["method"], Semantics.from_json(r["semantics"]).label(), str(r["seed"]), str(r["runs"]), str(r["solved"]), _effort_text(r["effort"]), r["digest"][:10])
+    out.print(t)
+
+
+@app.command("ablate")
+def ablate_command(
+    scenes: Optional[list[str]] = typer.Argument(None, help="Scenes (default: the three problems)."),
+    runs: int = typer.Option(1000, "--runs", min=1, help="Runs of GP and of random search per variant and problem."),
+    workers: int = typer.Option(2, "--workers", min=1, help="Worker processes (the results do not depend on it)."),
+    seed: int = typer.Option(0, "--seed", min=0, help="Run k is seeded by (seed, k)."),
+    out_dir: Path = typer.Option(Path("ablation"), "--out", help="Folder of the results database and ablation.json; started again on it, the ablation goes on where it stopped."),
+    variant_names: Optional[list[str]] = typer.Option(None, "--variant", help="Only these variants (repeatable; default all: default, each reading flipped, v0.1)."),
+    table: Optional[Path] = typer.Option(None, "--table", help="A look-up table file."),
+    as_json: bool = typer.Option(False, "--json", help="Print JSON."),
+) -> None:
+    """The paper's ambiguous readings measured at scale: P(M,0), effort with intervals, random search, sizes, and the paper's ordering, per variant."""
+    from handeye.semantics import VARIANTS, SemanticsError, variant
+    from handeye.study import ablation
+    from handeye.study.database import DatabaseError
+    from handeye.study.experiment import Interrupted
+
+    if out_dir.exists() and not out_dir.is_dir():
+        raise fail(f"{out_dir}: is a file, not a folder")
+    try:
+        chosen = {n: variant(n) for n in variant_names} if variant_names else dict(VARIANTS)
+    except SemanticsError as exc:
+        raise fail(f"--variant: {exc}")
+    results = _open_results(out_dir)
+    names = scenes or ["problem1", "problem2", "problem3"]
+    worlds = {}
+    for name in names:
+        prepared = _prepare(name, "table", table, as_json)
+        worlds[prepared.name] = prepared.world
+    factory = None
+    if not as_json:
+        def factory(description):
+            bar, update = _progress(description)
+            return _BarUpdate(bar, update)
+    try:
+        data = ablation.ablate(worlds, results, runs=runs, seed=seed, workers=workers, variants=chosen, progress_factory=factory,
+                               status=(lambda m: None) if as_json else (lambda m: err.print(m, highlight=False)))
+    except Interrupted as exc:
+        raise _interrupted(exc)
+    except DatabaseError as exc:
+        raise fail(str(exc))
+    finally:
+        results.close()
+    ablation.write(out_dir / "ablation.json", data)
+    if as_json:
+        print(json.dumps(data, indent=2))
+        return
+    t = Table("variant", "problem", "solved", "P(M,0)", "effort (Koza)", "95% (bootstrap)", "random search", "GP / random", "size")
+    for v in data["variants"]:
+        for p, d in v["problems"].items():
+            ci = d["effort_ci"]["bootstrap"]
+            ratio = "-" if d["effort_ratio"] is None else f"{d['effort_ratio']:.2f}"
+            t.add_row(v["name"], p, f"{d['solved']}/{d['runs']}", f"{d['p0']:.3f}", _effort_text(d["effort"]), f"{_effort_text(ci[0])} to {_effort_text(ci[1])}", _effort_text(d["random_effort"]), ratio, "-" if d["size"] is None else f"{d['size']:.0f}")
+    out.print(t)
+    for v in data["variants"]:
+        if v["order"]:
+            out.print(f"{v['name']}: the paper's ordering E(P2) < E(P1) < E(P3): {v['order']['verdict']} (bootstrap probability {v['p_order']:.3f})")
+    out.print(f"{data['seconds']:.0f} s; {out_dir / 'ablation.json'}, {out_dir / 'results.sqlite'}")
+
+
+class _BarUpdate:
+    """A progress callback that starts and stops its bar (one bar per experiment)."""
+
+    def __init__(self, bar, update):
+        self.bar, self.update, self.started = bar, update, False
+
+    def __call__(self, done: int, total: int) -> None:
+        if not self.started:
+            self.started = True
+            self.bar.start()
+        self.update(done, total)
+        if done >= total:
+            self.bar.stop()
 
 
 def main() -> None:

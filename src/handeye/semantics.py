@@ -154,3 +154,29 @@ def variant(name: str) -> Semantics:
         return VARIANTS[name]
     except KeyError:
         raise SemanticsError(f"unknown semantics variant {name!r} (known: {', '.join(VARIANTS)})") from None
+
+
+def parse_semantics(text: str) -> Semantics:
+    """A variant's name (``default``, ``v0.1``, ``termination=move``, ...) or
+    readings joined by commas over the default
+    (``termination=move,conditions=short-circuit,initial_sizes=40-60``)."""
+    text = text.strip()
+    if text in VARIANTS:
+        return VARIANTS[text]
+    values: dict = {}
+    known = {f.name for f in fields(Semantics)}
+    for part in filter(None, (p.strip() for p in text.split(","))):
+        key, sep, value = part.partition("=")
+        key = key.strip().replace("-", "_")
+        if not sep:
+            raise SemanticsError(f"semantics: {part!r} is neither a variant ({', '.join(VARIANTS)}) nor a reading KEY=VALUE")
+        if key not in known:
+            raise SemanticsError(f"semantics: unknown reading {key!r} (known: {', '.join(sorted(known))})")
+        if key == "initial_sizes":
+            least, dash, most = value.partition("-")
+            if not dash or not least.strip().isdigit() or not most.strip().isdigit():
+                raise SemanticsError(f"semantics: initial_sizes must read LEAST-MOST (e.g. 40-100), got {value!r}")
+            values[key] = (int(least), int(most))
+        else:
+            values[key] = value.strip()
+    return replace(DEFAULT, **values)

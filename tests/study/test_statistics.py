@@ -364,3 +364,15 @@ def test_invalid_function_input_raises(call):
     """Every lower-level function rejects invalid input with ValueError."""
     with pytest.raises(ValueError):
         call()
+
+
+@pytest.mark.parametrize("confidence", [0.9, 0.95, 0.99])
+def test_wilson_interval_equals_scipys(confidence):
+    """Our closed form (no scipy.stats at start-up) gives scipy's Wilson interval to 1e-12 on every count up to 60."""
+    from scipy.stats import binomtest
+
+    for n in (1, 2, 5, 20, 40, 60):
+        for x in range(n + 1):
+            ci = binomtest(x, n).proportion_ci(confidence_level=confidence, method="wilson")
+            low, high = wilson_interval(x, n, confidence)
+            assert low == pytest.approx(ci.low, abs=1e-12) and high == pytest.approx(ci.high, abs=1e-12)

@@ -14,7 +14,6 @@ import json
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import least_squares
 
 from handeye.geometry import lattice_axes, planar_chain
 from handeye.kinematics.table import LookupTable
@@ -61,6 +60,8 @@ def _unpack(x: np.ndarray):
 
 def fit_model(table: LookupTable, *, max_poses: int = 20000, seed: int = 0) -> FittedModel:
     """Least-squares fit (scipy) of the model to the table's known poses."""
+    from scipy.optimize import least_squares  # imported here: scipy.optimize costs half a second at start-up
+
     known = np.argwhere(table.known)
     if len(known) < 10:
         raise ValueError("the table knows too few poses to fit a model")

@@ -47,6 +47,9 @@ from handeye.simulator.world import SimWorld
 
 # terminal opcodes (handeye.program.TERMINALS order)
 _HIT, _SEE, _INC, _DEC, _OUT = 6, 7, 8, 9, 10
+# the linear code a program tree is compiled to before its run: the terminals'
+# own opcodes, and jumps on the value register, and a stack for eager conditions
+_JT, _JF, _JMP, _PUSH, _AND, _OR = 20, 21, 22, 23, 24, 25
 
 # outcome vector layout (CONTACTS: motion commands refused by contact)
 REACHED, DEAD, EVALUATIONS, FINAL_DISTANCE, SUM_DISTANCE, NOT_SEE, PAIN, MOVES, CONTACTS = range(9)
@@ -78,7 +81,119 @@ def pack_flags(world: SimWorld) -> np.ndarray:
 
 
 @njit(cache=True)
+def _compile(prog, ends, eager, code_op, code_arg, node, phase, patch1, patch2):
+    """The prefix tree ``prog`` as linear code with jumps; returns its length.
+
+    ``(if-not a b c)``: a, JT L, b, JMP E, L: c, E. Short-circuit
+    ``(if-and a b c d)``: a, JF L, b, JF L, c, JMP E, L: d, E; ``(if-or a b
+    c d)``: a, JT C, b, JF L, C: c, JMP E, L: d, E. Eager: a, PUSH, b, AND
+    (or OR), JF L, c, JMP E, L: d, E. The value register after the code of
+    an expression is the expression's value, as in the tree walk.
+    """
+    length = 0
+    sp = 0
+    node[0] = 0
+    phase[0] = 0
+    while sp >= 0:
+        i = node[sp]
+        op = prog[i]
+        if op < FIRST_FUNCTION:
+            code_op[length] = op
+            length += 1
+            sp -= 1
+            continue
+        a = i + 1
+        b = ends[a]
+        c = ends[b]
+        ph = phase[sp]
+        nxt = -1
+        if op == IF_NOT:
+            if ph == 0:
+                nxt = a
+            elif ph == 1:
+                code_op[length] = _JT
+                patch1[sp] = length
+                length += 1
+                nxt = b
+            elif ph == 2:
+                code_op[length] = _JMP
+                patch2[sp] = length
+                length += 1
+                code_arg[patch1[sp]] = length
+                nxt = c
+            else:
+                code_arg[patch2[sp]] = length
+        else:
+            d = ends[c]
+            if ph == 0:
+                nxt = a
+            elif ph == 1:
+                if eager:
+                    code_op[length] = _PUSH
+                else:
+                    code_op[length] = _JF if op == IF_AND else _JT
+                    patch1[sp] = length
+                length += 1
+                nxt = b
+            elif ph == 2:
+                if eager:
+                    code_op[length] = _AND if op == IF_AND else _OR
+                    length += 1
+                    code_op[length] = _JF
+                    patch1[sp] = length
+                    length += 1
+                else:
+                    code_op[length] = _JF
+                    patch2[sp] = length
+                    length += 1
+                    if op == IF_OR:
+                        code_arg[patch1[sp]] = length  # a was true: on to c
+                nxt = c
+            elif ph == 3:
+                code_op[length] = _JMP
+                jump = length
+                length += 1
+                if eager:
+                    code_arg[patch1[sp]] = length
+                else:
+                    if op == IF_AND:
+                        code_arg[patch1[sp]] = length
+                    code_arg[patch2[sp]] = length
+                patch1[sp] = jump
+                nxt = d
+            else:
+                code_arg[patch1[sp]] = length
+        if nxt < 0:
+            sp -= 1
+        else:
+            phase[sp] = ph + 1
+            sp += 1
+            node[sp] = nxt
+            phase[sp] = 0
+    return length
+
+
+@njit(cache=True)
+def _workspace(size, max_evals):
+    """Scratch arrays for runs of programs of up to ``size`` symbols (reused from run to run)."""
+    return (
+        np.empty(size + 1, np.int64), np.empty(size + 1, np.int64), np.empty(size + 1, np.int64), np.empty(size + 1, np.int64),
+        np.empty((max_evals + 1, 7), np.int64), np.empty(max_evals + 1, np.int64), np.empty(max_evals + 1, np.bool_),
+        np.empty(max_evals + 1), np.empty(max_evals + 1, np.int64), np.empty(max_evals + 1, np.int64),
+        np.empty(4 * size + 4, np.int8), np.empty(4 * size + 4, np.int32), np.empty(size + 1, np.bool_),
+    )
+
+
+@njit(cache=True)
 def _run(prog, ends, flags, tip, distance, start, limits, trace, slips, noise):
+    """One run with a workspace of its own; see :func:`_run_into`."""
+    result = np.empty(OUTCOME_SIZE)
+    _run_into(prog, ends, flags, tip, distance, start, limits, trace, slips, noise, _workspace(prog.shape[0], limits[0]), result)
+    return result
+
+
+@njit(cache=True)
+def _run_into(prog, ends, flags, tip, distance, start, limits, trace, slips, noise, ws, result):
     """Run one program from lattice pose ``start``; returns the outcome vector.
 
     ``flags`` packs each pose's facts (see :func:`pack_flags`); ``trace``
@@ -117,154 +232,115 @@ def _run(prog, ends, flags, tip, distance, start, limits, trace, slips, noise):
     if recording:
         trace[0, 0], trace[0, 1], trace[0, 2] = s, e, w
     n = prog.shape[0]
-    history = np.empty((max_evals + 1, 7), np.int64)  # state after each evaluation (row 0: the start)
+    node, phase, patch1, patch2, history, packed, step_moved, step_distance, step_moves, step_contacts, code_op, code_arg, value_stack = ws
+    # history: the state after each evaluation (row 0: the start)
     history[0, 0], history[0, 1], history[0, 2], history[0, 3] = s, e, w, 0
     history[0, 4], history[0, 5], history[0, 6] = 0, 0, 0
-    step_moved = np.zeros(max_evals + 1, np.bool_)
-    step_distance = np.zeros(max_evals + 1)
-    step_moves = np.zeros(max_evals + 1, np.int64)
-    step_contacts = np.zeros(max_evals + 1, np.int64)
+    packed[0] = ((s * shape1 + e) * shape2 + w) * 4096 * 8
     distance_before = 0.0
     moves_before = 0
     contacts_before = 0
-    node_stack = np.empty(n + 1, np.int64)
-    phase_stack = np.empty(n + 1, np.int64)
-    first_stack = np.zeros(n + 1, np.bool_)  # eager conditions: the first condition's value
+    length = _compile(prog, ends, eager, code_op, code_arg, node, phase, patch1, patch2)  # value_stack: eager conditions' first values
     while not done and not dead and evaluations < max_evals:
         evaluations += 1
         before_s, before_e, before_w = s, e, w
-        sp = 0
-        node_stack[0] = 0
-        phase_stack[0] = 0
+        pc = 0
+        vsp = 0
         value = False
-        while sp >= 0:
-            i = node_stack[sp]
-            op = prog[i]
-            if op < FIRST_FUNCTION:
-                if op < 6:
-                    axis = op // 2
-                    direction = -1 if op % 2 == 0 else 1  # '+' turns clockwise: the angle decreases
-                    ns, ne, nw = s, e, w
-                    if axis == 0:
-                        ns += direction
-                    elif axis == 1:
-                        ne += direction
-                    else:
-                        nw += direction
-                    hit = False
-                    inc = False
-                    dec = False
-                    command = commands
-                    commands += 1
-                    if ns < 0 or ne < 0 or nw < 0 or ns >= shape0 or ne >= shape1 or nw >= shape2:
+        while pc < length:
+            op = code_op[pc]
+            if op < 6:
+                axis = op // 2
+                direction = -1 if op % 2 == 0 else 1  # '+' turns clockwise: the angle decreases
+                ns, ne, nw = s, e, w
+                if axis == 0:
+                    ns += direction
+                elif axis == 1:
+                    ne += direction
+                else:
+                    nw += direction
+                hit = False
+                inc = False
+                dec = False
+                command = commands
+                commands += 1
+                if ns < 0 or ne < 0 or nw < 0 or ns >= shape0 or ne >= shape1 or nw >= shape2:
+                    last_out = True
+                else:
+                    there = flags[ns, ne, nw]
+                    if there & OUT_BIT:
                         last_out = True
                     else:
-                        there = flags[ns, ne, nw]
-                        if there & OUT_BIT:
-                            last_out = True
+                        last_out = False
+                        # the edge between the two poses, kept at its lower end
+                        low = here if direction > 0 else there
+                        if (there & COLLIDE_BIT) or (low >> (EDGE_SHIFT + axis)) & 1:
+                            hit = True
+                        elif n_slips > 0 and slips[command % n_slips]:
+                            pass  # a slip: the servo does not move; no contact, so no PAIN
                         else:
-                            last_out = False
-                            # the edge between the two poses, kept at its lower end
-                            low = here if direction > 0 else there
-                            if (there & COLLIDE_BIT) or (low >> (EDGE_SHIFT + axis)) & 1:
-                                hit = True
-                            elif n_slips > 0 and slips[command % n_slips]:
-                                pass  # a slip: the servo does not move; no contact, so no PAIN
+                            nx, ny = tip[ns, ne, nw, 0], tip[ns, ne, nw, 1]
+                            sum_distance += np.sqrt((nx - tx) ** 2 + (ny - ty) ** 2)
+                            tx, ty = nx, ny
+                            s, e, w = ns, ne, nw
+                            here = there
+                            moves += 1
+                            d_new = distance[s, e, w]
+                            if n_noise > 0:
+                                r_new = d_new + noise[(command + 1) % n_noise]
+                                inc = r_new > r_here
+                                dec = r_new < r_here
+                                r_here = r_new
                             else:
-                                nx, ny = tip[ns, ne, nw, 0], tip[ns, ne, nw, 1]
-                                sum_distance += np.sqrt((nx - tx) ** 2 + (ny - ty) ** 2)
-                                tx, ty = nx, ny
-                                s, e, w = ns, ne, nw
-                                here = there
-                                moves += 1
-                                d_new = distance[s, e, w]
-                                if n_noise > 0:
-                                    r_new = d_new + noise[(command + 1) % n_noise]
-                                    inc = r_new > r_here
-                                    dec = r_new < r_here
-                                    r_here = r_new
-                                else:
-                                    inc = d_new > d_here
-                                    dec = d_new < d_here
-                                d_here = d_new
-                                if recording and moves < trace.shape[0]:
-                                    trace[moves, 0], trace[moves, 1], trace[moves, 2] = s, e, w
-                    if hit:
-                        pain += pain_hit
-                        contacts += 1
-                    else:
-                        pain = max(0, pain - pain_relief)
-                    if every_move:
-                        if here & REACHED_BIT:
-                            done = True
-                            break
-                        if pain > max_pain:
-                            dead = True
-                            break
-                    value = True
-                elif op == _HIT:
-                    value = pain != 0
-                elif op == _SEE:
-                    value = (here & SEE_BIT) != 0
-                elif op == _INC:
-                    value = inc
-                elif op == _DEC:
-                    value = dec
+                                inc = d_new > d_here
+                                dec = d_new < d_here
+                            d_here = d_new
+                            if recording and moves < trace.shape[0]:
+                                trace[moves, 0], trace[moves, 1], trace[moves, 2] = s, e, w
+                if hit:
+                    pain += pain_hit
+                    contacts += 1
                 else:
-                    value = last_out
-                sp -= 1
+                    pain = max(0, pain - pain_relief)
+                if every_move:
+                    if here & REACHED_BIT:
+                        done = True
+                        break
+                    if pain > max_pain:
+                        dead = True
+                        break
+                value = True
+            elif op == _HIT:
+                value = pain != 0
+            elif op == _SEE:
+                value = (here & SEE_BIT) != 0
+            elif op == _INC:
+                value = inc
+            elif op == _DEC:
+                value = dec
+            elif op == _OUT:
+                value = last_out
+            elif op == _JT:
+                if value:
+                    pc = code_arg[pc]
+                    continue
+            elif op == _JF:
+                if not value:
+                    pc = code_arg[pc]
+                    continue
+            elif op == _JMP:
+                pc = code_arg[pc]
                 continue
-            phase = phase_stack[sp]
-            if phase == 0:
-                phase_stack[sp] = 1
-                sp += 1
-                node_stack[sp] = i + 1
-                phase_stack[sp] = 0
-                continue
-            c1 = ends[i + 1]
-            c2 = ends[c1]
-            nxt = -1
-            if eager and op != IF_NOT:
-                if phase == 1:  # the first condition ran: always run the second
-                    first_stack[sp] = value
-                    phase_stack[sp] = 2
-                    nxt = c1
-                elif phase == 2:
-                    decided = (first_stack[sp] and value) if op == IF_AND else (first_stack[sp] or value)
-                    phase_stack[sp] = 4
-                    nxt = c2 if decided else ends[c2]
-            elif op == IF_AND:
-                if phase == 1:
-                    if value:
-                        phase_stack[sp] = 2
-                        nxt = c1
-                    else:
-                        phase_stack[sp] = 4
-                        nxt = ends[c2]
-                elif phase == 2:
-                    phase_stack[sp] = 4
-                    nxt = c2 if value else ends[c2]
-            elif op == IF_OR:
-                if phase == 1:
-                    if value:
-                        phase_stack[sp] = 4
-                        nxt = c2
-                    else:
-                        phase_stack[sp] = 2
-                        nxt = c1
-                elif phase == 2:
-                    phase_stack[sp] = 4
-                    nxt = c2 if value else ends[c2]
-            else:  # IF_NOT
-                if phase == 1:
-                    phase_stack[sp] = 4
-                    nxt = c2 if value else c1
-            if nxt < 0:
-                sp -= 1  # the branch has run: its value is the if's value
-            else:
-                sp += 1
-                node_stack[sp] = nxt
-                phase_stack[sp] = 0
+            elif op == _PUSH:
+                value_stack[vsp] = value
+                vsp += 1
+            elif op == _AND:
+                vsp -= 1
+                value = value_stack[vsp] and value
+            else:  # _OR
+                vsp -= 1
+                value = value_stack[vsp] or value
+            pc += 1
         if done or dead:
             break
         if not every_move:  # the paper's criteria, tested between evaluations
@@ -285,6 +361,7 @@ def _run(prog, ends, flags, tip, distance, start, limits, trace, slips, noise):
         k = evaluations
         history[k, 0], history[k, 1], history[k, 2], history[k, 3] = s, e, w, pain
         history[k, 4], history[k, 5], history[k, 6] = inc, dec, last_out
+        packed[k] = (((s * shape1 + e) * shape2 + w) * 4096 + pain) * 8 + (inc * 4 + dec * 2 + last_out)  # the state as one number
         step_moved[k] = moved
         step_distance[k] = sum_distance - distance_before
         step_moves[k] = moves - moves_before
@@ -298,13 +375,9 @@ def _run(prog, ends, flags, tip, distance, start, limits, trace, slips, noise):
         # three flags). If it was seen after evaluation j, the run repeats
         # evaluations j+1..k for ever: play the rest out from the record.
         j = -1
+        key = packed[k]
         for past in range(k - 1, -1, -1):
-            same = True
-            for c in range(7):
-                if history[past, c] != history[k, c]:
-                    same = False
-                    break
-            if same:
+            if packed[past] == key:
                 j = past
                 break
         if j < 0:
@@ -328,7 +401,6 @@ def _run(prog, ends, flags, tip, distance, start, limits, trace, slips, noise):
         s, e, w, pain = history[last, 0], history[last, 1], history[last, 2], history[last, 3]
         evaluations = t
         break
-    result = np.empty(OUTCOME_SIZE)
     result[REACHED] = 1.0 if done else 0.0
     result[DEAD] = 1.0 if dead else 0.0
     result[EVALUATIONS] = evaluations
@@ -338,7 +410,6 @@ def _run(prog, ends, flags, tip, distance, start, limits, trace, slips, noise):
     result[PAIN] = pain
     result[MOVES] = moves
     result[CONTACTS] = contacts
-    return result
 
 
 @njit(cache=True)
@@ -350,10 +421,17 @@ def _run_many(codes, offsets, flags, tip, distance, start, limits):
     no_trace = np.zeros((1, 3), np.int32)
     no_slips = np.zeros(0, np.bool_)
     no_noise = np.zeros(0)
+    largest = 1
+    for k in range(count):
+        largest = max(largest, offsets[k + 1] - offsets[k])
+    ws = _workspace(largest, limits[0])
+    local = np.empty(largest, np.int64)
     for k in range(count):
         a, b = offsets[k], offsets[k + 1]
         _ends_into(codes, a, b, ends)
-        results[k] = _run(codes[a:b], ends[a:b] - a, flags, tip, distance, start, limits, no_trace, no_slips, no_noise)
+        for i in range(b - a):
+            local[i] = ends[a + i] - a
+        _run_into(codes[a:b], local[: b - a], flags, tip, distance, start, limits, no_trace, no_slips, no_noise, ws, results[k])
     return results
 
 
@@ -364,11 +442,15 @@ def _run_episodes(codes, ends, offsets, flags, tip, distance, starts, limits, sl
     episodes = starts.shape[0]
     results = np.empty((count, episodes, OUTCOME_SIZE))
     no_trace = np.zeros((1, 3), np.int32)
+    largest = 1
+    for k in range(count):
+        largest = max(largest, offsets[k + 1] - offsets[k])
+    ws = _workspace(largest, limits[0])
     for k in range(count):
         a, b = offsets[k], offsets[k + 1]
         local_ends = ends[a:b] - a
         for j in range(episodes):
-            results[k, j] = _run(codes[a:b], local_ends, flags[j], tip, distance, starts[j], limits, no_trace, slips[j], noise[j])
+            _run_into(codes[a:b], local_ends, flags[j], tip, distance, starts[j], limits, no_trace, slips[j], noise[j], ws, results[k, j])
     return results
 
 

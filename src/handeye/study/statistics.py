@@ -76,7 +76,7 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
-from scipy.stats import binomtest
+from statistics import NormalDist
 
 __all__ = [
     "CONVENTIONS",
@@ -351,9 +351,12 @@ def minimum_effort(individuals) -> tuple[int | float, int | None]:
 def wilson_interval(successes: int, runs: int, confidence: float = 0.95) -> tuple[float, float]:
     """Two-sided Wilson score interval for a binomial proportion.
 
-    Computed by ``scipy.stats.binomtest(successes, runs).proportion_ci(
-    confidence_level=confidence, method="wilson")`` (no continuity
-    correction).  The result always contains ``successes / runs``.
+    Wilson's closed form (no continuity correction), the normal quantile from
+    the standard library's :class:`statistics.NormalDist`; equal to
+    ``scipy.stats.binomtest(successes, runs).proportion_ci(
+    confidence_level=confidence, method="wilson")`` (tested), without
+    importing scipy.stats (a second at start-up).  The result always
+    contains ``successes / runs``.
 
     Parameters
     ----------
@@ -380,10 +383,15 @@ def wilson_interval(successes: int, runs: int, confidence: float = 0.95) -> tupl
     if not _is_int(successes) or not 0 <= successes <= runs:
         raise ValueError(f"successes must be an integer in 0..{runs}, got {successes!r}")
     confidence = _check_open_unit("confidence", confidence)
-    ci = binomtest(int(successes), int(runs)).proportion_ci(confidence_level=confidence, method="wilson")
-    point = successes / runs
+    x, n = int(successes), int(runs)
+    z = NormalDist().inv_cdf(1.0 - (1.0 - confidence) / 2.0)
+    z2 = z * z
+    center = (x + z2 / 2.0) / (n + z2)
+    half = z * math.sqrt(x * (n - x) / n + z2 / 4.0) / (n + z2)
+    low, high = max(0.0, center - half), min(1.0, center + half)
+    point = x / n
     # Guard against rounding putting the point estimate a few ulp outside.
-    return min(float(ci.low), point), max(float(ci.high), point)
+    return min(low, point), max(high, point)
 
 
 @dataclass(frozen=True)
