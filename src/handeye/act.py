@@ -19,6 +19,11 @@ pose and the (4, 2) joints vision located in the frame taken there, or None
 when vision could not read that frame. It sees only what the controller
 already computes: a run with it is the same as a run without.
 
+``semantics`` (:class:`handeye.semantics.Semantics`, the simulator's
+readings): when the target and PAIN are tested (after each evaluation, or
+after every motion command), and whether ``if-and`` / ``if-or`` evaluate
+both conditions.
+
 ``reach_margin`` [px] (0, the paper's rule, by default): the target counts as
 reached only when vision sees the fingertip at least that far inside the
 target's rim, the rule robust programs are evolved under
@@ -34,6 +39,7 @@ import numpy as np
 
 from handeye.program import ARITY, FIRST_FUNCTION, IF_AND, IF_NOT, IF_OR, SYMBOLS, subtree_ends
 from handeye.robot import MOTIONS, Robot
+from handeye.semantics import DEFAULT, Semantics
 from handeye.simulator.execute import RunLimits
 from handeye.simulator.world import VIEW_MARGIN
 from handeye.vision import VisionError, locate_joints, observe
@@ -60,11 +66,12 @@ class _Stop(Exception):
 class RobotController:
     """Executes a program's terminals on a robot, reading its camera."""
 
-    def __init__(self, robot: Robot, limits: RunLimits = RunLimits(), on_pose: Callable[[tuple, np.ndarray | None], None] | None = None, reach_margin: float = 0.0):
+    def __init__(self, robot: Robot, limits: RunLimits = RunLimits(), on_pose: Callable[[tuple, np.ndarray | None], None] | None = None, reach_margin: float = 0.0, semantics: Semantics = DEFAULT):
         if not (isinstance(reach_margin, (int, float)) and 0.0 <= reach_margin < float("inf")):
             raise ValueError(f"reach_margin must be a finite number of pixels >= 0, got {reach_margin!r}")
         self.robot = robot
         self.limits = limits
+        self.semantics = semantics
         self.on_pose = on_pose
         first = observe(robot.capture())  # the target and obstacles, as the vision system sees them now
         self.target = first.target_center
@@ -127,12 +134,17 @@ class RobotController:
                 self.inc, self.dec = distance > self.distance, distance < self.distance
                 self.distance = distance
         self.pain = self.pain + self.limits.pain_hit if hit else max(0, self.pain - self.limits.pain_relief)
+        if self.semantics.every_move:
+            self.check()
+        return True
+
+    def check(self) -> None:
+        """The termination criteria: the target reached (as vision sees it), or PAIN over its limit."""
         if self.distance <= self.reach_radius:
             self.reached = True
             raise _Stop
         if self.pain > self.limits.max_pain:
             raise _Stop
-        return True
 
     def see(self) -> bool:
         blocked = self.obstacles
@@ -146,12 +158,13 @@ class RobotController:
         return not blocked[points[:, 1], points[:, 0]].any()
 
 
-def run_on_robot(robot: Robot, program: np.ndarray, limits: RunLimits = RunLimits(), on_pose: Callable[[tuple, np.ndarray | None], None] | None = None, reach_margin: float = 0.0) -> RobotRun:
+def run_on_robot(robot: Robot, program: np.ndarray, limits: RunLimits = RunLimits(), on_pose: Callable[[tuple, np.ndarray | None], None] | None = None, reach_margin: float = 0.0, semantics: Semantics = DEFAULT) -> RobotRun:
     """Run a program on a robot standing at its initial pose; ``on_pose(pose, joints or None)`` after every step that moved;
-    the target reached when the fingertip is seen ``reach_margin`` px inside its rim."""
+    the target reached when the fingertip is seen ``reach_margin`` px inside its rim; ``semantics``: the simulator's readings."""
     program = np.asarray(program, dtype=np.int8)
     ends = subtree_ends(program)
-    controller = RobotController(robot, limits, on_pose, reach_margin)
+    controller = RobotController(robot, limits, on_pose, reach_margin, semantics)
+    eager = semantics.eager
 
     def evaluate(i: int) -> bool:
         code = int(program[i])
@@ -172,13 +185,19 @@ def run_on_robot(robot: Robot, program: np.ndarray, limits: RunLimits = RunLimit
         c1 = int(ends[c0])
         c2 = int(ends[c1])
         if code == IF_AND:
-            if evaluate(c0) and evaluate(c1):
-                return evaluate(c2)
-            return evaluate(int(ends[c2]))
+            if eager:
+                first = evaluate(c0)
+                test = evaluate(c1) and first
+            else:
+                test = evaluate(c0) and evaluate(c1)
+            return evaluate(c2) if test else evaluate(int(ends[c2]))
         if code == IF_OR:
-            if evaluate(c0) or evaluate(c1):
-                return evaluate(c2)
-            return evaluate(int(ends[c2]))
+            if eager:
+                first = evaluate(c0)
+                test = evaluate(c1) or first
+            else:
+                test = evaluate(c0) or evaluate(c1)
+            return evaluate(c2) if test else evaluate(int(ends[c2]))
         return evaluate(c2) if evaluate(c0) else evaluate(c1)  # IF_NOT: the second if the test is false
 
     evaluations = 0
@@ -190,6 +209,8 @@ def run_on_robot(robot: Robot, program: np.ndarray, limits: RunLimits = RunLimit
                 evaluations += 1
                 before = tuple(robot.commanded)
                 evaluate(0)
+                if not semantics.every_move:
+                    controller.check()  # between evaluations, as the simulator tests them
                 if tuple(robot.commanded) == before:
                     stuck += 1
                     if stuck >= limits.stuck:

@@ -20,6 +20,7 @@ import numpy as np
 from PIL import Image
 
 from handeye.act import RobotRun, run_on_robot
+from handeye.semantics import DEFAULT, Semantics
 from handeye.files import write_atomic
 from handeye.lab.robot import LabRobot
 from handeye.robot import Joint, RobotProxy, StepResult
@@ -80,20 +81,20 @@ def kinematics_grid(prepared) -> np.ndarray:
     return scene_inputs(prepared)[0]
 
 
-def sim_film(world: SimWorld, joints: np.ndarray, program: np.ndarray) -> tuple[Outcome, Film]:
+def sim_film(world: SimWorld, joints: np.ndarray, program: np.ndarray, semantics: Semantics = DEFAULT) -> tuple[Outcome, Film]:
     """A program's run in the simulator and its frames, the arm where the
     world's kinematics (``joints``: (S, E, W, 4, 2)) puts it."""
-    outcome = Simulator(world).run(program, trace=True)
+    outcome = Simulator(world, semantics=semantics).run(program, trace=True)
     frames = [np.asarray(joints[world.index(p)], dtype=np.float64) for p in outcome.trajectory]
     return outcome, Film(frames, [0] * len(frames))
 
 
-def robot_film(robot: LabRobot, program: np.ndarray, keep_images: bool = False, reach_margin: float = 0.0) -> tuple[RobotRun, Film]:
-    """A program's run on a lab robot and where the real arm went (``reach_margin``: see :func:`handeye.act.run_on_robot`)."""
+def robot_film(robot: LabRobot, program: np.ndarray, keep_images: bool = False, reach_margin: float = 0.0, semantics: Semantics = DEFAULT) -> tuple[RobotRun, Film]:
+    """A program's run on a lab robot and where the real arm went (``reach_margin``, ``semantics``: see :func:`handeye.act.run_on_robot`)."""
     filming = FilmingRobot(robot, keep_images)
     if keep_images:
         filming.capture()
-    run = run_on_robot(filming, program, reach_margin=reach_margin)
+    run = run_on_robot(filming, program, reach_margin=reach_margin, semantics=semantics)
     return run, filming.film
 
 

@@ -100,9 +100,22 @@ def tables(results: dict) -> tuple[list[dict], list[dict]]:
                        "paper_effort": paper.get("effort"), "effort_ratio": _ratio(effort, paper.get("effort")),
                        "runs": r["statistics"]["runs"], "solved": r["statistics"]["solved"],
                        "interval": r["statistics"]["effort"]["koza"].get("wilson")})
+        sc = r.get("scale")
+        if sc:
+            table1[-1].update({"scale_runs": sc["runs"], "scale_solved": sc["solved"], "scale_effort": sc["effort"], "scale_ci": sc["effort_ci"], "scale_size": sc["size"],
+                               "scale_p0": sc["p0"], "scale_half_width": sc["half_width"], "scale_target_applies": sc["half_width_target_applies"], "scale_target_met": sc["half_width_target_met"],
+                               "random_effort": sc["random"]["effort"], "random_ci": sc["random"]["effort_ci"], "random_solved": sc["random"]["solved"], "scale_ratio": sc["effort_ratio"]})
+        rs = r.get("random_statistics")
+        if rs:
+            table1[-1].update({"random_effort_protocol": rs["effort"]["koza"]["effort"], "random_solved_protocol": rs["solved"],
+                               "ratio_protocol": _ratio(effort, rs["effort"]["koza"]["effort"])})
         t = r["transfer"]
         paper2 = PAPER_TABLE2.get(name, {})
+        from handeye.study.statistics import wilson_interval
+
+        ci = lambda k: list(wilson_interval(t[k]["successes"], t[k]["programs"])) if t[k]["programs"] else [None, None]
         table2.append({"problem": name, "table": t["table"]["rate"], "table_n": t["table"]["programs"], "model": t["model"]["rate"], "model_n": t["model"]["programs"],
+                       "table_ci": ci("table"), "model_ci": ci("model"),
                        "paper": paper2.get("paper"), "paper_ref15": paper2.get("ref15"), "table_ratio": _ratio(t["table"]["rate"], paper2.get("paper")),
                        "model_ratio": _ratio(t["model"]["rate"], paper2.get("ref15"))})
     return table1, table2
@@ -190,6 +203,44 @@ def _fmt(v, digits=2):
     return str(v)
 
 
+def _half_width(t: dict) -> str:
+    if t.get("scale_half_width") is None:
+        return "-"
+    text = f"{100 * t['scale_half_width']:.1f}%"
+    if t.get("scale_target_applies"):
+        text += " (met)" if t.get("scale_target_met") else " (missed)"
+    return text
+
+
+def _interval(pair, digits=2) -> str:
+    if not pair or pair[0] is None or pair[1] is None:
+        return "-"
+    a, b = pair
+    if isinstance(a, float) and a <= 1.0 and isinstance(b, float) and b <= 1.0:
+        return f"{100 * a:.0f}% to {100 * b:.0f}%"
+    return f"{a:,} to {b:,}"
+
+
+def _ablation_html(ablation: dict | None) -> str:
+    """The ablation's table, from ``handeye ablate --out`` this folder, if it was run there."""
+    if not ablation:
+        return ("<h3>Ablation</h3><p>Not in this folder: <code>handeye ablate --out DIR</code> on the same folder adds it "
+                "(docs/results/ablation.json holds the release's own run).</p>")
+    rows = []
+    for v in ablation["variants"]:
+        for p, d in v["problems"].items():
+            rows.append(f"<tr><td>{html.escape(v['name'])}</td><td>{p}</td><td>{d['solved']} / {d['runs']}</td><td>{_fmt(d['p0'], 3)}</td><td>{_fmt(d['effort'])}</td>"
+                        f"<td>{_interval(d['effort_ci']['wilson'])}</td><td>{_interval(d['effort_ci']['bootstrap'])}</td><td>{_fmt(d['random_effort'])}</td><td>{_fmt(d['effort_ratio'])}</td>"
+                        f"<td>{_fmt(d['size'], 0)}</td></tr>")
+        order = v.get("order")
+        if order:
+            rows.append(f"<tr><td colspan='10'>{html.escape(v['name'])}: E(P2) &lt; E(P1) &lt; E(P3): <b>{order['verdict']}</b> (bootstrap probability {v['p_order']:.3f}; {html.escape(order['test'])})</td></tr>")
+    return (f"<h3>Ablation: each of the paper's ambiguous readings flipped ({ablation['runs']} runs per variant and problem, {ablation['seconds']:.0f} s)</h3>"
+            "<p>From <code>handeye ablate</code>: the default reading, each reading flipped one at a time, and release 0.1's readings (v0.1). Effort: Koza's, 95% intervals.</p>"
+            "<table><tr><th>variant</th><th>problem</th><th>solved</th><th>P(M,0)</th><th>effort</th><th>95% Wilson</th><th>95% bootstrap</th><th>random search</th><th>GP / random</th><th>size</th></tr>"
+            + "".join(rows) + "</table>")
+
+
 def write_report(out_dir: Path, results: dict, figures: dict[str, Path], viewer: list[dict] | None = None) -> Path:
     """results.json and a self-contained report.html (figures and, given its data, the viewer embedded)."""
     table1, table2 = tables(results)
@@ -200,13 +251,26 @@ def write_report(out_dir: Path, results: dict, figures: dict[str, Path], viewer:
     rows1 = "".join(
         f"<tr><td>{t['problem']}</td><td>{_fmt(t['size'], 1)}</td><td>{_fmt(t['paper_size'])}</td><td>{_fmt(t['size_ratio'])}</td>"
         f"<td>{_fmt(t['effort_koza'])}</td><td>{_fmt(t['effort_paper_formula'])}</td><td>{_fmt(t['paper_effort'])}</td><td>{_fmt(t['effort_ratio'])}</td>"
-        f"<td>{t['solved']} / {t['runs']}</td><td>{'-' if not t['interval'] else str(t['interval']['effort_lower']) + ' to ' + str(t['interval']['effort_upper'])}</td></tr>"
+        f"<td>{t['solved']} / {t['runs']}</td><td>{'-' if not t['interval'] else str(t['interval']['effort_lower']) + ' to ' + str(t['interval']['effort_upper'])}</td>"
+        f"<td>{_fmt(t.get('random_effort_protocol'))}</td><td>{_fmt(t.get('ratio_protocol'))}</td></tr>"
         for t in table1)
     rows2 = "".join(
-        f"<tr><td>{t['problem']}</td><td>{_fmt(t['table'])} ({t['table_n']})</td><td>{_fmt(t['paper'])}</td><td>{_fmt(t['table_ratio'])}</td>"
-        f"<td>{_fmt(t['model'])} ({t['model_n']})</td><td>{_fmt(t['paper_ref15'])}</td><td>{_fmt(t['model_ratio'])}</td></tr>"
+        f"<tr><td>{t['problem']}</td><td>{_fmt(t['table'])} ({t['table_n']})</td><td>{_interval(t['table_ci'])}</td><td>{_fmt(t['paper'])}</td><td>{_fmt(t['table_ratio'])}</td>"
+        f"<td>{_fmt(t['model'])} ({t['model_n']})</td><td>{_interval(t['model_ci'])}</td><td>{_fmt(t['paper_ref15'])}</td><td>{_fmt(t['model_ratio'])}</td></tr>"
         for t in table2)
-    findings = "".join(f"<li>{html.escape(f)}</li>" for f in results["findings"])
+    rows1s = "".join(
+        f"<tr><td>{t['problem']}</td><td>{t['scale_solved']} / {t['scale_runs']}</td><td>{_fmt(t['scale_p0'], 3)}</td><td>{_fmt(t['scale_size'], 1)}</td><td>{_fmt(t['scale_effort'])}</td>"
+        f"<td>{_interval(t['scale_ci']['wilson'])}</td><td>{_interval(t['scale_ci']['bootstrap'])}</td>"
+        f"<td>{_half_width(t)}</td>"
+        f"<td>{t['random_solved']} / {t['scale_runs']}</td><td>{_fmt(t['random_effort'])}</td><td>{_interval(t['random_ci']['bootstrap'])}</td><td>{_fmt(t['scale_ratio'])}</td></tr>"
+        for t in table1 if "scale_runs" in t)
+    verdict_rows = "".join(
+        f"<tr><td>{html.escape(v['claim'])}</td><td>{html.escape(v['ours'])}</td><td><b>{html.escape(v['verdict'])}</b></td><td>{html.escape(v['test'])}</td></tr>"
+        for v in results.get("verdicts", []))
+    findings = f"<table><tr><th>the paper's finding</th><th>ours</th><th>verdict</th><th>test (95%)</th></tr>{verdict_rows}</table>" if verdict_rows else "<ul>" + "".join(f"<li>{html.escape(f)}</li>" for f in results["findings"]) + "</ul>"
+    timing_rows = "".join(f"<tr><td>{html.escape(k)}</td><td>{v:.1f}</td></tr>" for k, v in (results.get("timings") or {}).items())
+    semantics = results.get("semantics") or {}
+    semantics_text = ", ".join(f"{k} {html.escape(str(v))}" for k, v in semantics.items())
     fig = lambda key, caption: f'<figure><img src="data:image/png;base64,{img[key]}" alt="{html.escape(caption)}"><figcaption>{html.escape(caption)}</figcaption></figure>' if key in img else ""
     page = f"""<!doctype html><html lang="en"><head><meta charset="utf-8"><title>handeye: reproduction report</title>
 <style>body{{font-family:sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;color:#222}}table{{border-collapse:collapse;margin:1em 0}}
@@ -216,23 +280,32 @@ figcaption{{font-size:90%;color:#555}}code{{background:#f4f4f4;padding:1px 3px}}
 <p>Chongstitvatana and Polvichai's hand-eye system rebuilt on a simulated lab (handeye {html.escape(results['version'])}).
 Seed {results['seed']}, runs x {results['runs_scale']}, {results['seconds']:.0f} s in all. Scenes, semantics and every choice where the paper is silent:
 the project's README and docs/semantics.md.</p>
-<h2>Findings</h2><ul>{findings}</ul>
+<p>The paper's ambiguous readings (docs/semantics.md, "Readings"): <b>{html.escape(results.get('semantics_name', '-'))}</b> ({semantics_text}).</p>
+<h2>Findings</h2>{findings}
 <h2>Table 1: size of the solutions and the effort</h2>
 <p>Size: the mean number of symbols of the best 40 programs of the final generation, over the runs that found a solution.
 Effort: Koza's I = R(z) M (i+1) with the initial population as generation 0 (M for each population up to generation i; the 40 kept programs are not run again, so 360 new programs a generation are), z = 0.99;
 beside it the paper's printed formula R(z) M i on the same labels, and a 95% Wilson interval (Walker, Edwards and Messom) on the Koza effort.
 Effort from 20 runs is noisy and biased low (Christensen and Oppacher, 2002).</p>
-<table><tr><th>problem</th><th>size</th><th>paper</th><th>ratio</th><th>effort (Koza)</th><th>effort (paper's formula)</th><th>paper</th><th>ratio</th><th>solved</th><th>95% interval</th></tr>{rows1}</table>
+<h3>The paper's protocol (20, 20 and 40 runs)</h3>
+<table><tr><th>problem</th><th>size</th><th>paper</th><th>ratio</th><th>effort (Koza)</th><th>effort (paper's formula)</th><th>paper</th><th>ratio</th><th>solved</th><th>95% interval</th><th>random search (Koza)</th><th>GP / random</th></tr>{rows1}</table>
+<h3>At scale ({results.get('scale_runs', '-')} runs per problem, the paper's runs the first of them)</h3>
+<p>Random search: as many fresh programs from generation 0's generator as GP runs (400 a block, 10 blocks), counted like generations; its block 0 is GP's generation 0,
+so P(M,0) is the same for both and their ratio shows what breeding adds. Half-width: of the Wilson interval, as a share of the effort; the target is 10% wherever P(M,i*) is at least 0.2.</p>
+<table><tr><th>problem</th><th>solved</th><th>P(M,0)</th><th>size</th><th>effort (Koza)</th><th>95% Wilson</th><th>95% bootstrap</th><th>half-width</th><th>random search solved</th><th>random search effort</th><th>95% bootstrap</th><th>GP / random</th></tr>{rows1s}</table>
+{_ablation_html(results.get('ablation'))}
 <h2>Table 2: programs that succeed on the robot</h2>
 <p>The best solution of each solved run (up to 20, 20, 5: the lowest-cost program that reached the target in the simulator, in the last generation that had one), run on the lab's robot with its servo errors, every sensor read from the live camera
 image or the robot's contact report; success when the real fingertip ends on the target. "model": programs evolved in the same simulator on the
 fitted mathematical model instead of the table (the paper's reference [15] used a model).</p>
-<table><tr><th>problem</th><th>table (programs)</th><th>paper</th><th>ratio</th><th>model (programs)</th><th>[15]</th><th>ratio</th></tr>{rows2}</table>
+<table><tr><th>problem</th><th>table (programs)</th><th>95% Wilson</th><th>paper</th><th>ratio</th><th>model (programs)</th><th>95% Wilson</th><th>[15]</th><th>ratio</th></tr>{rows2}</table>
 {fig('fig5', 'Fig. 5: performance curves, P(M,i) and I(M,i,z), per problem')}
 {fig('fig6', 'Fig. 6: learning curve of a typical run of problem 1 (best cost and mean cost of the best 40)')}
 {fig('fig7', "Fig. 7: the fingertip's path of the first solution against that of the final generation's best solution, on the camera image (problem 1, same run)")}
 {fig('fig8', 'Fig. 8: the finger length in the image over the workspace against its average')}
 {_beyond_html(extra, results)}
 {viewer_section.section(viewer) if viewer else ''}
+<h2>Timings</h2><p>Seconds per stage of this run (results.json, <code>timings</code>).</p>
+<table><tr><th>stage</th><th>seconds</th></tr>{timing_rows}</table>
 </body></html>"""
     return write_atomic(out_dir / "report.html", page.encode())

@@ -26,7 +26,10 @@ from handeye.simulator.perturb import Perturbation
 from handeye.study import report
 from handeye.study.database import Results
 from handeye.study.baselines import compare as compare_planners
-from handeye.study.experiment import run_experiment, summarise
+from handeye.semantics import DEFAULT, Semantics
+from handeye.study import verdicts
+from handeye.study.ablation import effort_summary, random_semantics
+from handeye.study.experiment import RunPool, run_experiment, summarise
 from handeye.study.online import online_study
 from handeye.study.robust import trial_programs
 from handeye.study.figures import distortion_figure
@@ -36,6 +39,7 @@ from handeye.study.viewer import problem_data
 from handeye.study.worlds import prepare
 
 PAPER_RUNS = {"problem1": 20, "problem2": 20, "problem3": 40}
+SCALE_RUNS = 1000  # issue 12: Table 1 from at least 1,000 runs per problem
 
 
 @dataclass(frozen=True)
@@ -93,35 +97,82 @@ def reproduce(
     status: Callable[[str], None] = lambda m: None,
     progress_factory=None,
     beyond: Beyond | None = Beyond(),
+    scale_runs: int = SCALE_RUNS,
+    semantics: Semantics = DEFAULT,
 ) -> dict:
     """The paper end to end into ``out_dir``; with ``beyond`` (the default) also
     the studies past the paper: robust evolution and its transfer from
-    perturbed starts, learning online on the robot, and the planners."""
+    perturbed starts, learning online on the robot, and the planners.
+
+    Table 1 comes twice: from the paper's protocol (20, 20, 40 runs) and at
+    scale (``scale_runs`` runs per problem, of which the paper's are the
+    first), each beside random search at GP's cost on the same number of
+    runs. ``semantics``: the readings of the paper the runs use."""
     started = time.perf_counter()
+    clock = _Clock(status)
     rig = Rig()
     out_dir.mkdir(parents=True, exist_ok=True)
     results_db = Results(out_dir / "results.sqlite")
     bar = progress_factory("calibrating") if progress_factory else None
     table, _, built = table_for(load_scene(problems[0]), rig, workers=workers, progress=bar, log=status)
+    clock.lap("look-up table" + (" (swept)" if built else " (from the cache)"))
     config = GPConfig()
+    problems_out = {}
+    viewer = []
+    prepared_worlds = {(name, k): prepare(name, kinematics=k, rig=rig, log=lambda m: None) for name in problems for k in ("table", "model")}
+    clock.lap("simulated worlds")
+    pool = RunPool([p.world for p in prepared_worlds.values()], workers) if workers > 1 and dask is None else None
+    try:
+        return _reproduce(out_dir, results_db, rig, table, built, config, problems, prepared_worlds, pool, seed, runs_scale, workers, dask, status, progress_factory, beyond, scale_runs, semantics, clock, started)
+    except BaseException:
+        if pool is not None:
+            pool.stop()
+            pool = None
+        raise
+    finally:
+        if pool is not None:
+            pool.close()
+
+
+class _Clock:
+    """Stage timings: one status line per stage with its seconds, and the ``timings`` of results.json."""
+
+    def __init__(self, status):
+        self.status, self.timings, self._last = status, {}, time.perf_counter()
+
+    def lap(self, stage: str) -> None:
+        now = time.perf_counter()
+        self.timings[stage] = round(self.timings.get(stage, 0.0) + (now - self._last), 2)
+        self._last = now
+        self.status(f"{stage}: {self.timings[stage]:.1f} s")
+
+
+def _reproduce(out_dir, results_db, rig, table, built, config, problems, prepared_worlds, pool, seed, runs_scale, workers, dask, status, progress_factory, beyond, scale_runs, semantics, clock, started) -> dict:
     problems_out = {}
     viewer = []
     for name in problems:
         runs = max(1, int(round(PAPER_RUNS.get(name, 20) * runs_scale)))
+        at_scale = max(runs, int(scale_runs))
         per = {}
         for kinematics in ("table", "model"):
-            prepared = prepare(name, kinematics=kinematics, rig=rig, log=status)
+            prepared = prepared_worlds[(name, kinematics)]
+            n = at_scale if kinematics == "table" else runs
             bar = progress_factory(f"{name} ({kinematics}): GP runs") if progress_factory else None
-            records = run_experiment(prepared.world, results_db, f"{name}/{kinematics}", name, runs=runs, seed=seed, config=config, workers=workers, progress=bar, dask=dask)
-            per[kinematics] = (prepared, records)
-        prepared, records = per["table"]
+            records = run_experiment(prepared.world, results_db, f"{name}/{kinematics}", name, runs=n, seed=seed, config=config, workers=workers, progress=bar, dask=dask, semantics=semantics, pool=pool)
+            per[kinematics] = (prepared, records[:runs], records)
+        bar = progress_factory(f"{name}: random search") if progress_factory else None
+        random_records = run_experiment(per["table"][0].world, results_db, f"{name}/random", name, runs=at_scale, seed=seed, config=config, workers=workers, progress=bar, dask=dask,
+                                        semantics=random_semantics(semantics), method="random", pool=pool)
+        clock.lap(f"{name}: GP and random search runs")
+        prepared, records, all_records = per["table"]
         summary = summarise(records, config)
+        scale = _scale_table(all_records, random_records, config, seed, runs)
         scene = load_scene(name)
         status(f"{name}: running the best programs on the robot")
         transfers = {}
-        for kinematics, (_, recs) in per.items():
+        for kinematics, (_, recs, _) in per.items():
             chosen = select_programs(recs, PAPER_COUNTS.get(name, 20))
-            rows = transfer(scene, chosen, rig, seed=seed)
+            rows = transfer(scene, chosen, rig, seed=seed, semantics=semantics)
             successes = sum(r["success"] for r in rows)
             transfers[kinematics] = {"programs": len(rows), "successes": successes, "rate": successes / len(rows) if rows else None, "trials": rows}
         solved_sizes = [float(np.mean(r["elite_sizes"])) for r in records if r["solved_generation"] is not None]
@@ -132,10 +183,13 @@ def reproduce(
             "best_programs": summary["best_programs"],
             "final_top40_size_solved": float(np.mean(solved_sizes)) if solved_sizes else None,
             "model_statistics": summarise(per["model"][1], config)["statistics"],
+            "random_statistics": summarise(random_records[:runs], config)["statistics"],
+            "scale": scale,
             "transfer": transfers,
         }
+        clock.lap(f"{name}: Table 2 on the robot")
         if beyond is not None:
-            problems_out[name]["beyond"] = _beyond(name, prepared, records, results_db, runs, seed, config, workers, dask, rig, beyond, status, progress_factory)
+            problems_out[name]["beyond"] = _beyond(name, prepared, records, results_db, runs, seed, config, workers, dask, rig, beyond, status, progress_factory, semantics, pool, clock)
         viewer.append(problem_data(name, prepared.world, prepared.image, prepared.table.all_joints(), records, transfers["table"]["trials"], summary["statistics"]))
         for t in transfers.values():  # the films live in the viewer, not in results.json
             for row in t["trials"]:
@@ -143,20 +197,20 @@ def reproduce(
     results_db.close()
 
     # figures
-    status("drawing the figures")
+    clock.lap("other")
     figures = {}
     stats = {n: {"statistics": p["statistics"]} for n, p in problems_out.items()}
     figures["fig5"] = out_dir / "fig5.png"
     report.performance_figure(stats, figures["fig5"])
     first = problems[0]
-    prepared = prepare(first, rig=rig)
+    prepared = prepared_worlds[(first, "table")]
     records = Results(out_dir / "results.sqlite")
-    experiment = records.experiment(f"{first}/table", first, "table", asdict(config), seed, prepared.world.source_hash)
-    typical = _typical(records.runs(experiment))
+    experiment = records.experiment(f"{first}/table", first, "table", asdict(config), seed, prepared.world.source_hash, semantics=semantics.to_json())
+    typical = _typical(records.runs(experiment, limit=problems_out[first]["runs"]))
     records.close()
     figures["fig6"] = out_dir / "fig6.png"
     report.learning_figure(typical, first, figures["fig6"])
-    simulator = Simulator(prepared.world)
+    simulator = Simulator(prepared.world, semantics=semantics)
     paths = []
     for text in (typical["first_solution"], typical["best_solution"]):
         if text:
@@ -170,84 +224,91 @@ def reproduce(
     figures["fig8"] = out_dir / "fig8.png"
     distortion = distortion_figure(table, bench.capture(), figures["fig8"])
 
-    findings = _findings(problems_out, paths)
+    clock.lap("figures 5 to 8")
+    ablation = _load_ablation(out_dir)
+    findings = verdicts.findings(problems_out, prepared_worlds, semantics, seed)
+    clock.lap("verdicts")
     results = {
         "version": __version__,
         "seed": seed,
         "runs_scale": runs_scale,
+        "scale_runs": int(scale_runs),
+        "semantics": semantics.to_json(),
+        "semantics_name": semantics.label(),
         "seconds": time.perf_counter() - started,
         "table": {"known": int(table.known.sum()), "poses": int(np.prod(table.shape)), "moves": table.moves, "built_now": built},
         "distortion": distortion,
         "problems": problems_out,
         "typical_run": {"problem": first, "run": typical["run"], "first_solution_generation": typical["solved_generation"],
                         "first_solution_path_px": report.path_length(paths[0]), "final_best_path_px": report.path_length(paths[1])},
-        "findings": findings,
+        "findings": [f["text"] for f in findings],
+        "verdicts": findings,
+        "ablation": ablation,
+        "timings": clock.timings,
         "beyond": None if beyond is None else {"perturbation": beyond.perturbation.to_json(), **{k: v for k, v in asdict(beyond).items() if k != "perturbation"}},
     }
     report.write_report(out_dir, results, figures, viewer)
+    clock.lap("report")
     results["seconds"] = time.perf_counter() - started
     return results
 
 
-def _beyond(name, prepared, records, results_db, runs, seed, config, workers, dask, rig, beyond: Beyond, status, progress_factory) -> dict:
+def _scale_table(records: list[dict], random_records: list[dict], config: GPConfig, seed: int, paper_runs: int) -> dict:
+    """Table 1 at scale: GP's effort over all the runs with its intervals and
+    the half-width target, random search's beside it, and their ratio."""
+    gp, rs = effort_summary(records, config, seed), effort_summary(random_records, config, seed)
+    report_ = summarise(records, config)["statistics"]["effort"]["koza"]
+    p_star = report_.get("p_success")
+    wilson = report_.get("wilson")
+    half = None
+    if gp["effort"] and wilson and wilson.get("effort_lower") is not None and wilson.get("effort_upper") is not None:
+        half = (wilson["effort_upper"] - wilson["effort_lower"]) / 2 / gp["effort"]
+    target_applies = p_star is not None and p_star >= 0.2
+    return {
+        "runs": gp["runs"], "paper_protocol_runs": paper_runs, "solved": gp["solved"], "p0": gp["p0"], "p_final": gp["p_final"],
+        "effort": gp["effort"], "effort_generation": gp["effort_generation"], "effort_ci": gp["effort_ci"], "p_star": p_star,
+        "half_width": half, "half_width_target": 0.10, "half_width_target_applies": target_applies,
+        "half_width_target_met": None if not target_applies or half is None else half <= 0.10,
+        "size": gp["size"],
+        "random": {k: rs[k] for k in ("runs", "solved", "p0", "p_final", "effort", "effort_ci")},
+        "effort_ratio": None if gp["effort"] is None or rs["effort"] is None else gp["effort"] / rs["effort"],
+        "first_solved": gp["first_solved"], "random_first_solved": rs["first_solved"], "sizes": gp["sizes"],
+        "best_solutions": [(r["first_solution"], r["best_solution"]) for r in records],
+    }
+
+
+def _load_ablation(out_dir: Path) -> dict | None:
+    """The ablation of ``handeye ablate --out`` the same folder, if it was run there."""
+    import json
+
+    path = out_dir / "ablation.json"
+    if not path.is_file():
+        return None
+    try:
+        return json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+
+
+def _beyond(name, prepared, records, results_db, runs, seed, config, workers, dask, rig, beyond: Beyond, status, progress_factory, semantics, pool, clock) -> dict:
     """Robust evolution and transfer from perturbed starts, online learning, and the planners, on one problem."""
     bar = progress_factory(f"{name} (robust): GP runs") if progress_factory else None
-    robust = run_experiment(prepared.world, results_db, f"{name}/robust", name, runs=runs, seed=seed, config=config, workers=workers, progress=bar, dask=dask, perturbation=beyond.perturbation)
+    robust = run_experiment(prepared.world, results_db, f"{name}/robust", name, runs=runs, seed=seed, config=config, workers=workers, progress=bar, dask=dask, perturbation=beyond.perturbation, semantics=semantics, pool=pool)
+    clock.lap(f"{name}: robust GP runs")
     scene = load_scene(name)
     status(f"{name}: paper-style and robust programs on the robot from perturbed starts")
     styles = {}
     for style, recs in (("paper", records), ("robust", robust)):
         chosen = select_programs(recs, beyond.programs)
         margin = beyond.perturbation.reach_margin if style == "robust" else 0.0  # each style under the reach rule it was evolved for
-        styles[style] = {"statistics": summarise(recs, config)["statistics"], "transfer": trial_programs(scene, chosen, rig=rig, trials=beyond.trials, seed=seed, workers=workers, reach_margin=margin)}
+        styles[style] = {"statistics": summarise(recs, config)["statistics"], "transfer": trial_programs(scene, chosen, rig=rig, trials=beyond.trials, seed=seed, workers=workers, reach_margin=margin, semantics=semantics)}
+    clock.lap(f"{name}: robust transfer on the robot")
     status(f"{name}: learning online on the robot")
     online = [online_study(name, seed=seed + k, rig=rig, max_cycles=beyond.online_cycles) for k in range(beyond.online_seeds)]
     for row in online:
         row.pop("history", None)
+    clock.lap(f"{name}: online learning")
     status(f"{name}: the planners")
     planners = compare_planners(prepared, records, repeats=beyond.plan_repeats, time_limit=beyond.plan_time_limit)
+    clock.lap(f"{name}: planners")
     return {"robust": styles, "online": online, "planners": planners}
-
-
-def _pct(v) -> str:
-    return "-" if v is None else f"{100 * v:.0f}%"
-
-
-def _findings(problems: dict, paths) -> list[str]:
-    out = []
-    effort = {n: p["statistics"]["effort"]["koza"]["effort"] for n, p in problems.items()}
-    names = list(problems)
-    if {"problem1", "problem2", "problem3"} <= set(names):
-        e1, e2, e3 = (effort[n] for n in ("problem1", "problem2", "problem3"))
-        holds = e2 is not None and e1 is not None and e3 is not None and e2 < e1 < e3
-        out.append(f"Paper: problem 2 is the easiest and problem 3 the hardest (effort P2 < P1 < P3). Ours: P1 {e1}, P2 {e2}, P3 {e3}: " + ("holds." if holds else "does not hold."))
-        sizes = {n: problems[n]["final_top40_size_solved"] for n in names}
-        order_e = sorted(names, key=lambda n: float("inf") if effort[n] is None else effort[n])
-        order_s = sorted(names, key=lambda n: float("inf") if sizes[n] is None else sizes[n])
-        out.append(f"Paper: the size of the solutions grows with the effort. Ours: sizes {', '.join(f'{n} {sizes[n]:.0f}' if sizes[n] else f'{n} -' for n in names)}: " + ("holds." if order_e == order_s else "does not hold."))
-    table = sum(p["transfer"]["table"]["successes"] for p in problems.values())
-    table_n = sum(p["transfer"]["table"]["programs"] for p in problems.values())
-    model = sum(p["transfer"]["model"]["successes"] for p in problems.values())
-    model_n = sum(p["transfer"]["model"]["programs"] for p in problems.values())
-    if table_n and model_n:
-        holds = table / table_n > model / model_n
-        out.append(f"Paper: programs evolved on the table transfer to the robot better than those evolved on a model. Ours: {table} of {table_n} against {model} of {model_n}: " + ("holds." if holds else "does not hold."))
-    rates = {n: {st: d["transfer"]["rate"] for st, d in p["beyond"]["robust"].items()} for n, p in problems.items() if p.get("beyond")}
-    if {"problem1", "problem2"} <= set(rates):
-        r = {n: rates[n] for n in ("problem1", "problem2")}
-        holds = all(v["robust"] is not None and v["robust"] >= 0.95 for v in r.values())
-        text = "; ".join(f"{n} robust {_pct(v['robust'])} against paper-style {_pct(v['paper'])}" for n, v in r.items())
-        out.append(f"Issue 7's target: robust evolution's programs succeed in at least 95% of robot trials from perturbed starts on problems 1 and 2. Ours: {text}: " + ("holds." if holds else "does not hold."))
-    online = {n: [o for o in p["beyond"]["online"]] for n, p in problems.items() if p.get("beyond")}
-    if online:
-        parts = []
-        for n, rows in online.items():
-            moves = [o["moves_until_transfer"] for o in rows if o["moves_until_transfer"] is not None]
-            parts.append(f"{n} {len(moves)} of {len(rows)} seeds" + (f", median {np.median(moves):.0f} moves" if moves else ""))
-        sweep = next(iter(online.values()))[0]["sweep_moves"]
-        out.append(f"Learning online on the robot: a program that transfers after {'; '.join(parts)}, against {sweep:,} moves for the full sweep (3 repeats) before paper-style evolution.")
-    if len(paths[0]) and len(paths[1]):
-        first_px, final_px = report.path_length(paths[0]), report.path_length(paths[1])
-        verdict = "the same program (the first solution was never improved)." if first_px == final_px else ("holds." if final_px < first_px else "does not hold.")
-        out.append(f"Paper (Fig. 7): the final generation's best solution takes a shorter path than the first solution. Ours: {final_px:.0f} px against {first_px:.0f} px: {verdict}")
-    return out

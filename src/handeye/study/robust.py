@@ -26,6 +26,7 @@ from multiprocessing import get_context
 import numpy as np
 
 from handeye.act import run_on_robot
+from handeye.semantics import DEFAULT, Semantics
 from handeye.lab.scene import Scene
 from handeye.program import parse
 from handeye.robot import RobotError, STEP_DEGREES
@@ -68,7 +69,7 @@ def perturbed_starts(scene: Scene, rig: Rig = Rig(), seed: int = 0) -> list[tupl
     return [starts[i] for i in order]
 
 
-def _trials(scene: Scene, rig: Rig, run: int, text: str, starts: list, trials: int, seed: int, reach_margin: float = 0.0) -> list[dict]:
+def _trials(scene: Scene, rig: Rig, run: int, text: str, starts: list, trials: int, seed: int, reach_margin: float = 0.0, semantics: Semantics = DEFAULT) -> list[dict]:
     program = parse(text)
     rows = []
     for t in range(trials):
@@ -80,24 +81,25 @@ def _trials(scene: Scene, rig: Rig, run: int, text: str, starts: list, trials: i
             rows.append({"start": list(start), "skipped": True})
             continue
         try:
-            outcome = run_on_robot(robot, program, reach_margin=reach_margin)
+            outcome = run_on_robot(robot, program, reach_margin=reach_margin, semantics=semantics)
         except VisionError as exc:
             rows.append({"start": list(start), "success": False, "error": str(exc)})
             continue
         miss = float(np.hypot(*(robot.true_joints()[3] - np.asarray(scene.target.center))))
-        rows.append({"start": list(start), "success": miss <= scene.target.radius, "robot_reached": outcome.reached,
+        success = miss <= scene.target.radius and (not semantics.strict or outcome.contacts == 0)
+        rows.append({"start": list(start), "success": success, "reached_mm": miss <= scene.target.radius, "robot_reached": outcome.reached,
                      "contacts": outcome.contacts, "moves": outcome.moves, "miss_mm": round(miss, 2)})
     return rows
 
 
-def trial_programs(scene: Scene, programs: list[tuple[int, str]], *, rig: Rig = Rig(), trials: int = 50, seed: int = 0, workers: int = 1, reach_margin: float = 0.0) -> dict:
+def trial_programs(scene: Scene, programs: list[tuple[int, str]], *, rig: Rig = Rig(), trials: int = 50, seed: int = 0, workers: int = 1, reach_margin: float = 0.0, semantics: Semantics = DEFAULT) -> dict:
     """Each (run, program) on the robot from ``trials`` perturbed starts: success rates, per program and in all.
     ``reach_margin`` [px]: the controller's reach rule (0 for paper-style programs, the
     perturbation's for robust ones: each program runs under the rule it was evolved for)."""
     starts = perturbed_starts(scene, rig, seed)
     if not starts:
         return {"starts": 0, "programs": len(programs), "trials": 0, "successes": 0, "rate": None, "interval": [None, None], "rim_misses": 0, "reach_margin": reach_margin, "per_program": []}
-    jobs = [(scene, rig, run, text, starts, trials, seed, reach_margin) for run, text in programs]
+    jobs = [(scene, rig, run, text, starts, trials, seed, reach_margin, semantics) for run, text in programs]
     if workers > 1 and len(jobs) > 1:
         with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
             results = list(pool.map(_trials, *zip(*jobs)))
@@ -111,7 +113,7 @@ def trial_programs(scene: Scene, programs: list[tuple[int, str]], *, rig: Rig = 
         per_program.append({"run": run, "trials": len(rows), "successes": wins, "rate": wins / len(rows) if rows else None,
                             "contacts_mean": float(np.mean([r.get("contacts", 0) for r in rows])) if rows else None,
                             # failures the robot's own vision saw as a reach: the fingertip stopped just off the target's rim
-                            "rim_misses": sum(1 for r in rows if not r["success"] and r.get("robot_reached")),
+                            "rim_misses": sum(1 for r in rows if not r.get("reached_mm", r["success"]) and r.get("robot_reached")),
                             "skipped": skipped})
     total = sum(p["trials"] for p in per_program)
     wins = sum(p["successes"] for p in per_program)

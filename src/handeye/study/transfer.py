@@ -16,6 +16,7 @@ import numpy as np
 
 from handeye.lab.scene import Scene
 from handeye.program import parse
+from handeye.semantics import DEFAULT, Semantics
 from handeye.study.playback import robot_film
 from handeye.study.rig import Rig
 from handeye.vision import VisionError
@@ -29,16 +30,17 @@ def select_programs(records: list[dict], count: int) -> list[tuple[int, str]]:
     return chosen[:count]
 
 
-def transfer(scene: Scene, programs: list[tuple[int, str]], rig: Rig = Rig(), seed: int = 0) -> list[dict]:
-    """Run each program once on a fresh lab robot (seeded by (seed, run)); success is judged by ground truth:
-    the real fingertip within the target's radius [mm] when the program stops.
+def transfer(scene: Scene, programs: list[tuple[int, str]], rig: Rig = Rig(), seed: int = 0, semantics: Semantics = DEFAULT) -> list[dict]:
+    """Run each program once on a fresh lab robot (seeded by (seed, run)) under the simulator's ``semantics``;
+    success is judged by ground truth: the real fingertip within the target's radius [mm] when the program
+    stops (and, under strict semantics, no step refused by contact on the way).
     Each row keeps the run's film (where the real arm was imaged after each
     step, for the viewer) under ``film``."""
     rows = []
     for run, text in programs:
         robot = rig.robot(scene, seed=np.random.SeedSequence([seed, run, 7]))
         try:
-            outcome, film = robot_film(robot, parse(text))
+            outcome, film = robot_film(robot, parse(text), semantics=semantics)
         except VisionError as exc:
             rows.append({"run": run, "success": False, "robot_reached": False, "error": str(exc)})
             continue
@@ -46,7 +48,8 @@ def transfer(scene: Scene, programs: list[tuple[int, str]], rig: Rig = Rig(), se
         miss = float(np.hypot(*(tip - np.asarray(scene.target.center))))
         rows.append({
             "run": run,
-            "success": miss <= scene.target.radius,
+            "success": miss <= scene.target.radius and (not semantics.strict or outcome.contacts == 0),
+            "reached_mm": miss <= scene.target.radius,
             "robot_reached": outcome.reached,
             "dead": outcome.dead,
             "evaluations": outcome.evaluations,

@@ -1,0 +1,115 @@
+"""The report's findings, each decided by a 95% interval named beside it.
+
+Every finding reads "holds", "does not hold" or "inconclusive":
+
+- the paper's ordering of difficulty, E(P2) < E(P1) < E(P3), by a bootstrap
+  over the runs at scale (each problem's runs resampled);
+- "the genetic programming process improves": GP's effort against random
+  search's at equal cost, per problem, by the same bootstrap;
+- the size of the solutions against the effort, by Spearman's rank
+  correlation with a bootstrap interval over runs;
+- Fig. 7's shorter final path, by a bootstrap interval of the mean paired
+  difference (final best solution's path minus first solution's) over the
+  solved runs at scale;
+- Table 2's "the table transfers better than the model", by Newcombe's
+  interval for the difference of the two success rates;
+- issue 7's robust target (at least 95% of robot trials), by the Wilson
+  interval's bounds.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from handeye.program import parse
+from handeye.simulator.execute import Simulator
+from handeye.study.statistics import DOES_NOT_HOLD, HOLDS, INCONCLUSIVE, decide, effort_ordering, newcombe_interval, size_effort_correlation, wilson_interval
+
+GENERATIONS = 9
+POPULATION = 400
+
+
+def _finding(claim: str, ours: str, verdict: str, test: str) -> dict:
+    return {"claim": claim, "ours": ours, "verdict": verdict, "test": test, "text": f"{claim} Ours: {ours}: {verdict} ({test})."}
+
+
+def _fmt(v) -> str:
+    return "none" if v is None else f"{v:,}"
+
+
+def findings(problems: dict, worlds: dict, semantics, seed: int = 0) -> list[dict]:
+    out = []
+    names = list(problems)
+    scale = {n: problems[n]["scale"] for n in names}
+    if {"problem1", "problem2", "problem3"} <= set(names):
+        order = ["problem2", "problem1", "problem3"]
+        o = effort_ordering({n: scale[n]["first_solved"] for n in order}, order, POPULATION, GENERATIONS, seed=seed)
+        efforts = ", ".join(f"{n[-1]}: {_fmt(scale[n]['effort'])}" for n in ("problem1", "problem2", "problem3"))
+        out.append(_finding("Paper: problem 2 is the easiest and problem 3 the hardest (effort P2 < P1 < P3).",
+                            f"efforts (Koza, {scale['problem1']['runs']} runs each) P{efforts}; bootstrap probability of the ordering {o['p_order']:.3f}",
+                            o["verdict"], o["test"]))
+        corr = size_effort_correlation({n: scale[n]["first_solved"] for n in names}, {n: [np.nan if v is None else v for v in scale[n]["sizes"]] for n in names}, POPULATION, GENERATIONS, seed=seed)
+        sizes = ", ".join(f"{n} {scale[n]['size']:.0f}" if scale[n]["size"] else f"{n} -" for n in names)
+        rho = "undefined" if corr["rho"] is None else f"{corr['rho']:.2f}"
+        ci = "" if corr["ci"][0] is None else f", 95% interval {corr['ci'][0]:.2f} to {corr['ci'][1]:.2f}"
+        out.append(_finding("Paper: the size of the solutions grows with the effort (Table 1).", f"sizes {sizes}; Spearman rho {rho}{ci}", corr["verdict"], corr["test"]))
+    for n in names:
+        s = scale[n]
+        o = effort_ordering({"gp": s["first_solved"], "random": s["random_first_solved"]}, ["gp", "random"], POPULATION, GENERATIONS, seed=seed)
+        ratio = "-" if s["effort_ratio"] is None else f"{s['effort_ratio']:.2f}"
+        out.append(_finding(f"Paper: the genetic programming process improves the population ({n}: GP needs less effort than random search at equal cost).",
+                            f"GP {_fmt(s['effort'])} against random search {_fmt(s['random']['effort'])} (ratio {ratio}; {s['runs']} runs each)",
+                            o["verdict"], o["test"]))
+    first = names[0] if names else None
+    if first is not None:
+        out.append(_path_finding(first, scale[first], worlds[(first, "table")].world, semantics, seed))
+    table = sum(p["transfer"]["table"]["successes"] for p in problems.values())
+    table_n = sum(p["transfer"]["table"]["programs"] for p in problems.values())
+    model = sum(p["transfer"]["model"]["successes"] for p in problems.values())
+    model_n = sum(p["transfer"]["model"]["programs"] for p in problems.values())
+    if table_n and model_n:
+        d, lo, hi = newcombe_interval(table, table_n, model, model_n)
+        out.append(_finding("Paper (Table 2): programs evolved on the table transfer to the robot better than those evolved on a model.",
+                            f"{table} of {table_n} against {model} of {model_n}, difference {100 * d:+.0f} points, 95% interval {100 * lo:+.0f} to {100 * hi:+.0f}",
+                            decide(lo, hi), "Newcombe's hybrid score interval for the difference of two proportions, 95%"))
+    rates = {n: p["beyond"]["robust"] for n, p in problems.items() if p.get("beyond")}
+    for n in ("problem1", "problem2"):
+        if n not in rates:
+            continue
+        t = rates[n]["robust"]["transfer"]
+        if not t["trials"]:
+            out.append(_finding(f"Issue 7's target: robust programs succeed in at least 95% of robot trials from perturbed starts ({n}).", "no robust program", INCONCLUSIVE, "no trials"))
+            continue
+        lo, hi = wilson_interval(t["successes"], t["trials"])
+        verdict = HOLDS if lo >= 0.95 else (DOES_NOT_HOLD if hi < 0.95 else INCONCLUSIVE)
+        out.append(_finding(f"Issue 7's target: robust programs succeed in at least 95% of robot trials from perturbed starts ({n}).",
+                            f"{t['successes']} of {t['trials']} ({100 * t['successes'] / t['trials']:.0f}%, 95% interval {100 * lo:.1f} to {100 * hi:.1f}%)",
+                            verdict, "Wilson score interval, 95%: holds when its lower bound is at least 95%"))
+    return out
+
+
+def _path_finding(name: str, scale: dict, world, semantics, seed: int) -> dict:
+    """Fig. 7 over every solved run at scale: is the final generation's best
+    solution's fingertip path shorter than the first solution's?"""
+    simulator = Simulator(world, semantics=semantics)
+    diffs = []
+    for first, best in scale["best_solutions"]:
+        if not first or not best:
+            continue
+        lengths = []
+        for text in (first, best):
+            outcome = simulator.run(parse(text))
+            tips = np.array([world.tip[world.index(p)] for p in outcome.trajectory])
+            lengths.append(float(np.sum(np.hypot(*np.diff(tips, axis=0).T))) if len(tips) > 1 else 0.0)
+        diffs.append(lengths[1] - lengths[0])
+    claim = "Paper (Fig. 7): the final generation's best solution takes a shorter path than the first solution."
+    if len(diffs) < 2:
+        return _finding(claim, f"{len(diffs)} solved runs", INCONCLUSIVE, "too few solved runs")
+    diffs = np.asarray(diffs)
+    rng = np.random.default_rng(seed)
+    means = diffs[rng.integers(0, len(diffs), size=(5000, len(diffs)))].mean(axis=1)
+    lo, hi = np.quantile(means, [0.025, 0.975])
+    same = int(np.sum(diffs == 0))
+    verdict = decide(-hi, -lo)  # holds when the whole interval of (final - first) lies below 0
+    return _finding(claim, f"{name}, {len(diffs)} solved runs: mean change {diffs.mean():+.1f} px (95% interval {lo:+.1f} to {hi:+.1f}); {same} runs kept their first solution",
+                    verdict, "bootstrap interval of the mean paired difference over runs, 5000 resamples")
