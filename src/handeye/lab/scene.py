@@ -81,32 +81,37 @@ _OBSTACLE_KEYS = {"polygon"}
 _ARM_KEYS = {"links", "ranges", "link_width"}
 
 BUILTIN = ("problem1", "problem2", "problem3")
+#: Earlier geometries of the built-in problems, loadable by name (docs/geometry.md).
+OLDER = ("problem1-v1", "problem2-v1", "problem3-v1")
 
 
 def builtin_path(name: str) -> Path:
     return Path(str(resources.files("handeye.lab") / "scenes" / f"{name}.toml"))
 
 
-def list_scenes() -> list[Scene]:
-    return [load_scene(name) for name in BUILTIN]
+def list_scenes(older: bool = False) -> list[Scene]:
+    """The built-in problems; with ``older``, their earlier versions after them."""
+    return [load_scene(name) for name in BUILTIN + (OLDER if older else ())]
 
 
 def load_scene(name_or_path: str | Path) -> Scene:
-    """A built-in scene by name (``problem1``) or a TOML file by path."""
+    """A built-in scene by name (``problem1``, or an older version such as
+    ``problem1-v1``) or a TOML file by path."""
     text_name = str(name_or_path)
-    if text_name in BUILTIN:
+    named = text_name in BUILTIN or text_name in OLDER
+    if named:
         path = builtin_path(text_name)
     else:
         path = Path(name_or_path)
         if not path.exists():
-            raise SceneError(text_name, "", f"no such scene file (built-in scenes: {', '.join(BUILTIN)})")
+            raise SceneError(text_name, "", f"no such scene file (built-in scenes: {', '.join(BUILTIN)}; older versions: {', '.join(OLDER)})")
         if path.is_dir():
             raise SceneError(text_name, "", "is a directory, not a scene file")
     try:
         text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
         raise SceneError(str(path), "", f"cannot be read: {exc}") from None
-    return parse_scene(text, source=str(path) if text_name not in BUILTIN else text_name)
+    return parse_scene(text, source=text_name if named else str(path))
 
 
 def _number(source: str, key: str, value: Any) -> float:

@@ -1,0 +1,38 @@
+"""The built-in problems' earlier geometries stay loadable by name (docs/geometry.md)."""
+
+from __future__ import annotations
+
+import pytest
+
+from handeye.lab.scene import BUILTIN, OLDER, list_scenes, load_scene
+
+# Version 1 of each problem, exactly as it was before the issue-12 redesign.
+V1 = {
+    "problem1-v1": ((90.0, -45.0, -45.0), (250.0, 60.0), 12.0, (((165.0, 95.0), (205.0, 95.0), (205.0, 290.0), (165.0, 290.0)),)),
+    "problem2-v1": ((90.0, -45.0, -45.0), (265.0, 120.0), 12.0, (
+        ((180.0, 152.0), (220.0, 152.0), (220.0, 290.0), (180.0, 290.0)),
+        ((180.0, -40.0), (220.0, -40.0), (220.0, 88.0), (180.0, 88.0)),
+    )),
+    "problem3-v1": ((0.0, 70.0, -45.0), (120.0, 240.0), 12.0, (
+        ((-60.0, 165.0), (0.0, 165.0), (0.0, 180.0), (-60.0, 180.0)),
+        ((70.0, 165.0), (190.0, 165.0), (190.0, 180.0), (70.0, 180.0)),
+        ((250.0, 165.0), (380.0, 165.0), (380.0, 180.0), (250.0, 180.0)),
+    )),
+}
+
+
+@pytest.mark.parametrize("name", OLDER)
+def test_older_version_loads_by_name_with_its_geometry(name):
+    """`load_scene("problemN-v1")` gives version 1's geometry under its own name and source."""
+    scene = load_scene(name)
+    initial, center, radius, obstacles = V1[name]
+    assert scene.name == name and scene.source == name
+    assert scene.initial == initial
+    assert scene.target.center == center and scene.target.radius == radius
+    assert scene.obstacles == obstacles
+
+
+def test_older_versions_listed_only_on_request():
+    """The listing is the current problems; with ``older`` their earlier versions follow."""
+    assert [s.name for s in list_scenes()] == list(BUILTIN)
+    assert [s.name for s in list_scenes(older=True)] == list(BUILTIN) + list(OLDER)
