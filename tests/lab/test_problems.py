@@ -15,10 +15,10 @@ from handeye.robot import Joint
 from lab_helpers import fingertip_distance
 
 # README: shortest lattice path lengths and where a greedy descent of the fingertip distance stalls.
-SHORTEST = {"problem1": 34, "problem2": 23, "problem3": 59}
-GREEDY_STALL_MM = {"problem1": 91, "problem2": 21, "problem3": 113}
+SHORTEST = {"problem1": 36, "problem2": 16, "problem3": 25}
+GREEDY_STALL_MM = {"problem1": 135, "problem3": 171}
 
-LEFT_OPENING = ((0.0, 165.0), (70.0, 165.0), (70.0, 180.0), (0.0, 180.0))
+LEFT_OPENING = ((-40.0, 165.0), (60.0, 165.0), (60.0, 180.0), (-40.0, 180.0))
 RIGHT_OPENING = ((190.0, 165.0), (250.0, 165.0), (250.0, 180.0), (190.0, 180.0))
 
 
@@ -83,21 +83,32 @@ def test_path_steps_are_single_motor_steps_through_free_poses(scenes, solved, na
 
 @pytest.mark.parametrize("name", BUILTIN)
 def test_shortest_path_length(solved, name):
-    """The shortest path has the README's length (34, 23, 59 steps) and BFS agrees it is the minimum."""
+    """The shortest path has the README's length (36, 16, 25 steps) and BFS agrees it is the minimum."""
     free, goal, start, path = solved[name]
     assert len(path) - 1 == SHORTEST[name]
     dist = distances(free, start)
     assert dist[goal & (dist >= 0)].min() == SHORTEST[name]
 
 
-@pytest.mark.parametrize("name", BUILTIN)
+@pytest.mark.parametrize("name", ["problem1", "problem3"])
 def test_greedy_descent_stalls(scenes, free_grids, name):
-    """Greedy descent of the fingertip distance does not solve any problem; it stalls where the README says."""
+    """Greedy descent of the fingertip distance does not solve problems 1 and 3; it stalls where the README says."""
     scene = scenes[name]
     end = greedy_descent(scene, free_grids[name])
     stall = fingertip_distance(scene)[end]
     assert stall > scene.target.radius
     assert stall == pytest.approx(GREEDY_STALL_MM[name], abs=1.0)
+
+
+def test_problem2_greedy_descent_is_guided_through_the_slot(scenes, free_grids):
+    """In problem2 (version 2) the blocks guide the arm (the paper: "the environment actually *help* to guide the arm"):
+    on the ground-truth lattice greedy descent goes through the slot and ends on the target. (In the simulator made from
+    the camera image, whose obstacles and links are a pixel coarser, it stalls before the slot: docs/geometry.md.)"""
+    scene = scenes["problem2"]
+    end = greedy_descent(scene, free_grids["problem2"])
+    tip = scene.arm.joints(lattice_poses(scene.arm)[end])[3]
+    assert tip[0] > 220.0  # beyond the blocks
+    assert fingertip_distance(scene)[end] <= scene.target.radius
 
 
 def test_problem3_greedy_wedges_in_right_opening(scenes, free_grids):
@@ -110,12 +121,12 @@ def test_problem3_greedy_wedges_in_right_opening(scenes, free_grids):
 
 
 def test_problem3_openings(scenes):
-    """problem3's wall leaves exactly two openings, 70 mm at x 0..70 and 60 mm at x 190..250."""
+    """problem3's wall leaves exactly two openings, 100 mm at x -40..60 and 60 mm at x 190..250."""
     spans = sorted((np.asarray(p)[:, 0].min(), np.asarray(p)[:, 0].max()) for p in scenes["problem3"].obstacles)
-    assert spans == [(-60.0, 0.0), (70.0, 190.0), (250.0, 380.0)]
+    assert spans == [(-60.0, -40.0), (60.0, 190.0), (250.0, 380.0)]
     assert all(np.asarray(p)[:, 1].min() == 165.0 and np.asarray(p)[:, 1].max() == 180.0 for p in scenes["problem3"].obstacles)
     gaps = [(b[0] - a[1], a[1], b[0]) for a, b in zip(spans, spans[1:])]
-    assert gaps == [(70.0, 0.0, 70.0), (60.0, 190.0, 250.0)]
+    assert gaps == [(100.0, -40.0, 60.0), (60.0, 190.0, 250.0)]
 
 
 def test_problem3_left_opening_closed_is_unsolvable(scenes):
@@ -160,6 +171,7 @@ def test_problem_has_a_path_with_clearance_the_lab_arm_follows(scenes, name):
     assert followed >= 3
 
 
-def test_target_radius_is_12mm(scenes):
-    """All three targets are 12 mm in radius (README), small enough that a random program rarely lands on one."""
-    assert {s.target.radius for s in scenes.values()} == {12.0}
+def test_target_radii(scenes):
+    """The targets are 12, 12 and 16 mm in radius (README, docs/geometry.md: problem3's was enlarged so that GP solves it;
+    measured over 1,000 runs its random initial population still solves only 0.2% of runs)."""
+    assert {name: s.target.radius for name, s in scenes.items()} == {"problem1": 12.0, "problem2": 12.0, "problem3": 16.0}
