@@ -516,6 +516,7 @@ def show_command(
     fps: float = typer.Option(12.0, "--fps", min=1.0, max=50.0, help="Frames per second."),
     scale: int = typer.Option(2, "--scale", min=1, max=4, help="Enlarge the camera image this many times (simulator only)."),
     reach_margin: float = typer.Option(0.0, "--reach-margin", min=0.0, help="With --robot: the target counts as reached only when the fingertip is seen this far inside its rim [px] (the rule of `evolve --robust --reach-margin`)."),
+    semantics_text: str = typer.Option("default", "--semantics", help=SEMANTICS_HELP),
     as_json: bool = typer.Option(False, "--json", help="Print JSON."),
 ) -> None:
     """Write an animated GIF of one program's run, in the simulator or on the robot, for slides and papers."""
@@ -525,6 +526,7 @@ def show_command(
     from handeye.study.worlds import is_image
 
     code = _read_program(program)
+    semantics = _semantics(semantics_text)
     if robot and is_image(scene):
         raise fail(f"{scene}: --robot needs a built-in scene or a TOML scene for the lab's robot, not a picture")
     name = Path(scene).stem if (scene.endswith(".toml") or is_image(scene)) else scene
@@ -537,7 +539,7 @@ def show_command(
 
         loaded = _load_scene(scene)
         try:
-            run, film = playback.robot_film(Rig().robot(loaded, seed=seed), code, keep_images=True, reach_margin=reach_margin)
+            run, film = playback.robot_film(Rig().robot(loaded, seed=seed), code, keep_images=True, reach_margin=reach_margin, semantics=semantics)
         except VisionError as exc:
             raise fail(f"{scene}: the robot's camera cannot be read: {exc}", EXIT_FAILED)
         frames = []
@@ -548,7 +550,7 @@ def show_command(
         summary = {"reached": run.reached, "moves": run.moves, "contacts": run.contacts, "evaluations": run.evaluations}
     else:
         prepared = _prepare(scene, kinematics, table, as_json)
-        outcome, film = playback.sim_film(prepared.world, playback.kinematics_grid(prepared), code)
+        outcome, film = playback.sim_film(prepared.world, playback.kinematics_grid(prepared), code, semantics)
         frames = playback.render_frames(prepared.image, film, playback.SIM_COLOUR, scale=scale, label="simulator")
         summary = {"reached": outcome.reached, "moves": outcome.moves, "dead": outcome.dead, "evaluations": outcome.evaluations}
     try:
@@ -681,14 +683,21 @@ def reproduce_command(
     trials: int = typer.Option(50, "--trials", min=1, help="Robot trials from perturbed starts per program."),
     robust_programs: int = typer.Option(5, "--robust-programs", min=1, help="Programs per problem and style taken to the robot from perturbed starts."),
     online_seeds: int = typer.Option(3, "--online-seeds", min=1, help="Seeds of the online learner per problem."),
+    scale_runs: int = typer.Option(1000, "--scale-runs", min=1, help="Table 1 at scale: GP and random-search runs per problem under the default reading (the paper's runs are the first of them)."),
+    semantics_text: str = typer.Option("default", "--semantics", help=SEMANTICS_HELP),
+    ablation_file: Optional[Path] = typer.Option(None, "--ablation", help="An ablation.json of `handeye ablate` to show in the report (default: OUT/ablation.json if `ablate --out OUT` ran there)."),
 ) -> None:
     """Reproduce the paper end to end: table, GP runs, statistics, transfer to the robot, report; then the studies beyond it."""
     from handeye.kinematics.table import TableError
     from handeye.study.database import DatabaseError
     from handeye.study.reproduce import ReproduceError, check_folder, reproduce
 
+    from handeye.study.experiment import Interrupted
     from handeye.study.reproduce import Beyond
 
+    semantics = _semantics(semantics_text)
+    if ablation_file is not None and not ablation_file.is_file():
+        raise fail(f"--ablation {ablation_file}: no such file (an ablation.json written by `handeye ablate`)")
     try:
         check_folder(out_dir)
         beyond = None if paper_only else Beyond(perturbation=replace(Beyond().perturbation, episodes=episodes), trials=trials, programs=robust_programs, online_seeds=online_seeds)
@@ -703,7 +712,10 @@ def reproduce_command(
             return lambda done, total: bar.update(task, completed=done, total=total)
 
         try:
-            results = reproduce(out_dir, seed=seed, runs_scale=runs_scale, workers=workers, dask=dask, status=lambda m: bar.console.print(m, highlight=False), progress_factory=factory, beyond=beyond)
+            results = reproduce(out_dir, seed=seed, runs_scale=runs_scale, workers=workers, dask=dask, status=lambda m: bar.console.print(m, highlight=False), progress_factory=factory, beyond=beyond,
+                                scale_runs=scale_runs, semantics=semantics, ablation_path=ablation_file)
+        except Interrupted as exc:
+            raise _interrupted(exc)
         except (DatabaseError, TableError, ReproduceError) as exc:
             raise fail(str(exc))
         except OSError as exc:
@@ -839,6 +851,38 @@ def ablate_command(
         if v["order"]:
             out.print(f"{v['name']}: the paper's ordering E(P2) < E(P1) < E(P3): {v['order']['verdict']} (bootstrap probability {v['p_order']:.3f})")
     out.print(f"{data['seconds']:.0f} s; {out_dir / 'ablation.json'}, {out_dir / 'results.sqlite'}")
+
+
+@app.command("report")
+def report_command(
+    results_file: Path = typer.Argument(..., help="A results.json written by `handeye reproduce`."),
+    markdown: bool = typer.Option(False, "--markdown", help="Print the README's figure tables as Markdown, each between its markers."),
+    update: Optional[Path] = typer.Option(None, "--update", help="Rewrite the marked figure blocks of this README from RESULTS instead of printing them."),
+) -> None:
+    """The README's figure tables from a results file (the figures the README shows, printed from data)."""
+    from handeye.study import markdown as md
+
+    if not markdown and update is None:
+        raise fail("say --markdown (print the tables) or --update README.md (rewrite its marked blocks)")
+    try:
+        data = json.loads(results_file.read_text(encoding="utf-8"))
+        blocks = md.blocks(data)
+    except OSError as exc:
+        raise fail(f"{results_file}: cannot read: {exc.strerror or exc}")
+    except (ValueError, KeyError, TypeError) as exc:
+        raise fail(f"{results_file}: not a results.json of `handeye reproduce` ({type(exc).__name__}: {exc})")
+    if update is not None:
+        try:
+            text = update.read_text(encoding="utf-8")
+        except OSError as exc:
+            raise fail(f"{update}: cannot read: {exc.strerror or exc}")
+        missing = sorted(set(blocks) - set(md.readme_blocks(text)))
+        from handeye.files import write_atomic
+
+        write_atomic(update, md.update_readme(text, data).encode())
+        out.print(f"updated {update}" + (f"; blocks it has no markers for: {', '.join(missing)}" if missing else ""))
+        return
+    print(md.render(data), end="")
 
 
 class _BarUpdate:

@@ -34,6 +34,6 @@ def small_report(lab_table, tmp_path_factory):
     _, table_path = lab_table
     env = {**os.environ, "HANDEYE_CACHE": str(table_path.parent.parent)}
     out = tmp_path_factory.mktemp("small-report") / "report"
-    done = subprocess.run([sys.executable, "-m", "handeye.cli", "reproduce", "--out", str(out), "--runs-scale", "0.1",
+    done = subprocess.run([sys.executable, "-m", "handeye.cli", "reproduce", "--out", str(out), "--runs-scale", "0.1", "--scale-runs", "6",
                            "--trials", "5", "--robust-programs", "2", "--online-seeds", "1"], capture_output=True, text=True, env=env)
     return out, done

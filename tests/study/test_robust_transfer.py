@@ -52,8 +52,10 @@ def test_gp_never_beats_the_lattice_optimum(lab_table, monkeypatch):
     prepared = prepare("problem2")
     simulator = Simulator(prepared.world)
     records = []
-    for seed in range(3):
-        result = evolve(simulator, GPConfig.scaled(100), seed=seed)
+    for seed in range(40):
+        if len(records) >= 2:
+            break
+        result = evolve(simulator, GPConfig.scaled(200), seed=seed)
         if result.best_solution is not None:
             from handeye.program import to_sexpr
 

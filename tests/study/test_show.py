@@ -57,7 +57,7 @@ def test_filming_does_not_change_the_robots_run(lab_table):
 
 def test_show_writes_a_gif_of_the_simulated_run(lab_table, tmp_path):
     target = tmp_path / "anim.gif"
-    done = show(lab_table, WALK, "problem1", "-o", target, "--json")
+    done = show(lab_table, WALK, "problem1-v1", "--semantics", "v0.1", "-o", target, "--json")
     assert done.returncode == 0, done.stderr
     data = json.loads(done.stdout)
     assert data["on"] == "simulator" and data["reached"] is True
@@ -73,7 +73,7 @@ def test_show_writes_a_gif_of_the_simulated_run(lab_table, tmp_path):
 
 def test_show_on_the_robot_films_its_camera(lab_table, tmp_path):
     target = tmp_path / "robot.gif"
-    done = show(lab_table, WALK, "problem1", "--robot", "-o", target, "--json", "--seed", "1")
+    done = show(lab_table, WALK, "problem1-v1", "--semantics", "v0.1", "--robot", "-o", target, "--json", "--seed", "1")
     assert done.returncode == 0, done.stderr
     data = json.loads(done.stdout)
     assert data["on"] == "robot"
@@ -103,12 +103,14 @@ def test_the_robots_reach_margin_stops_the_arm_inside_the_rim(lab_table):
     from handeye.act import RobotController, run_on_robot
     from handeye.vision import observe
 
-    scene = load_scene("problem1")
+    from handeye.semantics import PREVIOUS
+
+    scene = load_scene("problem1-v1")  # the walk was found on release 0.1's problem 1, under its readings
     program = parse(WALK)
     for seed, deep_enough in ((3, True), (6, False)):
         radius = observe(Rig().robot(scene, seed=seed).capture()).target_radius
-        plain = run_on_robot(Rig().robot(scene, seed=seed), program)
-        inside = run_on_robot(Rig().robot(scene, seed=seed), program, reach_margin=1.0)
+        plain = run_on_robot(Rig().robot(scene, seed=seed), program, semantics=PREVIOUS)
+        inside = run_on_robot(Rig().robot(scene, seed=seed), program, reach_margin=1.0, semantics=PREVIOUS)
         assert plain.reached and inside.reached == deep_enough
         assert inside.trajectory == plain.trajectory
         assert (plain.final_distance <= radius - 1.0) == deep_enough

@@ -60,7 +60,7 @@ class Beyond:
                 raise ValueError(f"{name} must be at least 1, got {getattr(self, name)}")
         if self.plan_time_limit <= 0:
             raise ValueError(f"plan_time_limit must be positive, got {self.plan_time_limit}")
-OWN_FILES = {"results.sqlite", "results.sqlite-wal", "results.sqlite-shm", "results.json", "report.html", "fig5.png", "fig6.png", "fig7.png", "fig8.png"}
+OWN_FILES = {"ablation.json", "results.sqlite", "results.sqlite-wal", "results.sqlite-shm", "results.json", "report.html", "fig5.png", "fig6.png", "fig7.png", "fig8.png"}
 
 
 class ReproduceError(ValueError):
@@ -99,6 +99,7 @@ def reproduce(
     beyond: Beyond | None = Beyond(),
     scale_runs: int = SCALE_RUNS,
     semantics: Semantics = DEFAULT,
+    ablation_path: Path | None = None,
 ) -> dict:
     """The paper end to end into ``out_dir``; with ``beyond`` (the default) also
     the studies past the paper: robust evolution and its transfer from
@@ -123,7 +124,7 @@ def reproduce(
     clock.lap("simulated worlds")
     pool = RunPool([p.world for p in prepared_worlds.values()], workers) if workers > 1 and dask is None else None
     try:
-        return _reproduce(out_dir, results_db, rig, table, built, config, problems, prepared_worlds, pool, seed, runs_scale, workers, dask, status, progress_factory, beyond, scale_runs, semantics, clock, started)
+        return _reproduce(out_dir, results_db, rig, table, built, config, problems, prepared_worlds, pool, seed, runs_scale, workers, dask, status, progress_factory, beyond, scale_runs, semantics, clock, started, ablation_path)
     except BaseException:
         if pool is not None:
             pool.stop()
@@ -147,7 +148,7 @@ class _Clock:
         self.status(f"{stage}: {self.timings[stage]:.1f} s")
 
 
-def _reproduce(out_dir, results_db, rig, table, built, config, problems, prepared_worlds, pool, seed, runs_scale, workers, dask, status, progress_factory, beyond, scale_runs, semantics, clock, started) -> dict:
+def _reproduce(out_dir, results_db, rig, table, built, config, problems, prepared_worlds, pool, seed, runs_scale, workers, dask, status, progress_factory, beyond, scale_runs, semantics, clock, started, ablation_path=None) -> dict:
     problems_out = {}
     viewer = []
     for name in problems:
@@ -225,7 +226,7 @@ def _reproduce(out_dir, results_db, rig, table, built, config, problems, prepare
     distortion = distortion_figure(table, bench.capture(), figures["fig8"])
 
     clock.lap("figures 5 to 8")
-    ablation = _load_ablation(out_dir)
+    ablation = _load_ablation(ablation_path or out_dir / "ablation.json")
     findings = verdicts.findings(problems_out, prepared_worlds, semantics, seed)
     clock.lap("verdicts")
     results = {
@@ -277,11 +278,11 @@ def _scale_table(records: list[dict], random_records: list[dict], config: GPConf
     }
 
 
-def _load_ablation(out_dir: Path) -> dict | None:
-    """The ablation of ``handeye ablate --out`` the same folder, if it was run there."""
+def _load_ablation(path: Path) -> dict | None:
+    """An ``ablation.json`` of ``handeye ablate`` (by default the one in the output folder), if there is one."""
     import json
 
-    path = out_dir / "ablation.json"
+    path = Path(path)
     if not path.is_file():
         return None
     try:

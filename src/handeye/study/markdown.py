@@ -1,0 +1,122 @@
+"""The README's figure tables as Markdown, printed from a ``results.json`` of
+``handeye reproduce`` (``handeye report --markdown RESULTS.json``).
+
+Each table is a named block; the README holds each between the markers
+``<!-- figures:NAME -->`` and ``<!-- /figures:NAME -->``, and a test keeps
+the README's blocks equal to what this module prints from the committed
+snapshot (docs/results/reproduce.json), so that the figures cannot drift from
+the code that made them.
+"""
+
+from __future__ import annotations
+
+import re
+
+PAPER_TABLE1 = {"problem1": {"size": 42, "effort": 16000}, "problem2": {"size": 36, "effort": 2800}, "problem3": {"size": 66, "effort": 72000}}
+PAPER_TABLE2 = {"problem1": {"ref15": 0.80, "paper": 0.90}, "problem2": {"ref15": 0.70, "paper": 0.90}, "problem3": {"ref15": 0.83, "paper": 0.80}}
+
+
+def _n(v) -> str:
+    if v is None:
+        return "-"
+    if isinstance(v, float) and not v.is_integer():
+        return f"{v:,.2f}"
+    return f"{int(v):,}"
+
+
+def _pct(v) -> str:
+    return "-" if v is None else f"{100 * v:.0f}%"
+
+
+def _ci(pair, pct=False) -> str:
+    if not pair or pair[0] is None or pair[1] is None:
+        return "-"
+    return f"{_pct(pair[0])} to {_pct(pair[1])}" if pct else f"{_n(pair[0])} to {_n(pair[1])}"
+
+
+def _table(header: list[str], rows: list[list[str]]) -> str:
+    lines = ["| " + " | ".join(header) + " |", "| " + " | ".join("---" for _ in header) + " |"]
+    lines += ["| " + " | ".join(r) + " |" for r in rows]
+    return "\n".join(lines)
+
+
+def blocks(results: dict) -> dict[str, str]:
+    """Every figure table of the README, by name."""
+    out = {}
+    problems = results["problems"]
+    names = list(problems)
+    t1 = {r["problem"]: r for r in results.get("table1", [])}
+    t2 = {r["problem"]: r for r in results.get("table2", [])}
+    rows = []
+    for n in names:
+        r, paper = t1.get(n, {}), PAPER_TABLE1.get(n, {})
+        rows.append([n, f"{r.get('solved')} / {r.get('runs')}", f"{_n(r.get('effort_koza'))} ({_n(paper.get('effort'))})", _n(r.get("random_effort_protocol")),
+                     _n(r.get("ratio_protocol")), f"{_n(None if r.get('size') is None else round(r['size']))} ({paper.get('size', '-')})"])
+    out["table1-protocol"] = _table(["the paper's protocol", "runs solved", "effort, Koza (paper's Table 1)", "random search", "GP / random", "size of the best 40 (paper)"], rows)
+    rows = []
+    for n in names:
+        r = t1.get(n, {})
+        if "scale_runs" not in r:
+            continue
+        ci = r["scale_ci"]["wilson"]
+        half = "-" if r.get("scale_half_width") is None else f"{100 * r['scale_half_width']:.1f}%" + ("" if not r.get("scale_target_applies") else (" (met)" if r.get("scale_target_met") else " (missed)"))
+        rows.append([n, f"{r['scale_solved']} / {r['scale_runs']}", f"{r['scale_p0']:.3f}", _n(r["scale_effort"]), _ci(ci), half,
+                     f"{_n(r['random_effort'])} ({r['random_solved']} solved)", _ci(r["random_ci"]["bootstrap"]), _n(None if r["scale_ratio"] is None else round(r["scale_ratio"], 3)),
+                     _n(None if r["scale_size"] is None else round(r["scale_size"]))])
+    if rows:
+        out["table1-scale"] = _table(["at scale", "runs solved", "P(M,0)", "effort, Koza", "95% Wilson", "half-width", "random search", "95% bootstrap", "GP / random", "size"], rows)
+    rows = []
+    for n in names:
+        r, paper = t2.get(n, {}), PAPER_TABLE2.get(n, {})
+        rows.append([n, f"{_pct(r.get('table'))} of {r.get('table_n')} ({_ci(r.get('table_ci'), True)})", _pct(paper.get("paper")),
+                     f"{_pct(r.get('model'))} of {r.get('model_n')} ({_ci(r.get('model_ci'), True)})", _pct(paper.get("ref15"))])
+    out["table2"] = _table(["robot success (95% Wilson)", "programs evolved on the table", "paper", "on the fitted model", "paper's [15]"], rows)
+    verdicts = results.get("verdicts") or []
+    if verdicts:
+        out["verdicts"] = _table(["finding", "ours", "verdict", "test"], [[v["claim"], v["ours"], f"**{v['verdict']}**", v["test"]] for v in verdicts])
+    ablation = results.get("ablation")
+    if ablation:
+        rows = []
+        for v in ablation["variants"]:
+            for p, d in v["problems"].items():
+                rows.append([v["name"], p, f"{d['solved']} / {d['runs']}", f"{d['p0']:.3f}", _n(d["effort"]), _ci(d["effort_ci"]["bootstrap"]), _n(d["random_effort"]),
+                             "-" if d["effort_ratio"] is None else f"{d['effort_ratio']:.2f}", "-" if d["size"] is None else f"{d['size']:.0f}"])
+            if v.get("order"):
+                rows.append([v["name"], "E(P2) < E(P1) < E(P3)", f"**{v['order']['verdict']}**", f"p = {v['p_order']:.3f}", "", "", "", "", ""])
+        out["ablation"] = _table(["variant", "problem", "runs solved", "P(M,0)", "effort, Koza", "95% bootstrap", "random search", "GP / random", "size"], rows)
+    timings = results.get("timings")
+    if timings:
+        out["timings"] = _table(["stage of `handeye reproduce`", "seconds"], [[k, f"{v:.1f}"] for k, v in timings.items()] + [["all", f"{results['seconds']:.1f}"]])
+    bt = results.get("beyond_tables") or {}
+    if bt.get("robust"):
+        rows = [[t["problem"], t["style"], f"{t['solved']} / {t['runs']}", _n(t["effort_koza"]), str(t["programs"]), f"{t['successes']} / {t['trials']}", _pct(t["rate"]), _ci(t.get("interval"), True)]
+                for t in bt["robust"]]
+        out["robust"] = _table(["robust transfer", "style", "runs solved", "effort, Koza", "programs", "robot successes", "rate", "95% Wilson"], rows)
+    if bt.get("online"):
+        rows = [[t["problem"], f"{t['transferred']} / {t['seeds']}", f"{_n(t['moves_median'])} ({_n(t['moves_min'])} to {_n(t['moves_max'])})", _n(t["first_reach_moves_median"]),
+                 f"{t['first_reach_transfers']} / {t['first_reaches']}", _n(t["sweep_moves"])] for t in bt["online"]]
+        out["online"] = _table(["learning on the robot", "seeds with a transferring program", "robot moves until it (median, range)", "moves to the first reach seen", "first reaches that transfer", "full sweep"], rows)
+    if bt.get("planners"):
+        rows = [[t["problem"], f"{_n(t['bfs_steps'])}; {t['bfs_seconds']:.3f} s", f"{t['gp_solutions']} / {t['gp_runs']}; {_n(t['gp_moves_median'])} ({_n(t['gp_moves_min'])})",
+                 f"{t['rrtconnect_found']} / {t['rrtconnect_runs']}; {_n(t['rrtconnect_path_steps_median'])}", f"{t['prm_found']} / {t['prm_runs']}; {_n(t['prm_path_steps_median'])}"] for t in bt["planners"]]
+        out["planners"] = _table(["planners", "BFS optimum (moves; time)", "GP solutions; moves median (best)", "RRT-Connect found; joint steps", "PRM found; joint steps"], rows)
+    return out
+
+
+def render(results: dict) -> str:
+    """Every block with its markers, in order: what ``handeye report --markdown`` prints."""
+    return "\n\n".join(f"<!-- figures:{k} -->\n{v}\n<!-- /figures:{k} -->" for k, v in blocks(results).items()) + "\n"
+
+
+MARKER = re.compile(r"<!-- figures:([a-z0-9-]+) -->\n(.*?)\n<!-- /figures:\1 -->", re.S)
+
+
+def readme_blocks(text: str) -> dict[str, str]:
+    """The figure blocks a README holds between its markers."""
+    return {m.group(1): m.group(2) for m in MARKER.finditer(text)}
+
+
+def update_readme(text: str, results: dict) -> str:
+    """The README with every marked block replaced by the figures printed from ``results``."""
+    fresh = blocks(results)
+    return MARKER.sub(lambda m: f"<!-- figures:{m.group(1)} -->\n{fresh.get(m.group(1), m.group(2))}\n<!-- /figures:{m.group(1)} -->", text)
