@@ -36,7 +36,7 @@ from handeye.program import ARITY, FIRST_FUNCTION, IF_AND, IF_NOT, IF_OR, SYMBOL
 from handeye.robot import MOTIONS, Robot
 from handeye.simulator.execute import RunLimits
 from handeye.simulator.world import VIEW_MARGIN
-from handeye.vision import VisionError, locate_joints, observe
+from handeye.vision import VisionError, locate_joints, observe, vision_of
 
 
 @dataclass
@@ -66,7 +66,8 @@ class RobotController:
         self.robot = robot
         self.limits = limits
         self.on_pose = on_pose
-        first = observe(robot.capture())  # the target and obstacles, as the vision system sees them now
+        self.vision = vision_of(robot)  # the thresholds the robot's bench is read with (the lab's unless a rig file tunes them)
+        first = observe(robot.capture(), self.vision)  # the target and obstacles, as the vision system sees them now
         self.target = first.target_center
         self.target_radius = first.target_radius
         self.reach_radius = first.target_radius - float(reach_margin)  # [px] the fingertip must be seen this near the centre
@@ -83,7 +84,7 @@ class RobotController:
         """The joints in a new frame, or None if the arm is at the border or unreadable."""
         frame = self.robot.capture()
         try:
-            joints = locate_joints(frame)
+            joints = locate_joints(frame, self.vision)
         except VisionError:
             joints = None
         if self.on_pose is not None:

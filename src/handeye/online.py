@@ -112,7 +112,7 @@ from handeye.program import to_sexpr
 from handeye.robot import STEP_DEGREES, Joint, Robot, RobotProxy, StepResult
 from handeye.simulator.execute import RunLimits, Simulator
 from handeye.simulator.world import VIEW_MARGIN, SimWorld, build_world
-from handeye.vision import Observation, VisionError, locate_joints, obstacle_mask, observe
+from handeye.vision import Observation, VisionError, locate_joints, obstacle_mask, observe, vision_of
 
 MIN_FIT_POSES = 10  # fit_model refuses fewer
 HIDDEN_MARGIN = 2  # [px] the first frame's arm mask is dilated by this much: where later frames may reveal obstacles
@@ -234,7 +234,8 @@ class OnlineLearner:
         self.robot = _Counting(robot, self._on_step)
         self.initial = tuple(float(a) for a in robot.commanded)
         self.image = robot.capture()
-        self.first: Observation = observe(self.image)  # VisionError if the start cannot be read
+        self.vision = vision_of(robot)
+        self.first: Observation = observe(self.image, self.vision)  # VisionError if the start cannot be read
         self.obstacles = self.first.obstacle_mask.copy()
         kernel = np.ones((2 * HIDDEN_MARGIN + 1, 2 * HIDDEN_MARGIN + 1), np.uint8)
         self._hidden = cv2.dilate(self.first.arm_mask.astype(np.uint8), kernel).astype(bool)
@@ -266,9 +267,9 @@ class OnlineLearner:
     def _look(self) -> np.ndarray | None:
         """A frame of the learner's own: recorded, the map updated; the joints if readable and in view."""
         frame = self.robot.capture()
-        self.obstacles |= obstacle_mask(frame) & self._hidden
+        self.obstacles |= obstacle_mask(frame, self.vision) & self._hidden
         try:
-            joints = locate_joints(frame)
+            joints = locate_joints(frame, self.vision)
         except VisionError:
             joints = None
         self.record(self.robot.commanded, joints)

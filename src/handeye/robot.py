@@ -78,6 +78,10 @@ class Robot(Protocol):
     ``commanded`` is what the controller has commanded (multiples of the step
     in degrees), never what the servos actually reached: a real controller
     does not know that either.
+
+    Optional, outside the protocol: a ``vision`` member
+    (:class:`handeye.vision.VisionParams`) with the thresholds that read this
+    robot's camera (a real rig's, tuned to its bench); without one, the lab's.
     """
 
     @property
@@ -119,6 +123,11 @@ class RobotProxy:
 
     def capture(self) -> np.ndarray:
         return self.robot.capture()
+
+    @property
+    def vision(self):
+        """The wrapped robot's optional vision parameters (a real rig's, tuned to its bench), or None."""
+        return getattr(self.robot, "vision", None)
 
 
 def apply_motion(robot: Robot, command: str) -> StepResult:

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Optional
 
 import cv2
 import numpy as np
@@ -29,6 +30,48 @@ TARGET_THRESHOLD = 50  # G - max(B, R)
 DARK_THRESHOLD = 115  # max(B, G, R) below this is an obstacle
 MIN_BLOB_AREA = 6  # [px] smaller blue specks are noise
 TRIANGLE_FILL = 0.62  # area / enclosing-circle area: discs ~0.8+, triangles ~0.41
+
+
+HSVRange = tuple[tuple[int, int, int], tuple[int, int, int]]  # (low, high) in OpenCV's 8-bit HSV: H 0-180, S and V 0-255
+
+
+@dataclass(frozen=True)
+class VisionParams:
+    """The vision system's thresholds, tunable to a real bench (a rig file's ``[vision]``).
+
+    A colour left None keeps the lab's rule (the channel differences above);
+    given, it is an HSV range (``cv2.inRange`` on ``cv2.COLOR_BGR2HSV``; a
+    low hue above the high one wraps through red), and its blobs are weighed
+    uniformly for their centroids. The defaults are the lab's, bit for bit.
+    """
+
+    marker_hsv: Optional[HSVRange] = None  # joint markers and the fingertip
+    target_hsv: Optional[HSVRange] = None
+    link_hsv: Optional[HSVRange] = None
+    min_marker_area: float = MIN_BLOB_AREA  # [px]
+    min_target_area: float = MIN_BLOB_AREA  # [px]
+    dark_threshold: int = DARK_THRESHOLD  # max(B, G, R) below this is an obstacle
+
+    def to_json(self) -> dict:
+        return {k: (None if v is None else [list(v[0]), list(v[1])]) if k.endswith("_hsv") else v for k, v in self.__dict__.items()}
+
+
+LAB_VISION = VisionParams()
+
+
+def vision_of(source) -> VisionParams:
+    """The vision parameters a robot or rig carries (its ``vision`` member), or the lab's."""
+    params = getattr(source, "vision", None)
+    return params if isinstance(params, VisionParams) else LAB_VISION
+
+
+def _hsv_binary(image: np.ndarray, hsv: HSVRange) -> np.ndarray:
+    """(H, W) uint8, 255 inside an HSV range (the hue wrapping when low > high)."""
+    converted = cv2.cvtColor(image, cv2.COLOR_BGR2HSV)
+    (h0, s0, v0), (h1, s1, v1) = hsv
+    if h0 <= h1:
+        return cv2.inRange(converted, np.array([h0, s0, v0], np.uint8), np.array([h1, s1, v1], np.uint8))
+    return cv2.inRange(converted, np.array([h0, s0, v0], np.uint8), np.array([180, s1, v1], np.uint8)) | cv2.inRange(converted, np.array([0, s0, v0], np.uint8), np.array([h1, s1, v1], np.uint8))
 
 
 class VisionError(ValueError):
@@ -49,6 +92,7 @@ class Observation:
     target_mask: np.ndarray  # (H, W) bool
     obstacle_mask: np.ndarray  # (H, W) bool
     arm_mask: np.ndarray  # (H, W) bool
+    params: VisionParams = LAB_VISION  # the thresholds it was read with
 
     @property
     def shoulder(self) -> np.ndarray:
@@ -108,40 +152,47 @@ MARKER_LOW = np.array([110, 0, 0], dtype=np.uint8)
 MARKER_HIGH = np.array([255, 130, 110], dtype=np.uint8)
 
 
-def marker_binary(image: np.ndarray) -> np.ndarray:
+def marker_binary(image: np.ndarray, params: VisionParams = LAB_VISION) -> np.ndarray:
     """(H, W) uint8, 255 where a pixel has the joint markers' blue."""
+    if params.marker_hsv is not None:
+        return _hsv_binary(image, params.marker_hsv)
     return cv2.inRange(image, MARKER_LOW, MARKER_HIGH)
 
 
-def link_mask(image: np.ndarray) -> np.ndarray:
+def link_mask(image: np.ndarray, params: VisionParams = LAB_VISION) -> np.ndarray:
+    if params.link_hsv is not None:
+        return _hsv_binary(image, params.link_hsv) > 0
     return _difference(image[:, :, 2], image[:, :, 0]) > LINK_THRESHOLD
 
 
-def target_mask(image: np.ndarray) -> np.ndarray:
+def target_mask(image: np.ndarray, params: VisionParams = LAB_VISION) -> np.ndarray:
+    if params.target_hsv is not None:
+        return _hsv_binary(image, params.target_hsv) > 0
     green = image[:, :, 1]
     return _difference(green, cv2.max(image[:, :, 0], image[:, :, 2])) > TARGET_THRESHOLD
 
 
-def obstacle_mask(image: np.ndarray) -> np.ndarray:
+def obstacle_mask(image: np.ndarray, params: VisionParams = LAB_VISION) -> np.ndarray:
     brightest = cv2.max(cv2.max(image[:, :, 0], image[:, :, 1]), image[:, :, 2])
-    dark = (brightest < DARK_THRESHOLD).astype(np.uint8)
+    dark = (brightest < params.dark_threshold).astype(np.uint8)
     # a 2x2 opening removes isolated dark noise pixels but keeps every obstacle
     return cv2.morphologyEx(dark, cv2.MORPH_OPEN, np.ones((2, 2), np.uint8)).astype(bool)
 
 
-def _weighted_centroid(image: np.ndarray, x: int, y: int, w: int, h: int) -> np.ndarray:
+def _weighted_centroid(image: np.ndarray, x: int, y: int, w: int, h: int, params: VisionParams = LAB_VISION) -> np.ndarray:
     """Sub-pixel centre of a marker: the centroid of its blueness (B - R) over
-    its box, with a 2 px margin for the anti-aliased rim."""
+    its box, with a 2 px margin for the anti-aliased rim (with an HSV marker
+    range: the centroid of the box's in-range pixels)."""
     y0, x0 = max(y - 2, 0), max(x - 2, 0)
     roi = image[y0 : y + h + 2, x0 : x + w + 2]
-    weight = cv2.subtract(marker_strength(roi), MARKER_THRESHOLD // 2).astype(np.float32)
+    weight = marker_binary(roi, params).astype(np.float32) if params.marker_hsv is not None else cv2.subtract(marker_strength(roi), MARKER_THRESHOLD // 2).astype(np.float32)
     m = cv2.moments(weight)
     if m["m00"] <= 1e-9:  # a blob the binary mask kept but too faint to weigh (seen in a live frame): its box's centre
         return np.array([x + (w - 1) / 2.0, y + (h - 1) / 2.0])
     return np.array([x0 + m["m10"] / m["m00"], y0 + m["m01"] / m["m00"]])
 
 
-def locate_joints(image: np.ndarray) -> np.ndarray:
+def locate_joints(image: np.ndarray, params: VisionParams = LAB_VISION) -> np.ndarray:
     """(4, 2) shoulder, elbow, wrist, fingertip [px] by the paper's heuristic.
 
     The fingertip is the triangular marker; the shoulder is the disc nearest
@@ -153,13 +204,13 @@ def locate_joints(image: np.ndarray) -> np.ndarray:
     """
     image = _check_frame(image)
     height, width = image.shape[:2]
-    binary = marker_binary(image)
+    binary = marker_binary(image, params)
     contours, _ = cv2.findContours(binary, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
     blobs = []
     for contour in contours:
         x, y, w, h = cv2.boundingRect(contour)
         area = cv2.contourArea(contour) + 0.5 * len(contour)  # pixel area of the blob, not of its boundary polygon
-        if area >= MIN_BLOB_AREA:
+        if area >= params.min_marker_area:
             blobs.append((contour, x, y, w, h, area))
     if not blobs:
         raise VisionError("arm", "no joint markers in the frame")
@@ -171,7 +222,7 @@ def locate_joints(image: np.ndarray) -> np.ndarray:
             raise VisionError("joints", "a joint marker touches the image border (part of the arm is out of view)")
         (_, _), radius = cv2.minEnclosingCircle(contour)
         fills.append(area / (np.pi * (radius + 0.5) ** 2))
-        centres.append(_weighted_centroid(image, x, y, w, h))
+        centres.append(_weighted_centroid(image, x, y, w, h, params))
     fills = np.asarray(fills)
     order = np.argsort(fills)
     if not (fills[order[0]] < TRIANGLE_FILL <= fills[order[1]]):
@@ -186,7 +237,7 @@ def locate_joints(image: np.ndarray) -> np.ndarray:
     return np.stack([shoulder, elbow, wrist, fingertip])
 
 
-def _target_disc(image: np.ndarray, region: np.ndarray) -> tuple[np.ndarray, float]:
+def _target_disc(image: np.ndarray, region: np.ndarray, params: VisionParams = LAB_VISION) -> tuple[np.ndarray, float]:
     """Centre and radius [px] of the target from its sub-pixel area.
 
     A rim pixel the disc only partly covers is a blend of green and bench, so
@@ -194,7 +245,11 @@ def _target_disc(image: np.ndarray, region: np.ndarray) -> tuple[np.ndarray, flo
     about half a pixel all round (the radius by 0.5 px, 6% of the built-in
     problems' targets). Each pixel of the region and the ring around it
     counts instead by its coverage: its greenness over the interior's
-    (median of the region's inner pixels), clipped to [0, 1]."""
+    (median of the region's inner pixels), clipped to [0, 1]. (With an HSV
+    target range: the region's own pixels, each counting whole.)"""
+    if params.target_hsv is not None:
+        ys, xs = np.nonzero(region)
+        return np.array([xs.mean(), ys.mean()]), float(np.sqrt(len(xs) / np.pi))
     green = _difference(image[:, :, 1], cv2.max(image[:, :, 0], image[:, :, 2])).astype(np.float32)
     ring = cv2.dilate(region.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
     inner = cv2.erode(region.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
@@ -207,19 +262,19 @@ def _target_disc(image: np.ndarray, region: np.ndarray) -> tuple[np.ndarray, flo
     return center, float(np.sqrt(area / np.pi))
 
 
-def observe(image: np.ndarray) -> Observation:
+def observe(image: np.ndarray, params: VisionParams = LAB_VISION) -> Observation:
     """Everything the frame shows; :class:`VisionError` if it cannot be read."""
     image = _check_frame(image)
-    targets = target_mask(image).astype(np.uint8)
+    targets = target_mask(image, params).astype(np.uint8)
     count, labels, stats, _ = cv2.connectedComponentsWithStats(targets, connectivity=8)
-    if count < 2 or stats[1:, cv2.CC_STAT_AREA].max() < MIN_BLOB_AREA:
+    if count < 2 or stats[1:, cv2.CC_STAT_AREA].max() < params.min_target_area:
         raise VisionError("target", "no green target region in the frame")
     biggest = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
     region = labels == biggest
-    center, radius = _target_disc(image, region)
-    joints = locate_joints(image)
-    arm = link_mask(image) | (marker_binary(image) > 0)
-    return Observation(joints=joints, target_center=center, target_radius=radius, target_mask=region, obstacle_mask=obstacle_mask(image), arm_mask=arm)
+    center, radius = _target_disc(image, region, params)
+    joints = locate_joints(image, params)
+    arm = link_mask(image, params) | (marker_binary(image, params) > 0)
+    return Observation(joints=joints, target_center=center, target_radius=radius, target_mask=region, obstacle_mask=obstacle_mask(image, params), arm_mask=arm, params=params)
 
 
 def draw_overlay(image: np.ndarray, observation: Observation) -> np.ndarray:

@@ -34,7 +34,7 @@ import numpy as np
 from handeye.files import write_atomic
 from handeye.geometry import lattice_axes
 from handeye.robot import STEP_DEGREES, Joint, Robot, RobotError
-from handeye.vision import VisionError, locate_joints
+from handeye.vision import VisionError, locate_joints, vision_of
 
 FORMAT_VERSION = 1
 POINTS = ("elbow", "wrist", "fingertip")
@@ -224,7 +224,7 @@ def _sweep_chunk(make_robot: Callable[..., Robot], seed: int, shape: tuple[int, 
                 moves += abs(here[0] - target[0]) + abs(here[1] - target[1])
             here = target
         try:
-            joints = locate_joints(robot.capture())
+            joints = locate_joints(robot.capture(), vision_of(robot))
         except VisionError:
             continue
         points[target] = joints[1:]

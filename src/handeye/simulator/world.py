@@ -135,7 +135,7 @@ class SimWorld:
 def link_half_width(image: np.ndarray, observation: Observation) -> float:
     """Half the links' apparent width [px], read from the scene image: the
     distance transform of the link pixels along the links' centre lines."""
-    mask = link_mask(image).astype(np.uint8)
+    mask = link_mask(image, observation.params).astype(np.uint8)
     inside = cv2.distanceTransform(mask, cv2.DIST_L2, 5)
     joints = observation.joints
     values = []
