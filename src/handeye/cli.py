@@ -20,6 +20,8 @@ from rich.table import Table
 app = typer.Typer(add_completion=False, no_args_is_help=True, help="Hand-eye learning by genetic programming (Chongstitvatana and Polvichai).")
 scene_app = typer.Typer(no_args_is_help=True, help="List, inspect and render scenes.")
 app.add_typer(scene_app, name="scene")
+from handeye.rig.cli import rig_app, rig_session  # noqa: E402  (the bench's commands; --rig for the others)
+app.add_typer(rig_app, name="rig")
 
 out = Console()
 err = Console(stderr=True)
@@ -164,7 +166,7 @@ def _progress(description: str):
     return bar, update
 
 
-def _table(scene, repeats: int = 3, workers: int = 2, output: Optional[Path] = None, rebuild: bool = False, quiet: bool = False):
+def _table(scene, repeats: int = 3, workers: int = 2, output: Optional[Path] = None, rebuild: bool = False, quiet: bool = False, rig=None):
     from handeye.kinematics.table import TableError
     from handeye.study.rig import Rig, table_for
 
@@ -172,7 +174,7 @@ def _table(scene, repeats: int = 3, workers: int = 2, output: Optional[Path] = N
     log = (lambda m: None) if quiet else (lambda m: err.print(m, highlight=False))
     try:
         with bar:
-            return table_for(scene, Rig(), repeats=repeats, workers=workers, output=output, rebuild=rebuild, progress=update, log=log)
+            return table_for(scene, rig or Rig(), repeats=repeats, workers=workers, output=output, rebuild=rebuild, progress=update, log=log)
     except TableError as exc:
         raise fail(str(exc))
     except OSError as exc:
@@ -187,6 +189,7 @@ def calibrate_command(
     workers: int = typer.Option(2, "--workers", min=1, help="Identical simulated arms sharing the sweep (a real arm: 1)."),
     rebuild: bool = typer.Option(False, "--rebuild", help="Sweep again even if a sound table is cached."),
     as_json: bool = typer.Option(False, "--json", help="Print JSON."),
+    rig_spec: Optional[str] = typer.Option(None, "--rig", help="Sweep a real arm by its rig file (or replay:recording.npz) instead of the lab's; SCENE is then only a label. Clear the bench first."),
 ) -> None:
     """Learn the forward kinematics as a look-up table (paper, section 4), cached."""
     import time
@@ -197,6 +200,12 @@ def calibrate_command(
     from handeye.study.groundtruth import kinematics_error, lattice_truth
     from handeye.study.rig import Rig
 
+    if rig_spec is not None:
+        from handeye.rig.cli import calibrate_rig
+
+        with rig_session(rig_spec, calibrating=True, quiet=as_json) as real:
+            calibrate_rig(real, repeats=repeats, output=output, rebuild=rebuild, as_json=as_json, table=lambda bench: _table(bench, repeats, 1, output, rebuild, as_json, rig=real))
+        return
     loaded = _load_scene(scene)
     started = time.perf_counter()
     table, path, built = _table(loaded, repeats, workers, output, rebuild, quiet=as_json)
@@ -311,8 +320,8 @@ def figure_distortion(
     out.print(f"wrote {output}: finger {stats['shortest_px']:.1f} to {stats['longest_px']:.1f} px, average {stats['average_px']:.1f} px ({100 * stats['spread']:.0f}% spread)")
 
 
-def _prepare(scene: str, kinematics: str, table: Optional[Path], quiet: bool):
-    """The simulated world of a scene; a missing table is built first, with its progress bar."""
+def _prepare(scene: str, kinematics: str, table: Optional[Path], quiet: bool, rig=None):
+    """The simulated world of a scene (photographed by ``rig``, the lab's by default); a missing table is built first, with its progress bar."""
     from handeye.lab.scene import SceneError
     from handeye.study.worlds import SceneSetupError, prepare
 
@@ -327,7 +336,7 @@ def _prepare(scene: str, kinematics: str, table: Optional[Path], quiet: bool):
 
     log = (lambda m: None) if quiet else (lambda m: err.print(m, highlight=False))
     try:
-        return prepare(scene, kinematics=kinematics, table_path=table, progress=progress, log=log)
+        return prepare(scene, kinematics=kinematics, table_path=table, progress=progress, log=log, **({} if rig is None else {"rig": rig}))
     except (SceneError, SceneSetupError) as exc:
         raise fail(str(exc))
     finally:
@@ -388,6 +397,7 @@ def evolve_command(
     noise: float = typer.Option(0.3, "--noise", help="With --robust: sd of the distance reading's noise [px]."),
     reach_margin: float = typer.Option(1.0, "--reach-margin", help="With --robust: the target counts as reached only this far inside its rim [px] (run such programs on the robot with the same --reach-margin)."),
     as_json: bool = typer.Option(False, "--json", help="Print one JSON object."),
+    rig_spec: Optional[str] = typer.Option(None, "--rig", help="Photograph the bench of a real arm (its rig file, or replay:recording.npz) instead of the lab's; SCENE is then the bench's label (or a picture)."),
 ) -> None:
     """Evolve robot programs by genetic programming in the simulator (paper, section 5; --robust: beyond it)."""
     from handeye.gp.evolve import GPConfig, evolve
@@ -403,7 +413,11 @@ def evolve_command(
     except ValueError as exc:
         raise fail(str(exc))
     perturbation = _perturbation(robust, episodes, slip, margin, noise, reach_margin)
-    prepared = _prepare(scene, kinematics, table, as_json)
+    if rig_spec is not None:
+        with rig_session(rig_spec, quiet=as_json) as real:
+            prepared = _prepare(scene, kinematics, table, as_json, rig=real)
+    else:
+        prepared = _prepare(scene, kinematics, table, as_json)
     simulator = Simulator(prepared.world)
     table_view = None
     if not as_json:
@@ -488,6 +502,7 @@ def show_command(
     scale: int = typer.Option(2, "--scale", min=1, max=4, help="Enlarge the camera image this many times (simulator only)."),
     reach_margin: float = typer.Option(0.0, "--reach-margin", min=0.0, help="With --robot: the target counts as reached only when the fingertip is seen this far inside its rim [px] (the rule of `evolve --robust --reach-margin`)."),
     as_json: bool = typer.Option(False, "--json", help="Print JSON."),
+    rig_spec: Optional[str] = typer.Option(None, "--rig", help="With --robot: run on a real arm (its rig file, or replay:recording.npz) instead of the lab's; SCENE is then the bench's label."),
 ) -> None:
     """Write an animated GIF of one program's run, in the simulator or on the robot, for slides and papers."""
     import cv2
@@ -502,13 +517,19 @@ def show_command(
     path = output or Path(f"{name}-{'robot' if robot else 'sim'}.gif")
     if path.suffix.lower() != ".gif":
         raise fail(f"{path}: the animation must end in .gif")
+    if rig_spec is not None and not robot:
+        raise fail("--rig needs --robot (the simulator's run needs no arm)")
     if robot:
         from handeye.study.rig import Rig
         from handeye.vision import VisionError
 
-        loaded = _load_scene(scene)
         try:
-            run, film = playback.robot_film(Rig().robot(loaded, seed=seed), code, keep_images=True, reach_margin=reach_margin)
+            if rig_spec is not None:
+                with rig_session(rig_spec, quiet=as_json) as real:
+                    run, film = playback.robot_film(real.robot(real.scene(scene), seed=seed), code, keep_images=True, reach_margin=reach_margin)
+            else:
+                loaded = _load_scene(scene)
+                run, film = playback.robot_film(Rig().robot(loaded, seed=seed), code, keep_images=True, reach_margin=reach_margin)
         except VisionError as exc:
             raise fail(f"{scene}: the robot's camera cannot be read: {exc}", EXIT_FAILED)
         frames = []
@@ -646,6 +667,7 @@ def reproduce_command(
     trials: int = typer.Option(50, "--trials", min=1, help="Robot trials from perturbed starts per program."),
     robust_programs: int = typer.Option(5, "--robust-programs", min=1, help="Programs per problem and style taken to the robot from perturbed starts."),
     online_seeds: int = typer.Option(3, "--online-seeds", min=1, help="Seeds of the online learner per problem."),
+    rig_spec: Optional[str] = typer.Option(None, "--rig", help="On a real arm (its rig file, or replay:recording.npz): its one bench instead of the lab's three problems; its table must be swept first (calibrate --rig)."),
 ) -> None:
     """Reproduce the paper end to end: table, GP runs, statistics, transfer to the robot, report; then the studies beyond it."""
     from handeye.kinematics.table import TableError
@@ -668,7 +690,12 @@ def reproduce_command(
             return lambda done, total: bar.update(task, completed=done, total=total)
 
         try:
-            results = reproduce(out_dir, seed=seed, runs_scale=runs_scale, workers=workers, dask=dask, status=lambda m: bar.console.print(m, highlight=False), progress_factory=factory, beyond=beyond)
+            if rig_spec is not None:
+                with rig_session(rig_spec) as real:
+                    results = reproduce(out_dir, seed=seed, runs_scale=runs_scale, workers=workers, dask=dask, status=lambda m: bar.console.print(m, highlight=False), progress_factory=factory, beyond=beyond,
+                                        rig=real, problems=(real.name,))
+            else:
+                results = reproduce(out_dir, seed=seed, runs_scale=runs_scale, workers=workers, dask=dask, status=lambda m: bar.console.print(m, highlight=False), progress_factory=factory, beyond=beyond)
         except (DatabaseError, TableError, ReproduceError) as exc:
             raise fail(str(exc))
         except OSError as exc:

@@ -45,22 +45,34 @@ class Film:
 
 class FilmingRobot(RobotProxy):
     """A lab robot that remembers where the arm really was after every step
-    (and, with ``keep_images``, the camera frames the controller took)."""
+    (and, with ``keep_images``, the camera frames the controller took). A
+    real rig has no ground truth: its film is where its vision saw the arm
+    (``last_joints()``; the previous frame's where it could not read one)."""
 
     def __init__(self, robot: LabRobot, keep_images: bool = False):
         super().__init__(robot)
         self.keep_images = keep_images
-        self.film = Film([robot.true_pixels()], [0])
+        self.film = Film([], [])
+        self.film.frames.append(self._where())
+        self.film.contacts.append(0)
+
+    def _where(self) -> np.ndarray:
+        if hasattr(self.robot, "true_pixels"):
+            return self.robot.true_pixels()
+        seen = self.robot.last_joints()
+        if seen is None:
+            return self.film.frames[-1].copy() if self.film.frames else np.zeros((4, 2))
+        return seen
 
     def reset(self, pose) -> None:
         self.robot.reset(pose)
-        self.film.frames.append(self.robot.true_pixels())
+        self.film.frames.append(self._where())
         self.film.contacts.append(0)
 
     def step(self, joint: Joint, direction: int) -> StepResult:
         result = self.robot.step(joint, direction)
         if result.moved:
-            self.film.frames.append(self.robot.true_pixels())
+            self.film.frames.append(self._where())
             self.film.contacts.append(0)
         elif result.contacts:
             self.film.contacts[-1] += 1

@@ -36,6 +36,8 @@ from handeye.study.viewer import problem_data
 from handeye.study.worlds import prepare
 
 PAPER_RUNS = {"problem1": 20, "problem2": 20, "problem3": 40}
+NO_GROUND_TRUTH = ("A real rig has no ground truth: Table 2's successes are runs in which the robot's own vision saw the fingertip on the target "
+                   "(the lab's are graded by where the fingertip really ended), and the studies beyond the paper, which grade by ground truth, were skipped.")
 
 
 @dataclass(frozen=True)
@@ -93,16 +95,22 @@ def reproduce(
     status: Callable[[str], None] = lambda m: None,
     progress_factory=None,
     beyond: Beyond | None = Beyond(),
+    rig=None,
 ) -> dict:
     """The paper end to end into ``out_dir``; with ``beyond`` (the default) also
     the studies past the paper: robust evolution and its transfer from
-    perturbed starts, learning online on the robot, and the planners."""
+    perturbed starts, learning online on the robot, and the planners.
+    ``rig``: the lab's (the default) or a real one (:class:`handeye.study.rig.RealRig`),
+    which has no ground truth: Table 2 is then graded by the robot's own
+    vision and the studies beyond the paper, which grade by ground truth, are skipped."""
     started = time.perf_counter()
-    rig = Rig()
+    rig = Rig() if rig is None else rig
+    if not rig.ground_truth:
+        beyond = None
     out_dir.mkdir(parents=True, exist_ok=True)
     results_db = Results(out_dir / "results.sqlite")
     bar = progress_factory("calibrating") if progress_factory else None
-    table, _, built = table_for(load_scene(problems[0]), rig, workers=workers, progress=bar, log=status)
+    table, _, built = table_for(rig.scene(problems[0]), rig, workers=workers, progress=bar, log=status)
     config = GPConfig()
     problems_out = {}
     viewer = []
@@ -116,7 +124,7 @@ def reproduce(
             per[kinematics] = (prepared, records)
         prepared, records = per["table"]
         summary = summarise(records, config)
-        scene = load_scene(name)
+        scene = rig.scene(name)
         status(f"{name}: running the best programs on the robot")
         transfers = {}
         for kinematics, (_, recs) in per.items():
@@ -166,11 +174,13 @@ def reproduce(
             paths.append(np.zeros((0, 2)))
     figures["fig7"] = out_dir / "fig7.png"
     report.trajectory_figure(prepared.image, paths[0], paths[1], f"{first}, run {typical['run']}", figures["fig7"])
-    bench = rig.robot(load_scene(first).cleared(), seed=0)
+    bench = rig.robot(rig.scene(first).cleared(), seed=0)
     figures["fig8"] = out_dir / "fig8.png"
     distortion = distortion_figure(table, bench.capture(), figures["fig8"])
 
     findings = _findings(problems_out, paths)
+    if not rig.ground_truth:
+        findings.insert(0, NO_GROUND_TRUTH)
     results = {
         "version": __version__,
         "seed": seed,
@@ -182,6 +192,7 @@ def reproduce(
         "typical_run": {"problem": first, "run": typical["run"], "first_solution_generation": typical["solved_generation"],
                         "first_solution_path_px": report.path_length(paths[0]), "final_best_path_px": report.path_length(paths[1])},
         "findings": findings,
+        "ground_truth": rig.ground_truth,
         "beyond": None if beyond is None else {"perturbation": beyond.perturbation.to_json(), **{k: v for k, v in asdict(beyond).items() if k != "perturbation"}},
     }
     report.write_report(out_dir, results, figures, viewer)

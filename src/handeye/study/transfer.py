@@ -33,7 +33,9 @@ def transfer(scene: Scene, programs: list[tuple[int, str]], rig: Rig = Rig(), se
     """Run each program once on a fresh lab robot (seeded by (seed, run)); success is judged by ground truth:
     the real fingertip within the target's radius [mm] when the program stops.
     Each row keeps the run's film (where the real arm was imaged after each
-    step, for the viewer) under ``film``."""
+    step, for the viewer) under ``film``. A real rig (``rig.ground_truth``
+    False) has no ground truth: success is then the robot's own vision
+    seeing the fingertip on the target, and the row says so (``graded``)."""
     rows = []
     for run, text in programs:
         robot = rig.robot(scene, seed=np.random.SeedSequence([seed, run, 7]))
@@ -41,6 +43,11 @@ def transfer(scene: Scene, programs: list[tuple[int, str]], rig: Rig = Rig(), se
             outcome, film = robot_film(robot, parse(text))
         except VisionError as exc:
             rows.append({"run": run, "success": False, "robot_reached": False, "error": str(exc)})
+            continue
+        if not rig.ground_truth:  # a real rig: no tape measure, only what its own vision saw
+            rows.append({"run": run, "success": outcome.reached, "graded": "vision (no ground truth on a real rig)", "robot_reached": outcome.reached, "dead": outcome.dead,
+                         "evaluations": outcome.evaluations, "moves": outcome.moves, "contacts": outcome.contacts, "final_distance_px": outcome.final_distance,
+                         "trajectory": [list(p) for p in outcome.trajectory], "program": text, "film": film.to_json()})
             continue
         tip = robot.true_joints()[3]
         miss = float(np.hypot(*(tip - np.asarray(scene.target.center))))

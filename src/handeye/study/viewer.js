@@ -120,7 +120,7 @@
     $("v-sim-caption").textContent = "simulator: " + (sim.reached ? "reaches the target" : sim.dead ? "dies" : "does not reach the target") +
       " in " + sim.moves + " moves" + (sim.truncated ? " (first " + frames.length + " frames shown)" : "");
     $("v-robot-caption").textContent = robot
-      ? "robot: " + (robot.success ? "succeeds" : "fails") + " (fingertip " + robot.miss_mm + " mm from the target's centre; its own vision " +
+      ? "robot: " + (robot.success ? "succeeds" : "fails") + (robot.miss_mm === null ? " (a real rig: no ground truth; its own vision " : " (fingertip " + robot.miss_mm + " mm from the target's centre; its own vision ") +
         (robot.robot_reached ? "saw it reach" : "did not see it reach") + "), " + (robot.frames.length - 1) + " moves, " + robot.contacts_total + " contacts"
       : "robot: this program was not run on the robot (choose the program sent to the robot)";
     const scrub = $("v-scrub");

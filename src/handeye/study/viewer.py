@@ -90,7 +90,7 @@ def problem_data(name: str, world, image: np.ndarray, joints: np.ndarray, record
             robot = {"sim": sim_of(row["program"]), "generation": _last_solved(record["generations"]),
                      "frames": row["film"]["frames"][:MAX_FRAMES], "contacts": row["film"]["contacts"][:MAX_FRAMES],
                      "success": bool(row["success"]), "robot_reached": bool(row["robot_reached"]), "contacts_total": int(row.get("contacts", 0)),
-                     "miss_mm": round(float(row.get("miss_mm", float("nan"))), 1), "truncated": len(row["film"]["frames"]) > MAX_FRAMES}
+                     "miss_mm": None if row.get("miss_mm") is None else round(float(row["miss_mm"]), 1), "truncated": len(row["film"]["frames"]) > MAX_FRAMES}
         runs.append({"run": record["run"], "solved_generation": record["solved_generation"], "generations": generations, "robot": robot})
     return {
         "name": name,

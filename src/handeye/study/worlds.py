@@ -17,10 +17,9 @@ import numpy as np
 
 from handeye.kinematics.model import fit_model
 from handeye.kinematics.table import LookupTable, TableError, cache_dir
-from handeye.lab.scene import load_scene
 from handeye.simulator.world import SimWorld, build_world, match_pose, world_hash
 from handeye.study.rig import Rig, table_for
-from handeye.vision import VisionError, observe, read_image
+from handeye.vision import VisionError, observe, read_image, vision_of
 
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg")
 MATCH_LIMIT = 3.0  # [px] a picture's arm must match a table pose this well
@@ -37,7 +36,7 @@ class PreparedScene:
     world: SimWorld
     image: np.ndarray  # the camera image the world was made from
     table: LookupTable
-    scene: object | None  # the lab Scene for TOML and built-in scenes (grading only), None for pictures
+    scene: object | None  # the lab Scene for TOML and built-in scenes (grading only), a real rig's Bench, None for pictures
     match_residual: float | None  # for pictures: how well the seen arm matched the table [px]
 
 
@@ -68,7 +67,7 @@ def prepare(
             raise SceneSetupError(str(exc)) from None
         name = Path(spec).stem
     else:
-        scene = load_scene(spec)  # SceneError is a ValueError the caller reports
+        scene = rig.scene(spec)  # the lab's scene (SceneError is a ValueError the caller reports), or a real rig's bench
         name = scene.name
     if table_path is not None:
         try:
@@ -76,13 +75,11 @@ def prepare(
         except TableError as exc:
             raise SceneSetupError(str(exc)) from None
     else:
-        table, _, _ = table_for(scene if scene is not None else load_scene("problem1"), rig, repeats=repeats, workers=workers, progress=progress, log=log)
+        table, _, _ = table_for(scene if scene is not None else rig.scene("problem1"), rig, repeats=repeats, workers=workers, progress=progress, log=log)
     if scene is not None:
-        robot = rig.robot(scene, seed=0)
-        image = robot.capture()
-        initial = robot.commanded
+        image, initial = rig.photograph(scene)
     try:
-        observation = observe(image)
+        observation = observe(image, vision_of(rig))
     except VisionError as exc:
         raise SceneSetupError(f"{spec}: the vision system cannot read the scene: {exc}") from None
     if kinematics == "table":

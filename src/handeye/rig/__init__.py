@@ -1,0 +1,13 @@
+"""A real rig: a 3-servo arm on a serial servo controller, and a USB webcam.
+
+- :mod:`handeye.rig.config`: the rig file (``rig.toml``), checked;
+- :mod:`handeye.rig.servo`: the serial link (pyserial) and the SSC-32 protocol;
+- :mod:`handeye.rig.camera`: the webcam through ``cv2.VideoCapture``;
+- :mod:`handeye.rig.robot`: :class:`RigRobot`, the :class:`handeye.robot.Robot` they make;
+- :mod:`handeye.rig.record`: recording a session and replaying it;
+- :mod:`handeye.rig.cli`: ``handeye rig`` (emulate, check, jog, record).
+
+The driver imports the Robot interface and vision, never the lab; the
+emulator that stands in for the hardware in the tests is the lab's
+(:mod:`handeye.lab.emulator`).
+"""

@@ -1,0 +1,325 @@
+"""``handeye rig``: the commands for the bench (emulate, check, jog, record), and
+the session helper the other commands use for ``--rig``.
+
+Exit codes as everywhere: 2 for a rig file or recording that cannot be used
+(the message names the file and the key), 1 when the rig fails (a port that
+cannot be opened, a controller that does not answer, a camera that gives no
+frame, a replay that departs from its recording), with the servos released.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import signal
+import threading
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+rig_app = typer.Typer(no_args_is_help=True, help="A real arm: emulate one, check it, jog it, record and replay a session.")
+
+JOINT_WORDS = ("shoulder", "elbow", "wrist")
+
+
+def _say(text) -> None:
+    """A line on stdout: no markup (rig files hold brackets), no wrapping."""
+    from handeye.cli import out
+
+    if isinstance(text, str):
+        out.print(text, markup=False, highlight=False, soft_wrap=True)
+    else:
+        out.print(text)
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, handled as Ctrl-C: the servos are released on the way out."""
+
+
+def _terminate(signum, frame):
+    raise Terminated("SIGTERM")
+
+
+@contextlib.contextmanager
+def rig_session(spec: str, *, calibrating: bool = False, quiet: bool = False):
+    """:func:`handeye.study.rig.open_rig` for a command: a bad rig file exits 2, a rig that fails exits 1,
+    and the servos are released however the command ends (an error, Ctrl-C, SIGTERM, or done)."""
+    from handeye.cli import EXIT_FAILED, err, fail
+    from handeye.rig.errors import RigError, RigFileError
+    from handeye.robot import RobotError
+    from handeye.study.rig import open_rig
+
+    log = (lambda m: None) if quiet else (lambda m: err.print(m))
+    try:
+        rig = open_rig(spec, calibrating=calibrating, log=log)
+    except RigFileError as exc:
+        raise fail(str(exc))
+    previous = signal.signal(signal.SIGTERM, _terminate) if threading.current_thread() is threading.main_thread() else None
+    try:
+        with rig:
+            yield rig
+    except RigError as exc:
+        raise fail(str(exc), EXIT_FAILED)
+    except RobotError as exc:
+        raise fail(f"{spec}: the arm refused: {exc}", EXIT_FAILED)
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _rigfile(spec: str):
+    """The rig file (and the recording, for ``replay:``) of a spec; bad input exits 2."""
+    from handeye.cli import fail
+    from handeye.rig.config import load_rig
+    from handeye.rig.errors import RigFileError
+    from handeye.rig.record import Recording
+
+    try:
+        if spec.startswith("replay:"):
+            recording = Recording(spec[len("replay:"):])
+            return recording.rig(), recording
+        return load_rig(spec), None
+    except RigFileError as exc:
+        raise fail(str(exc))
+
+
+@rig_app.command("emulate")
+def emulate_command(
+    scene: str = typer.Argument(..., help="A built-in scene or a TOML scene: what the emulated arm stands in."),
+    rig_out: Path = typer.Option(..., "--rig-out", help="Where to write the rig file that points at the emulator."),
+    folder: Optional[Path] = typer.Option(None, "--dir", help="The emulator's folder (its camera's video file); default: beside the rig file."),
+    clear_bench: bool = typer.Option(False, "--clear-bench", help="Take the obstacles away (the target stays), as for a calibration sweep."),
+    seed: int = typer.Option(0, "--seed", help="Seed of the emulated servos' and camera's noise."),
+    time_scale: float = typer.Option(0.0, "--time-scale", min=0.0, help="Moves take T x this (0: at once, 1: as long as the commands ask)."),
+    settle_ms: int = typer.Option(0, "--settle-ms", min=0, help="settle_ms written into the rig file for every joint."),
+) -> None:
+    """Emulate an SSC-32 on a pseudo-terminal driving the lab's arm in SCENE, with a camera filming it into a video file; runs until stopped."""
+    from handeye.cli import _load_scene
+    from handeye.lab.emulator import EmulatedSSC32
+
+    loaded = _load_scene(scene)
+    bench = loaded.cleared() if clear_bench else loaded
+    where = folder or rig_out.parent / f"{rig_out.stem}-emulator"
+    emulator = EmulatedSSC32(bench, where, seed=seed, time_scale=time_scale)
+    stop = threading.Event()
+
+    def halt(signum, frame):
+        stop.set()
+        emulator._stop.set()
+
+    previous = [signal.signal(sig, halt) for sig in (signal.SIGINT, signal.SIGTERM)]
+    try:
+        emulator.write_rig(rig_out, settle_ms=settle_ms, name=loaded.name)
+        _say(f"emulating an SSC-32 on {emulator.port} (the lab's arm in {bench.name}); camera {emulator.camera_path}; rig file {rig_out}; Ctrl-C to stop")
+        emulator.serve()
+    finally:
+        for sig, handler in zip((signal.SIGINT, signal.SIGTERM), previous):
+            signal.signal(sig, handler)
+        emulator.stop()
+    _say(f"stopped: {len(emulator.received)} commands, {len(emulator.moves)} moves, {emulator.releases} pulse-off commands")
+
+
+@rig_app.command("check")
+def check_command(
+    rig: str = typer.Argument(..., help="The rig file (or replay:recording.npz)."),
+    overlay: Optional[Path] = typer.Option(None, "--overlay", help="Write the frame with what vision finds drawn on it (PNG)."),
+    as_json: bool = typer.Option(False, "--json", help="Print JSON."),
+) -> None:
+    """Open the port and the camera, print the controller's version, capture a frame and show what vision finds (nothing moves)."""
+    import cv2
+    import numpy as np
+
+    from handeye.cli import EXIT_FAILED, _write_png, fail
+    from handeye.rig.camera import Webcam
+    from handeye.rig.errors import RigError
+    from handeye.rig.record import open_io
+    from handeye.rig.robot import imaged_angles
+    from handeye.rig.servo import PROTOCOLS
+    from handeye.vision import VisionError, draw_overlay, observe
+
+    rigfile, recording = _rigfile(rig)
+    report: dict = {"rig": rigfile.source, "port": rigfile.servo.port, "protocol": rigfile.servo.protocol, "camera": rigfile.camera.device}
+    link = camera = None
+    try:
+        link, source, _, _ = open_io(rigfile, recording)
+        report["version"] = PROTOCOLS[rigfile.servo.protocol](link, rigfile.servo.timeout_ms / 1000).version()
+        if not as_json:
+            _say(f"servo controller on {rigfile.servo.port} ({rigfile.servo.protocol}, {rigfile.servo.baud} baud): {report['version']}")
+        camera = Webcam(rigfile.camera, source)
+        camera.open()
+        frame = camera.capture()
+    except RigError as exc:
+        raise fail(str(exc), EXIT_FAILED)
+    finally:
+        if camera is not None:
+            camera.close()
+        if link is not None:
+            link.close()
+    report["frame"] = [int(frame.shape[1]), int(frame.shape[0])]
+    if not as_json:
+        _say(f"camera {rigfile.camera.device!r}: a {frame.shape[1]}x{frame.shape[0]} frame (median of {rigfile.camera.frames_per_capture})")
+    try:
+        seen = observe(frame, rigfile.vision)
+    except VisionError as exc:
+        if overlay is not None:
+            picture = cv2.resize(frame, None, fx=2, fy=2, interpolation=cv2.INTER_NEAREST)
+            cv2.putText(picture, f"vision: {exc}"[:70], (6, 16), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (0, 0, 255), 1, cv2.LINE_AA)
+            _write_png(overlay, picture)
+        raise fail(f"{rig}: vision cannot read the camera's frame: {exc}" + (f" (the frame is in {overlay})" if overlay else ""), EXIT_FAILED)
+    report["vision"] = seen.to_json()
+    regions = int(cv2.connectedComponents(seen.obstacle_mask.astype(np.uint8), connectivity=8)[0]) - 1
+    report["vision"]["obstacle_regions"] = regions
+    angles = imaged_angles(seen.joints)
+    initial = rigfile.initial
+    limit = rigfile.safety.start_tolerance
+    ok = all(abs((angles[j] - initial[j] + 180) % 360 - 180) <= limit for j in (1, 2))
+    report["start"] = {"elbow_seen": round(float(angles[1]), 1), "wrist_seen": round(float(angles[2]), 1), "initial": list(initial), "ok": ok}
+    if overlay is not None:
+        _write_png(overlay, draw_overlay(frame, seen))
+        report["overlay"] = str(overlay)
+    if as_json:
+        print(json.dumps(report, indent=2))
+        return
+    for name, (x, y) in zip(("shoulder", "elbow", "wrist", "fingertip"), seen.joints):
+        _say(f"{name:10s} ({x:7.2f}, {y:7.2f}) px")
+    t = report["vision"]["target"]
+    _say(f"target     centre ({t['center'][0]:.2f}, {t['center'][1]:.2f}) px, radius {t['radius']:.2f} px")
+    _say(f"obstacles  {report['vision']['obstacle_pixels']} px in {regions} region(s)")
+    verdict = "ready to start" if ok else f"would refuse to start (more than {limit:g} deg off): stand the arm near the initial pose"
+    _say(f"start      elbow seen at {angles[1]:.1f} deg, wrist at {angles[2]:.1f} deg; scene.initial {list(initial)}: {verdict}")
+    if overlay is not None:
+        _say(f"wrote {overlay}")
+
+
+@rig_app.command("jog")
+def jog_command(
+    rig: str = typer.Argument(..., help="The rig file (or replay:recording.npz)."),
+    joint: str = typer.Argument(..., help="shoulder, elbow or wrist."),
+    direction: str = typer.Argument(..., help="+ or -, as in the paper's terminals: s+ turns the shoulder clockwise (its angle falls)."),
+    out_dir: Path = typer.Option(Path("."), "-o", "--out", help="Folder for jog-before.png and jog-after.png."),
+    as_json: bool = typer.Option(False, "--json", help="Print JSON."),
+) -> None:
+    """One step of one joint from the initial pose, with the camera's frame before and after."""
+    import numpy as np
+
+    from handeye.cli import _write_png, fail
+    from handeye.robot import apply_motion
+
+    if joint not in JOINT_WORDS:
+        raise fail(f"joint must be one of {', '.join(JOINT_WORDS)}, got {joint!r}")
+    if direction not in ("+", "-"):
+        raise fail(f"direction must be + or -, got {direction!r}")
+    command = joint[0] + direction
+    with rig_session(rig, quiet=as_json) as session:
+        robot = session.robot()
+        before = robot.capture()
+        seen_before = robot.last_joints()
+        result = apply_motion(robot, command)
+        after = robot.capture()
+        seen_after = robot.last_joints()
+    paths = (out_dir / "jog-before.png", out_dir / "jog-after.png")
+    for path, image in zip(paths, (before, after)):
+        _write_png(path, image)
+    moved_px = None if seen_before is None or seen_after is None else float(np.hypot(*(seen_after[3] - seen_before[3])))
+    data = {"command": command, "moved": result.moved, "at_limit": result.at_limit, "contacts": [{"link": c.link, "obstacle": c.obstacle} for c in result.contacts],
+            "commanded": list(result.commanded), "fingertip_moved_px": moved_px, "before": str(paths[0]), "after": str(paths[1])}
+    if as_json:
+        print(json.dumps(data, indent=2))
+        return
+    state = "moved" if result.moved else ("refused at the joint's range" if result.at_limit else f"refused: contact ({', '.join(f'{c.link} on obstacle {c.obstacle}' for c in result.contacts)})")
+    _say(f"{command}: {state}; commanded ({', '.join(f'{a:g}' for a in result.commanded)})" + (f"; the fingertip moved {moved_px:.1f} px" if moved_px is not None else ""))
+    _say(f"wrote {paths[0]} and {paths[1]}")
+
+
+@rig_app.command("record", context_settings={"allow_extra_args": True, "ignore_unknown_options": True})
+def record_command(
+    ctx: typer.Context,
+    rig: str = typer.Argument(..., help="The rig file."),
+    output: Path = typer.Option(..., "-o", "--output", help="The recording to write (.npz)."),
+) -> None:
+    """Record a session: every command sent, every reply, every frame, timestamped. After `--`, the handeye command to run
+    (it gets --rig RIG; default: `rig check`), e.g. `handeye rig record rig.toml -o rec.npz -- show prog.sexp bench --robot`.
+    Replay it with --rig replay:rec.npz."""
+    from handeye.cli import app, fail
+    from handeye.rig import record
+
+    if rig.startswith("replay:"):
+        raise fail("record needs a rig file, not a replay")
+    _rigfile(rig)  # a bad rig file is reported before anything runs
+    command = list(ctx.args) or ["rig", "check"]
+    if command[0] == "rig":
+        args = command[:2] + [rig] + command[2:]
+    else:
+        args = command + ["--rig", rig]
+    with record.recording(output) as recorder:
+        code = app(args=args, prog_name="handeye", standalone_mode=False)
+    code = int(code or 0)
+    _say(f"recorded {len(recorder.events)} events and {len(recorder.frames)} frames of `handeye {' '.join(args)}` to {output}")
+    if code:
+        raise typer.Exit(code)
+
+
+def sweep_estimate(rigfile, repeats: int) -> dict:
+    """The sweep's poses and moves, and how long it takes on this arm: per move the servo's time at the speed limit
+    (one 5-degree step), its settle time and a capture at 30 frames per second; beside it the paper's one second a move."""
+    import numpy as np
+
+    from handeye.geometry import lattice_axes
+
+    shape = [len(a) for a in lattice_axes(np.asarray(rigfile.ranges), 5.0)]
+    s, e, w = shape
+    moves = repeats * s * (e * w - 1) + (repeats * s - 1)
+    settle = max(j.settle_ms for j in rigfile.joints) / 1000
+    per_move = 5.0 / rigfile.safety.max_speed + settle + (rigfile.camera.frames_per_capture + rigfile.camera.flush_frames) / 30.0
+    return {"poses": s * e * w, "repeats": repeats, "moves": moves, "seconds_per_move": round(per_move, 3), "hours": round(moves * per_move / 3600, 2),
+            "hours_at_one_second_a_move": round(moves / 3600, 2)}
+
+
+def calibrate_rig(real, *, repeats: int, output, rebuild: bool, as_json: bool, table) -> None:
+    """`handeye calibrate --rig`: the sweep on a real arm, and what can be measured of it without ground truth."""
+    import time
+
+    import numpy as np
+
+    from handeye.kinematics.model import fit_model
+    from rich.table import Table
+
+    bench = real.scene(None)
+    estimate = sweep_estimate(real.rigfile, repeats)
+    if not as_json:
+        _say(f"sweeping {estimate['poses']:,} poses x {repeats} on {real.rigfile.source}: {estimate['moves']:,} moves, about {estimate['hours']:g} h at "
+                  f"{estimate['seconds_per_move']:g} s a move (one second a move, as the paper's: {estimate['hours_at_one_second_a_move']:g} h); "
+                  "clear the bench first (the target may stay)")
+    started = time.perf_counter()
+    tab, path, built = table(bench)
+    seconds = time.perf_counter() - started
+    known = tab.known
+    measured: dict = {"poses": int(np.prod(tab.shape)), "known": int(known.sum())}
+    if tab.spread is not None and tab.repeats > 1 and known.any():
+        spread = tab.spread[known]
+        spread = spread[np.isfinite(spread)]
+        if spread.size:
+            measured["repeat_spread_px"] = {"mean": float(spread.mean()), "p99": float(np.percentile(spread, 99))}
+    try:
+        model = fit_model(tab)
+        gap = np.linalg.norm(model.all_joints()[..., 3, :][known] - tab.all_joints()[..., 3, :][known], axis=-1)
+        measured["model"] = {"rms_px": model.rms_px, "links": model.links, "offsets": model.offsets}
+        measured["model_vs_table_px"] = {"mean": float(gap.mean()), "p99": float(np.percentile(gap, 99)), "max": float(gap.max())}
+    except ValueError as exc:
+        measured["model"] = {"error": str(exc)}
+    result = {"table": str(path), "output": str(output) if output else None, "built": built, "seconds": round(seconds, 2), "repeats": tab.repeats, "moves": tab.moves,
+              "content_hash": tab.content_hash(), "ground_truth": False, "table_error": None, "model_error": None, "measured": measured, "estimate": estimate}
+    if as_json:
+        print(json.dumps(result, indent=2))
+        return
+    _say(f"table: {path}" + (f" (also {output})" if output else "") + (" [built now]" if built else " [from cache]"))
+    _say(f"{measured['known']} of {measured['poses']} poses known; {tab.repeats} repeats; {tab.moves} robot moves; {seconds:.1f} s")
+    _say("no ground truth on a real rig: the table's and the model's errors against the true arm cannot be measured; what vision measures:")
+    grid = Table("measured from vision [px]", "mean", "p99", "max")
+    if "repeat_spread_px" in measured:
+        grid.add_row("fingertip spread over the repeats", f"{measured['repeat_spread_px']['mean']:.2f}", f"{measured['repeat_spread_px']['p99']:.2f}", "-")
+    if "model_vs_table_px" in measured:
+        g = measured["model_vs_table_px"]
+        grid.add_row(f"fitted model against the table (fit rms {measured['model']['rms_px']:.2f})", f"{g['mean']:.2f}", f"{g['p99']:.2f}", f"{g['max']:.2f}")
+    _say(grid)

@@ -1,0 +1,351 @@
+"""The rig file: one real set-up of arm, servo controller, camera and bench.
+
+```toml
+[servo]                       # the servo controller
+port = "/dev/ttyUSB0"         # a device path, or any pyserial URL (socket://host:port, rfc2217://...)
+baud = 115200
+protocol = "ssc32"            # Lynxmotion SSC-32 / SSC-32U ASCII protocol
+timeout_ms = 500              # a reply must start within this
+
+[shoulder]                    # and [elbow], [wrist]: one servo each
+channel = 0                   # the controller's output pin
+pulse_at = [[0, 600], [90, 1500], [180, 2400]]   # [angle deg, pulse us] pairs, interpolated
+range = [0, 180]              # [deg] steps beyond it are refused
+settle_ms = 300               # wait after the move is done, before the camera looks
+
+[camera]
+device = 0                    # a cv2.VideoCapture index, a video file or a stream URL
+width = 320
+height = 240
+warmup_frames = 10            # read and dropped after opening (auto exposure)
+frames_per_capture = 3        # a capture is the median of this many frames (flicker)
+
+[vision]                      # optional; the lab's thresholds when left out
+marker_hsv = [[100, 120, 60], [130, 255, 255]]   # joint markers, OpenCV HSV (H 0-180)
+target_hsv = [[40, 80, 60], [85, 255, 255]]
+min_marker_area = 6           # [px]
+min_target_area = 6           # [px]
+dark_threshold = 115          # max(B, G, R) below this is an obstacle
+
+[scene]
+name = "bench"
+initial = [90, -45, -45]      # [deg] shoulder, elbow, wrist: where every run starts
+
+[safety]                      # optional
+max_speed = 60                # [deg/s] every move's time is set so no joint turns faster
+start_tolerance = 20          # [deg] refuse to start when the first frame shows the arm this far off
+contact_tolerance = 2.5       # [deg] a step that turns the joint less than 5 - this, as vision sees it, is a contact
+```
+
+The target and the obstacles are not in the file: they come from the camera,
+as in the paper. :func:`load_rig` checks everything and raises
+:class:`handeye.rig.errors.RigFileError` naming the file and the key.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from handeye.rig.errors import RigFileError
+from handeye.robot import STEP_DEGREES
+from handeye.vision import VisionParams
+
+JOINT_KEYS = ("shoulder", "elbow", "wrist")
+PROTOCOLS = ("ssc32",)  # handeye.rig.servo.PROTOCOLS implements each; room for others (e.g. the Pololu Maestro's compact protocol)
+PULSE_LIMITS = (500, 2500)  # [us] the SSC-32's normal pulse range
+CAMERA_MODES = ("auto", "stream", "file")
+
+_TOP = {"servo", "shoulder", "elbow", "wrist", "camera", "vision", "scene", "safety"}
+_SERVO = {"port", "baud", "protocol", "timeout_ms"}
+_JOINT = {"channel", "pulse_at", "range", "settle_ms"}
+_CAMERA = {"device", "width", "height", "warmup_frames", "frames_per_capture", "flush_frames", "mode"}
+_VISION = {"marker_hsv", "target_hsv", "link_hsv", "min_marker_area", "min_target_area", "dark_threshold"}
+_SCENE = {"name", "initial"}
+_SAFETY = {"max_speed", "start_tolerance", "contact_tolerance"}
+
+
+@dataclass(frozen=True)
+class ServoSettings:
+    port: str
+    baud: int
+    protocol: str = "ssc32"
+    timeout_ms: int = 500
+
+
+@dataclass(frozen=True)
+class JointSettings:
+    name: str
+    channel: int
+    pulse_at: tuple[tuple[float, float], ...]  # (angle, pulse), angles increasing
+    range: tuple[float, float]
+    settle_ms: int = 300
+
+    def pulse(self, angle: float) -> int:
+        """The pulse width [us] for a joint angle: piecewise linear through ``pulse_at``, rounded half up."""
+        angles, pulses = zip(*self.pulse_at)
+        return int(math.floor(float(np.interp(angle, angles, pulses)) + 0.5))
+
+    def angle(self, pulse: float) -> float:
+        """The joint angle [deg] a pulse width commands (the inverse of :meth:`pulse`)."""
+        angles, pulses = np.array(self.pulse_at).T
+        order = np.argsort(pulses)
+        return float(np.interp(pulse, pulses[order], angles[order]))
+
+
+@dataclass(frozen=True)
+class CameraSettings:
+    device: int | str
+    width: int
+    height: int
+    warmup_frames: int = 5
+    frames_per_capture: int = 3
+    flush_frames: int = 2  # stream mode: frames grabbed and dropped before each capture (the driver's buffer)
+    mode: str = "auto"  # auto: a file that exists is re-read per capture, anything else is a live stream
+
+    @property
+    def is_file(self) -> bool:
+        if self.mode != "auto":
+            return self.mode == "file"
+        return isinstance(self.device, str) and "://" not in self.device and not self.device.startswith("/dev/") and Path(self.device).is_file()
+
+
+@dataclass(frozen=True)
+class SafetySettings:
+    max_speed: float = 60.0  # [deg/s]
+    start_tolerance: float = 20.0  # [deg]
+    contact_tolerance: float = 2.5  # [deg]
+
+
+@dataclass(frozen=True)
+class RigFile:
+    """A checked rig file."""
+
+    servo: ServoSettings
+    joints: tuple[JointSettings, JointSettings, JointSettings]
+    camera: CameraSettings
+    initial: tuple[float, float, float]
+    name: str = "bench"
+    vision: VisionParams = VisionParams()
+    safety: SafetySettings = SafetySettings()
+    source: str = "<memory>"
+    text: str = field(default="", repr=False, compare=False)
+
+    @property
+    def ranges(self) -> tuple[tuple[float, float], ...]:
+        return tuple(j.range for j in self.joints)
+
+    @property
+    def channels(self) -> tuple[int, ...]:
+        return tuple(j.channel for j in self.joints)
+
+    def description(self) -> dict:
+        """What identifies this arm and camera for the look-up table's cache key: the servos' wiring and
+        calibration, the camera's frame size and the vision thresholds; not the port or the device,
+        which change when a cable is plugged elsewhere."""
+        return {
+            "rig": "real",
+            "protocol": self.servo.protocol,
+            "joints": [{"name": j.name, "channel": j.channel, "pulse_at": [list(p) for p in j.pulse_at], "range": list(j.range)} for j in self.joints],
+            "camera": {"width": self.camera.width, "height": self.camera.height, "frames_per_capture": self.camera.frames_per_capture},
+            "vision": self.vision.to_json(),
+        }
+
+
+# -- checking ---------------------------------------------------------------------
+def _number(source: str, key: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise RigFileError(source, key, f"must be a number, got {type(value).__name__} {value!r}")
+    if not math.isfinite(value):
+        raise RigFileError(source, key, f"must be finite, got {value!r}")
+    return float(value)
+
+
+def _integer(source: str, key: str, value: Any, low: int | None = None, high: int | None = None) -> int:
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise RigFileError(source, key, f"must be a whole number, got {type(value).__name__} {value!r}")
+    if low is not None and value < low:
+        raise RigFileError(source, key, f"must be at least {low}, got {value}")
+    if high is not None and value > high:
+        raise RigFileError(source, key, f"must be at most {high}, got {value}")
+    return int(value)
+
+
+def _table(source: str, key: str, value: Any, allowed: set[str]) -> dict:
+    if not isinstance(value, dict):
+        raise RigFileError(source, key, f"must be a table, got {type(value).__name__}")
+    unknown = sorted(set(value) - allowed)
+    if unknown:
+        prefix = f"{key}." if key else ""
+        raise RigFileError(source, prefix + unknown[0], f"unknown key (allowed: {', '.join(sorted(allowed))})")
+    return value
+
+
+def _required(source: str, table: dict, key: str, full: str):
+    if key not in table:
+        raise RigFileError(source, full, "is missing")
+    return table[key]
+
+
+def _pair(source: str, key: str, value: Any) -> tuple[float, float]:
+    if not isinstance(value, list) or len(value) != 2:
+        raise RigFileError(source, key, f"must be a pair of numbers, got {value!r}")
+    return _number(source, f"{key}[0]", value[0]), _number(source, f"{key}[1]", value[1])
+
+
+def _joint(source: str, name: str, raw: Any) -> JointSettings:
+    table = _table(source, name, raw, _JOINT)
+    channel = _integer(source, f"{name}.channel", _required(source, table, "channel", f"{name}.channel"), 0, 31)
+    raw_pulses = _required(source, table, "pulse_at", f"{name}.pulse_at")
+    if not isinstance(raw_pulses, list) or len(raw_pulses) < 2:
+        raise RigFileError(source, f"{name}.pulse_at", "must list two or more [angle, pulse] pairs")
+    pairs = sorted(_pair(source, f"{name}.pulse_at[{i}]", p) for i, p in enumerate(raw_pulses))
+    for i, (angle, pulse) in enumerate(pairs):
+        if not PULSE_LIMITS[0] <= pulse <= PULSE_LIMITS[1]:
+            raise RigFileError(source, f"{name}.pulse_at", f"pulse {pulse:g} us is outside the controller's {PULSE_LIMITS[0]} to {PULSE_LIMITS[1]} us")
+    angles = [a for a, _ in pairs]
+    pulses = np.array([p for _, p in pairs])
+    if len(set(angles)) != len(angles):
+        raise RigFileError(source, f"{name}.pulse_at", "names one angle twice")
+    steps = np.diff(pulses)
+    if not ((steps > 0).all() or (steps < 0).all()):
+        raise RigFileError(source, f"{name}.pulse_at", "pulses must rise (or fall) steadily with the angle, or one pulse would mean two angles")
+    low, high = _pair(source, f"{name}.range", _required(source, table, "range", f"{name}.range"))
+    if not low < high:
+        raise RigFileError(source, f"{name}.range", f"low must be below high, got [{low:g}, {high:g}]")
+    span = (high - low) / STEP_DEGREES
+    if abs(span - round(span)) > 1e-9:
+        raise RigFileError(source, f"{name}.range", f"must span a whole number of {STEP_DEGREES:g}-degree steps, got [{low:g}, {high:g}]")
+    if low < angles[0] or high > angles[-1]:
+        raise RigFileError(source, f"{name}.range", f"[{low:g}, {high:g}] reaches beyond pulse_at's angles [{angles[0]:g}, {angles[-1]:g}] (no extrapolation)")
+    settle = _integer(source, f"{name}.settle_ms", table.get("settle_ms", 300), 0, 60_000)
+    return JointSettings(name=name, channel=channel, pulse_at=tuple(pairs), range=(low, high), settle_ms=settle)
+
+
+def _hsv(source: str, key: str, value: Any):
+    if not isinstance(value, list) or len(value) != 2 or not all(isinstance(v, list) and len(v) == 3 for v in value):
+        raise RigFileError(source, key, "must be [[h, s, v], [h, s, v]] (low, high; OpenCV's H 0-180, S and V 0-255)")
+    out = []
+    for i, triple in enumerate(value):
+        h = _integer(source, f"{key}[{i}][0]", triple[0], 0, 180)
+        s = _integer(source, f"{key}[{i}][1]", triple[1], 0, 255)
+        v = _integer(source, f"{key}[{i}][2]", triple[2], 0, 255)
+        out.append((h, s, v))
+    if out[0][1] > out[1][1] or out[0][2] > out[1][2]:
+        raise RigFileError(source, key, "low S and V must not exceed high S and V (only the hue may wrap)")
+    return tuple(out)
+
+
+def parse_rig(text: str, source: str = "<string>") -> RigFile:
+    """Read and check a rig file from TOML text."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise RigFileError(source, "", f"is not valid TOML: {exc}") from None
+    _table(source, "", data, _TOP)
+
+    servo_t = _table(source, "servo", _required(source, data, "servo", "servo"), _SERVO)
+    port = _required(source, servo_t, "port", "servo.port")
+    if not isinstance(port, str) or not port.strip():
+        raise RigFileError(source, "servo.port", "must be a device path or a pyserial URL")
+    baud = _integer(source, "servo.baud", _required(source, servo_t, "baud", "servo.baud"), 1)
+    protocol = servo_t.get("protocol", "ssc32")
+    if protocol not in PROTOCOLS:
+        raise RigFileError(source, "servo.protocol", f"unknown protocol {protocol!r} (known: {', '.join(PROTOCOLS)})")
+    timeout = _integer(source, "servo.timeout_ms", servo_t.get("timeout_ms", 500), 1, 60_000)
+    servo = ServoSettings(port=port.strip(), baud=baud, protocol=protocol, timeout_ms=timeout)
+
+    joints = tuple(_joint(source, name, _required(source, data, name, name)) for name in JOINT_KEYS)
+    seen: dict[int, str] = {}
+    for j in joints:
+        if j.channel in seen:
+            raise RigFileError(source, f"{j.name}.channel", f"channel {j.channel} is already the {seen[j.channel]}'s")
+        seen[j.channel] = j.name
+
+    cam_t = _table(source, "camera", _required(source, data, "camera", "camera"), _CAMERA)
+    device = _required(source, cam_t, "device", "camera.device")
+    if isinstance(device, bool) or not isinstance(device, (int, str)) or (isinstance(device, int) and device < 0) or (isinstance(device, str) and not device.strip()):
+        raise RigFileError(source, "camera.device", f"must be a camera index (0, 1, ...), a video file or a stream URL, got {device!r}")
+    mode = cam_t.get("mode", "auto")
+    if mode not in CAMERA_MODES:
+        raise RigFileError(source, "camera.mode", f"must be one of {', '.join(CAMERA_MODES)}, got {mode!r}")
+    if isinstance(device, str) and "://" not in device and not Path(device).is_absolute():
+        candidate = Path(source).parent / device  # a video file named relative to the rig file
+        device = str(candidate) if candidate.exists() else device
+    camera = CameraSettings(
+        device=device.strip() if isinstance(device, str) else device,
+        width=_integer(source, "camera.width", _required(source, cam_t, "width", "camera.width"), 16, 8192),
+        height=_integer(source, "camera.height", _required(source, cam_t, "height", "camera.height"), 16, 8192),
+        warmup_frames=_integer(source, "camera.warmup_frames", cam_t.get("warmup_frames", 5), 0, 1000),
+        frames_per_capture=_integer(source, "camera.frames_per_capture", cam_t.get("frames_per_capture", 3), 1, 31),
+        flush_frames=_integer(source, "camera.flush_frames", cam_t.get("flush_frames", 2), 0, 100),
+        mode=mode,
+    )
+
+    vision = VisionParams()
+    if "vision" in data:
+        vt = _table(source, "vision", data["vision"], _VISION)
+        changes: dict[str, Any] = {}
+        for key in ("marker_hsv", "target_hsv", "link_hsv"):
+            if key in vt:
+                changes[key] = _hsv(source, f"vision.{key}", vt[key])
+        for key in ("min_marker_area", "min_target_area"):
+            if key in vt:
+                value = _number(source, f"vision.{key}", vt[key])
+                if value <= 0:
+                    raise RigFileError(source, f"vision.{key}", f"must be positive, got {value:g}")
+                changes[key] = value
+        if "dark_threshold" in vt:
+            changes["dark_threshold"] = _integer(source, "vision.dark_threshold", vt["dark_threshold"], 1, 255)
+        vision = VisionParams(**changes)
+
+    scene_t = _table(source, "scene", _required(source, data, "scene", "scene"), _SCENE)
+    name = scene_t.get("name", "bench")
+    if not isinstance(name, str) or not name.strip():
+        raise RigFileError(source, "scene.name", "must be a non-empty string")
+    raw_initial = _required(source, scene_t, "initial", "scene.initial")
+    if not isinstance(raw_initial, list) or len(raw_initial) != 3:
+        raise RigFileError(source, "scene.initial", "must be 3 angles: shoulder, elbow, wrist [deg]")
+    initial = tuple(_number(source, f"scene.initial[{i}]", a) for i, a in enumerate(raw_initial))
+    for i, (angle, j) in enumerate(zip(initial, joints)):
+        low, high = j.range
+        if not low <= angle <= high:
+            raise RigFileError(source, f"scene.initial[{i}]", f"{angle:g} is outside the {j.name}'s range [{low:g}, {high:g}]")
+        offset = (angle - low) / STEP_DEGREES
+        if abs(offset - round(offset)) > 1e-9:
+            raise RigFileError(source, f"scene.initial[{i}]", f"{angle:g} is not on the {STEP_DEGREES:g}-degree lattice of the {j.name}'s range starting at {low:g}")
+
+    safety = SafetySettings()
+    if "safety" in data:
+        st = _table(source, "safety", data["safety"], _SAFETY)
+        values = {}
+        for key in _SAFETY:
+            if key in st:
+                value = _number(source, f"safety.{key}", st[key])
+                if value <= 0:
+                    raise RigFileError(source, f"safety.{key}", f"must be positive, got {value:g}")
+                values[key] = value
+        if values.get("contact_tolerance", 0) >= STEP_DEGREES:
+            raise RigFileError(source, "safety.contact_tolerance", f"must be below one step ({STEP_DEGREES:g} deg), or no step could count as moved")
+        safety = SafetySettings(**values)
+
+    return RigFile(servo=servo, joints=joints, camera=camera, initial=initial, name=name.strip(), vision=vision, safety=safety, source=source, text=text)  # type: ignore[arg-type]
+
+
+def load_rig(path: str | Path) -> RigFile:
+    """A rig file by path; :class:`RigFileError` naming the file otherwise."""
+    path = Path(path)
+    if not path.exists():
+        raise RigFileError(str(path), "", "no such rig file")
+    if path.is_dir():
+        raise RigFileError(str(path), "", "is a directory, not a rig file")
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise RigFileError(str(path), "", f"cannot be read: {exc}") from None
+    return parse_rig(text, source=str(path))
