@@ -99,7 +99,7 @@ class EmulatedSSC32:
         channels: tuple[int, int, int] = (0, 1, 2),
         pulse_at=PULSE_AT,
         frames_per_capture: int = 3,
-        warmup_frames: int = 1,
+        warmup_frames: int = 0,
         time_scale: float = 0.0,
         start_pose=None,
         faults: Faults | None = None,
@@ -175,7 +175,9 @@ class EmulatedSSC32:
         """Rewrite the camera's video file: the arm where it stands (warm-up frames first), atomically."""
         part = self.folder / "camera.part.avi"
         params = self.robot.camera.params
-        writer = cv2.VideoWriter(str(part), cv2.VideoWriter_fourcc(*"MJPG"), 30.0, (params.width, params.height))
+        writer = cv2.VideoWriter(str(part), cv2.CAP_FFMPEG, cv2.VideoWriter_fourcc(*"MJPG"), 30.0, (params.width, params.height))
+        if not writer.isOpened():  # an OpenCV without FFmpeg: its own MJPEG writer
+            writer = cv2.VideoWriter(str(part), cv2.VideoWriter_fourcc(*"MJPG"), 30.0, (params.width, params.height))
         writer.set(cv2.VIDEOWRITER_PROP_QUALITY, self.quality)
         for _ in range(self.warmup_frames + self.frames_per_capture):
             frame = np.zeros((params.height, params.width, 3), np.uint8) if self.faults.black else self.robot.capture()
@@ -279,6 +281,17 @@ class EmulatedSSC32:
                 line, buffer = buffer.split(b"\r", 1)
                 with self._lock:
                     self.handle(line + b"\r")
+
+    def wait(self, predicate, timeout: float = 2.0) -> bool:
+        """Wait until ``predicate(self)`` holds (commands the driver sent without waiting for a reply may still be on the way)."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            with self._lock:
+                if predicate(self):
+                    return True
+            time.sleep(0.005)
+        with self._lock:
+            return bool(predicate(self))
 
     def start(self) -> "EmulatedSSC32":
         self._thread = threading.Thread(target=self.serve, name="emulated-ssc32", daemon=True)

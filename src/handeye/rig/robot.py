@@ -326,13 +326,16 @@ class RigRobot:
     # -- safety -----------------------------------------------------------------
     def emergency_stop(self, reason: str = "emergency stop") -> None:
         """Release every servo (pulses off) now; later commands are refused. Never raises."""
-        if self._stopped is None:
+        first = self._stopped is None
+        if first:
             self._stopped = reason
         try:
-            self.protocol.release(self.rig.channels)
-            self.log(f"servos released: {reason}")
+            self.protocol.release(self.rig.channels)  # again if asked again: releasing twice does no harm
+            if first:
+                self.log(f"servos released: {reason}")
         except BaseException as exc:  # the port may be gone: nothing more can be sent
-            self.log(f"could not release the servos ({exc}); {reason}")
+            if first:
+                self.log(f"could not release the servos ({exc}); {reason}")
 
     def _shut(self) -> None:
         if self.camera is not None:

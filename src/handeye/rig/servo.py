@@ -33,6 +33,12 @@ import time
 
 from handeye.rig.errors import RigError
 
+try:
+    from termios import error as _TermiosError  # a hung-up tty's settings cannot be changed either
+except ImportError:  # not a POSIX system
+    class _TermiosError(Exception):
+        pass
+
 
 class PortLost(RigError):
     """The serial port went away mid-run (an unplugged cable, a closed pseudo-terminal)."""
@@ -46,20 +52,21 @@ class SerialLink:
 
         self.url, self.baud, self.timeout_s = url, baud, timeout_s
         self._serial = serial
+        self._errors = (serial.SerialException, OSError, _TermiosError)
         try:
             self.port = serial.serial_for_url(url, baudrate=baud, timeout=timeout_s, write_timeout=timeout_s)
         except (serial.SerialException, ValueError, OSError) as exc:
             raise RigError(f"servo port {url} cannot be opened at {baud} baud (pyserial serial_for_url): {exc}") from None
         try:
             self.port.reset_input_buffer()
-        except (serial.SerialException, OSError):
+        except self._errors:
             pass
 
     def write(self, data: bytes) -> None:
         try:
             self.port.write(data)
             self.port.flush()
-        except (self._serial.SerialException, OSError) as exc:
+        except self._errors as exc:
             raise PortLost(f"servo port {self.url} vanished mid-run: writing {data!r} failed: {exc}") from None
 
     def read_reply(self, size: int, until: bytes | None = None, quiet: float | None = None) -> bytes:
@@ -83,13 +90,13 @@ class SerialLink:
             finally:
                 self.port.timeout = self.timeout_s
             return bytes(data)
-        except (self._serial.SerialException, OSError) as exc:
+        except self._errors as exc:
             raise PortLost(f"servo port {self.url} vanished mid-run: reading a reply failed: {exc}") from None
 
     def close(self) -> None:
         try:
             self.port.close()
-        except (self._serial.SerialException, OSError):
+        except self._errors:
             pass
 
 

@@ -1,0 +1,93 @@
+"""Shared fixtures for the rig tests: the lab's SSC-32 emulator on a pseudo-terminal, rig files pointing at it,
+and one calibrated table of the emulated arm and camera for the tests that run the whole chain."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import pytest
+
+from handeye.lab.emulator import EmulatedSSC32, Faults
+from handeye.lab.scene import load_scene
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE.parent / "lab"))  # robot_contract, lab_helpers
+
+BENCH = HERE / "bench.toml"  # a 6 x 6 x 6 lattice of poses, one block above the target: a sweep of 216 poses
+
+
+@pytest.fixture(scope="session")
+def bench():
+    return load_scene(str(BENCH))
+
+
+@pytest.fixture
+def emulate(tmp_path):
+    """``emulate(scene, **kwargs)``: a started emulator (stopped after the test); ``.rig(path=None, **toml)`` writes its rig file."""
+    started = []
+
+    def start(scene, folder=None, **kwargs) -> EmulatedSSC32:
+        folder = folder or tmp_path / f"emulator{len(started)}"
+        emulator = EmulatedSSC32(scene, folder, **kwargs).start()
+        started.append(emulator)
+        return emulator
+
+    yield start
+    for emulator in started:
+        emulator.stop()
+
+
+def write_rig(emulator: EmulatedSSC32, path: Path, **kwargs) -> Path:
+    return emulator.write_rig(path, **kwargs)
+
+
+@pytest.fixture(scope="session")
+def rig_cache(tmp_path_factory, bench):
+    """A table cache holding the emulated rig's table of ``bench`` (the paper's three sweeps of the cleared bench
+    through the driver, pyserial, the emulator's pseudo-terminal and its camera file); returns (cache folder,
+    table, seconds the sweep took)."""
+    import os
+    import time
+
+    from handeye.study.rig import open_rig, table_for
+
+    cache = tmp_path_factory.mktemp("rig-cache")
+    folder = tmp_path_factory.mktemp("rig-calibration")
+    old = os.environ.get("HANDEYE_CACHE")
+    os.environ["HANDEYE_CACHE"] = str(cache)
+    emulator = EmulatedSSC32(bench.cleared(), folder / "emulator").start()
+    try:
+        path = emulator.write_rig(folder / "rig.toml", name="bench")
+        started = time.perf_counter()
+        with open_rig(str(path), calibrating=True) as rig:
+            table, _, built = table_for(rig.scene(), rig, repeats=3)
+        seconds = time.perf_counter() - started
+        assert built
+    finally:
+        emulator.stop()
+        if old is None:
+            del os.environ["HANDEYE_CACHE"]
+        else:
+            os.environ["HANDEYE_CACHE"] = old
+    return cache, table, seconds
+
+
+@pytest.fixture
+def run_cli():
+    """Run ``handeye ARGS...`` in-process with typer's CliRunner; stderr kept apart, colour codes stripped."""
+    from typer.testing import CliRunner
+
+    from handeye.cli import app
+    from lab_helpers import CliResult, strip_ansi
+
+    runner = CliRunner()
+
+    def run(*args):
+        result = runner.invoke(app, [str(a) for a in args])
+        return CliResult(result.exit_code, strip_ansi(result.stdout), strip_ansi(result.stderr), result.exception)
+
+    return run
+
+
+__all__ = ["Faults", "write_rig", "BENCH"]
