@@ -14,7 +14,7 @@ from handeye.lab.scene import load_scene
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent / "lab"))  # robot_contract, lab_helpers
 
-BENCH = HERE / "bench.toml"  # a 6 x 6 x 6 lattice of poses, one block above the target: a sweep of 216 poses
+from rig_helpers import BENCH  # noqa: E402
 
 
 @pytest.fixture(scope="session")

@@ -19,7 +19,7 @@ import pytest
 from handeye.lab.scene import load_scene
 from handeye.rig.record import Recording
 from lab_helpers import assert_no_traceback
-from conftest import BENCH
+from rig_helpers import BENCH
 
 
 @pytest.mark.slow

@@ -35,7 +35,7 @@ from handeye.study.rig import Rig, open_rig, table_for
 from handeye.study.transfer import transfer
 from handeye.study.worlds import prepare
 from handeye.vision import observe
-from conftest import BENCH
+from rig_helpers import BENCH
 
 CONFIG = GPConfig(**{**GPConfig.scaled(100).__dict__, "generations": 5})
 

@@ -1,0 +1,5 @@
+"""Helpers shared by the rig tests (plain values; fixtures live in conftest.py)."""
+
+from pathlib import Path
+
+BENCH = Path(__file__).resolve().parent / "bench.toml"  # a 6 x 6 x 6 lattice of poses, one block above the target: a sweep of 216 poses
