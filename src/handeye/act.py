@@ -42,7 +42,7 @@ from handeye.robot import MOTIONS, Robot
 from handeye.semantics import DEFAULT, Semantics
 from handeye.simulator.execute import RunLimits
 from handeye.simulator.world import VIEW_MARGIN
-from handeye.vision import VisionError, locate_joints, observe
+from handeye.vision import VisionError, locate_joints, observe, vision_of
 
 
 @dataclass
@@ -73,7 +73,8 @@ class RobotController:
         self.limits = limits
         self.semantics = semantics
         self.on_pose = on_pose
-        first = observe(robot.capture())  # the target and obstacles, as the vision system sees them now
+        self.vision = vision_of(robot)  # the thresholds the robot's bench is read with (the lab's unless a rig file tunes them)
+        first = observe(robot.capture(), self.vision)  # the target and obstacles, as the vision system sees them now
         self.target = first.target_center
         self.target_radius = first.target_radius
         self.reach_radius = first.target_radius - float(reach_margin)  # [px] the fingertip must be seen this near the centre
@@ -90,7 +91,7 @@ class RobotController:
         """The joints in a new frame, or None if the arm is at the border or unreadable."""
         frame = self.robot.capture()
         try:
-            joints = locate_joints(frame)
+            joints = locate_joints(frame, self.vision)
         except VisionError:
             joints = None
         if self.on_pose is not None:

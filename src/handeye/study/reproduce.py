@@ -40,6 +40,8 @@ from handeye.study.worlds import prepare
 
 PAPER_RUNS = {"problem1": 20, "problem2": 20, "problem3": 40}
 SCALE_RUNS = 1000  # issue 12: Table 1 from at least 1,000 runs per problem
+NO_GROUND_TRUTH = ("A real rig has no ground truth: Table 2's successes are runs in which the robot's own vision saw the fingertip on the target "
+                   "(the lab's are graded by where the fingertip really ended), and the studies beyond the paper, which grade by ground truth, were skipped.")
 
 
 @dataclass(frozen=True)
@@ -100,6 +102,7 @@ def reproduce(
     scale_runs: int = SCALE_RUNS,
     semantics: Semantics = DEFAULT,
     ablation_path: Path | None = None,
+    rig=None,
 ) -> dict:
     """The paper end to end into ``out_dir``; with ``beyond`` (the default) also
     the studies past the paper: robust evolution and its transfer from
@@ -108,14 +111,19 @@ def reproduce(
     Table 1 comes twice: from the paper's protocol (20, 20, 40 runs) and at
     scale (``scale_runs`` runs per problem, of which the paper's are the
     first), each beside random search at GP's cost on the same number of
-    runs. ``semantics``: the readings of the paper the runs use."""
+    runs. ``semantics``: the readings of the paper the runs use.
+    ``rig``: the lab's (the default) or a real one (:class:`handeye.study.rig.RealRig`),
+    which has no ground truth: Table 2 is then graded by the robot's own
+    vision and the studies beyond the paper, which grade by ground truth, are skipped."""
     started = time.perf_counter()
     clock = _Clock(status)
-    rig = Rig()
+    rig = Rig() if rig is None else rig
+    if not rig.ground_truth:
+        beyond = None
     out_dir.mkdir(parents=True, exist_ok=True)
     results_db = Results(out_dir / "results.sqlite")
     bar = progress_factory("calibrating") if progress_factory else None
-    table, _, built = table_for(load_scene(problems[0]), rig, workers=workers, progress=bar, log=status)
+    table, _, built = table_for(rig.scene(problems[0]), rig, workers=workers, progress=bar, log=status)
     clock.lap("look-up table" + (" (swept)" if built else " (from the cache)"))
     config = GPConfig()
     problems_out = {}
@@ -168,7 +176,7 @@ def _reproduce(out_dir, results_db, rig, table, built, config, problems, prepare
         prepared, records, all_records = per["table"]
         summary = summarise(records, config)
         scale = _scale_table(all_records, random_records, config, seed, runs)
-        scene = load_scene(name)
+        scene = rig.scene(name)
         status(f"{name}: running the best programs on the robot")
         transfers = {}
         for kinematics, (_, recs, _) in per.items():
@@ -221,13 +229,15 @@ def _reproduce(out_dir, results_db, rig, table, built, config, problems, prepare
             paths.append(np.zeros((0, 2)))
     figures["fig7"] = out_dir / "fig7.png"
     report.trajectory_figure(prepared.image, paths[0], paths[1], f"{first}, run {typical['run']}", figures["fig7"])
-    bench = rig.robot(load_scene(first).cleared(), seed=0)
+    bench = rig.robot(rig.scene(first).cleared(), seed=0)
     figures["fig8"] = out_dir / "fig8.png"
     distortion = distortion_figure(table, bench.capture(), figures["fig8"])
 
     clock.lap("figures 5 to 8")
     ablation = _load_ablation(ablation_path or out_dir / "ablation.json")
     findings = verdicts.findings(problems_out, prepared_worlds, semantics, seed)
+    if not rig.ground_truth:
+        findings.insert(0, {"claim": "", "ours": "", "verdict": "inconclusive", "test": "no ground truth", "text": NO_GROUND_TRUTH})
     clock.lap("verdicts")
     results = {
         "version": __version__,
@@ -244,6 +254,7 @@ def _reproduce(out_dir, results_db, rig, table, built, config, problems, prepare
                         "first_solution_path_px": report.path_length(paths[0]), "final_best_path_px": report.path_length(paths[1])},
         "findings": [f["text"] for f in findings],
         "verdicts": findings,
+        "ground_truth": rig.ground_truth,
         "ablation": ablation,
         "timings": clock.timings,
         "beyond": None if beyond is None else {"perturbation": beyond.perturbation.to_json(), **{k: v for k, v in asdict(beyond).items() if k != "perturbation"}},
