@@ -108,15 +108,19 @@ def render(results: dict) -> str:
     return "\n\n".join(f"<!-- figures:{k} -->\n{v}\n<!-- /figures:{k} -->" for k, v in blocks(results).items()) + "\n"
 
 
-MARKER = re.compile(r"<!-- figures:([a-z0-9-]+) -->\n(.*?)\n<!-- /figures:\1 -->", re.S)
+MARKER = re.compile(r"<!-- figures:([a-z0-9-]+) -->\n(.*?)<!-- /figures:\1 -->", re.S)
 
 
 def readme_blocks(text: str) -> dict[str, str]:
     """The figure blocks a README holds between its markers."""
-    return {m.group(1): m.group(2) for m in MARKER.finditer(text)}
+    return {m.group(1): m.group(2).rstrip("\n") for m in MARKER.finditer(text)}
 
 
 def update_readme(text: str, results: dict) -> str:
     """The README with every marked block replaced by the figures printed from ``results``."""
     fresh = blocks(results)
-    return MARKER.sub(lambda m: f"<!-- figures:{m.group(1)} -->\n{fresh.get(m.group(1), m.group(2))}\n<!-- /figures:{m.group(1)} -->", text)
+    def block(m):
+        body = fresh.get(m.group(1), m.group(2).rstrip("\n"))
+        return f"<!-- figures:{m.group(1)} -->\n{body}\n<!-- /figures:{m.group(1)} -->"
+
+    return MARKER.sub(block, text)

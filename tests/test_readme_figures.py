@@ -1,0 +1,42 @@
+"""The README's figure tables are printed from the committed results snapshot by the project's own command:
+a test keeps them equal, so that the README's figures cannot drift from the run that made them."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+from handeye.study.markdown import blocks, readme_blocks, render, update_readme
+
+ROOT = Path(__file__).resolve().parents[1]
+SNAPSHOT = ROOT / "docs" / "results" / "reproduce.json"
+
+
+def test_the_readmes_figure_tables_equal_what_the_snapshot_prints():
+    snapshot = json.loads(SNAPSHOT.read_text())
+    readme = readme_blocks((ROOT / "README.md").read_text())
+    fresh = blocks(snapshot)
+    assert set(fresh) == set(readme), "README markers and the snapshot's tables differ: run `handeye report docs/results/reproduce.json --update README.md`"
+    for name, table in fresh.items():
+        assert readme[name] == table, f"README block {name!r} is stale: run `handeye report docs/results/reproduce.json --update README.md`"
+
+
+def test_update_rewrites_only_the_marked_blocks():
+    text = "intro\n<!-- figures:timings -->\nold\n<!-- /figures:timings -->\noutro\n"
+    results = {"problems": {}, "timings": {"look-up table": 1.25}, "seconds": 3.0}
+    updated = update_readme(text, results)
+    assert updated.startswith("intro\n") and updated.endswith("outro\n") and "old" not in updated
+    assert readme_blocks(updated)["timings"] == blocks(results)["timings"]
+    assert "| look-up table | 1.2 |" in updated or "| look-up table | 1.3 |" in updated
+
+
+def test_report_markdown_prints_every_block_and_refuses_other_files(tmp_path):
+    done = subprocess.run([sys.executable, "-m", "handeye.cli", "report", str(SNAPSHOT), "--markdown"], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout == render(json.loads(SNAPSHOT.read_text()))
+    other = tmp_path / "other.json"
+    other.write_text('{"hello": 1}')
+    done = subprocess.run([sys.executable, "-m", "handeye.cli", "report", str(other), "--markdown"], capture_output=True, text=True)
+    assert done.returncode == 2 and "not a results.json" in done.stderr and "Traceback" not in done.stderr
+    done = subprocess.run([sys.executable, "-m", "handeye.cli", "report", str(tmp_path / "missing.json"), "--markdown"], capture_output=True, text=True)
+    assert done.returncode == 2 and "cannot read" in done.stderr
