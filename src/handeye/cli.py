@@ -44,21 +44,35 @@ def _load_scene(name: str):
         raise fail(str(exc))
 
 
+def _check_output(path: Path, suffixes: tuple[str, ...] = (), what: str = "the output") -> Path:
+    """Refuse, before any work, an output file that cannot be written."""
+    from handeye.files import OutputError, check_output_file
+
+    try:
+        return check_output_file(path, suffixes, what)
+    except OutputError as exc:
+        raise fail(str(exc))
+
+
+def _check_folder(path: Path) -> Path:
+    """Refuse, before any work, an output folder that cannot be written."""
+    from handeye.files import OutputError, check_output_folder
+
+    try:
+        return check_output_folder(path)
+    except OutputError as exc:
+        raise fail(str(exc))
+
+
 def _write_png(path: Path, image) -> None:
     import cv2
 
-    path = Path(path)
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise fail(f"{path}: cannot create its folder: {exc.strerror}")
-    if path.suffix.lower() not in (".png", ".jpg", ".jpeg"):
-        raise fail(f"{path}: the output must end in .png, .jpg or .jpeg")
+    from handeye.files import write_atomic
+
+    path = _check_output(Path(path), (".png", ".jpg", ".jpeg"))
     ok, data = cv2.imencode(path.suffix.lower(), image)
     try:
-        tmp = path.with_name(path.name + ".part")
-        tmp.write_bytes(data.tobytes())
-        tmp.replace(path)
+        write_atomic(path, data.tobytes())
     except OSError as exc:
         raise fail(f"{path}: cannot write: {exc.strerror}")
 
