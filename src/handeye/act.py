@@ -32,7 +32,7 @@ from typing import Callable
 
 import numpy as np
 
-from handeye.program import ARITY, FIRST_FUNCTION, IF_AND, IF_NOT, IF_OR, SYMBOLS, subtree_ends
+from handeye.program import ARITY, FIRST_FUNCTION, IF_NOT, IF_OR, SYMBOLS, subtree_ends
 from handeye.robot import MOTIONS, Robot
 from handeye.simulator.execute import RunLimits
 from handeye.simulator.world import VIEW_MARGIN
@@ -153,33 +153,48 @@ def run_on_robot(robot: Robot, program: np.ndarray, limits: RunLimits = RunLimit
     ends = subtree_ends(program)
     controller = RobotController(robot, limits, on_pose, reach_margin)
 
-    def evaluate(i: int) -> bool:
-        code = int(program[i])
-        if code < FIRST_FUNCTION:
-            name = SYMBOLS[code]
-            if name in MOTIONS:
-                return controller.motion(name)
-            if name == "hit?":
-                return controller.pain != 0
-            if name == "see?":
-                return controller.see()
-            if name == "inc?":
-                return controller.inc
-            if name == "dec?":
-                return controller.dec
-            return controller.last_out
-        c0 = i + 1
-        c1 = int(ends[c0])
-        c2 = int(ends[c1])
-        if code == IF_AND:
-            if evaluate(c0) and evaluate(c1):
-                return evaluate(c2)
-            return evaluate(int(ends[c2]))
-        if code == IF_OR:
-            if evaluate(c0) or evaluate(c1):
-                return evaluate(c2)
-            return evaluate(int(ends[c2]))
-        return evaluate(c2) if evaluate(c0) else evaluate(c1)  # IF_NOT: the second if the test is false
+    def terminal(code: int) -> bool:
+        name = SYMBOLS[code]
+        if name in MOTIONS:
+            return controller.motion(name)
+        if name == "hit?":
+            return controller.pain != 0
+        if name == "see?":
+            return controller.see()
+        if name == "inc?":
+            return controller.inc
+        if name == "dec?":
+            return controller.dec
+        return controller.last_out
+
+    def evaluate() -> bool:
+        """One evaluation of the whole tree, with an explicit stack (a program may be nested
+        deeper than Python's recursion limit). A frame is (node, phase): phase 0 evaluates the
+        node's test, 1 and 2 act on the value just computed; a branch taken replaces its
+        ``if-`` (its value is the ``if-``'s), as in the simulator."""
+        stack = [(0, 0)]
+        value = False
+        while stack:
+            i, phase = stack.pop()
+            code = int(program[i])
+            if code < FIRST_FUNCTION:
+                value = terminal(code)
+                continue
+            c0 = i + 1
+            if phase == 0:
+                stack.append((i, 1))
+                stack.append((c0, 0))
+                continue
+            c1 = int(ends[c0])
+            c2 = int(ends[c1])
+            if code == IF_NOT:  # the second argument if the test is false
+                stack.append((c2 if value else c1, 0))
+            elif phase == 1 and value != (code == IF_OR):  # if-and's first true, if-or's first false: ask the second
+                stack.append((i, 2))
+                stack.append((c1, 0))
+            else:  # the first decided (phase 1), or the second's value decides (phase 2)
+                stack.append((c2 if value else int(ends[c2]), 0))
+        return value
 
     evaluations = 0
     stuck = 0
@@ -189,7 +204,7 @@ def run_on_robot(robot: Robot, program: np.ndarray, limits: RunLimits = RunLimit
             while evaluations < limits.max_evaluations:
                 evaluations += 1
                 before = tuple(robot.commanded)
-                evaluate(0)
+                evaluate()
                 if tuple(robot.commanded) == before:
                     stuck += 1
                     if stuck >= limits.stuck:

@@ -35,7 +35,7 @@ def is_valid(program: np.ndarray) -> bool:
     for code in program:
         if need == 0 or not 0 <= code < len(SYMBOLS):
             return False
-        need += ARITY[code] - 1
+        need += int(ARITY[code]) - 1
     return need == 0 and len(program) > 0
 
 
@@ -44,7 +44,7 @@ def subtree_end(program: np.ndarray, start: int) -> int:
     need = 1
     i = start
     while need:
-        need += ARITY[program[i]] - 1
+        need += int(ARITY[program[i]]) - 1
         i += 1
     return i
 
@@ -112,6 +112,12 @@ def to_sexpr(program: np.ndarray) -> str:
     return " ".join(words)
 
 
+def shown(symbol: str) -> str:
+    """A symbol as an error message shows it: characters that would print invisibly
+    (control bytes, zero-width marks) escaped as Python writes them (``\\x07``)."""
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in symbol)
+
+
 def parse(text: str, source: str = "<program>") -> np.ndarray:
     """Read an S-expression into a prefix array; :class:`ProgramError` says where and why."""
     tokens: list[tuple[str, int]] = []
@@ -142,9 +148,24 @@ def parse(text: str, source: str = "<program>") -> np.ndarray:
         raise ProgramError(f"{source}: empty program")
     codes: list[int] = []
     k = 0
-
-    def expression() -> None:
-        nonlocal k
+    open_lists: list[list] = []  # [head, arity, arguments read, position of its '('] of each list being read
+    # an explicit stack, not recursion: a program nested thousands of levels deep is read like any other
+    while True:
+        if open_lists:
+            head, arity, got, open_pos = open_lists[-1]
+            if got == arity:
+                if k >= len(tokens):
+                    raise ProgramError(f"{where(open_pos)}: '(' is never closed")
+                if tokens[k][0] != ")":
+                    raise ProgramError(f"{where(tokens[k][1])}: '{head}' takes {arity} arguments, got more")
+                k += 1
+                open_lists.pop()
+                if not open_lists:
+                    break
+                open_lists[-1][2] += 1
+                continue
+            if k < len(tokens) and tokens[k][0] == ")":
+                raise ProgramError(f"{where(tokens[k][1])}: '{head}' takes {arity} arguments, got {got}")
         if k >= len(tokens):
             raise ProgramError(f"{where(len(text))}: unexpected end of program")
         token, pos = tokens[k]
@@ -155,30 +176,27 @@ def parse(text: str, source: str = "<program>") -> np.ndarray:
             if k >= len(tokens):
                 raise ProgramError(f"{where(pos)}: '(' is never closed")
             head, head_pos = tokens[k]
+            if head == ")":
+                raise ProgramError(f"{where(pos)}: empty list '()'; a list must start with one of {', '.join(FUNCTIONS)}")
             if head not in FUNCTIONS:
+                if head == "(":
+                    raise ProgramError(f"{where(head_pos)}: a list inside a list's first place; a list must start with one of {', '.join(FUNCTIONS)}")
                 if head in TERMINALS:
                     raise ProgramError(f"{where(head_pos)}: '{head}' is a terminal and takes no arguments; a list must start with one of {', '.join(FUNCTIONS)}")
-                raise ProgramError(f"{where(head_pos)}: unknown function '{head}' (functions: {', '.join(FUNCTIONS)})")
+                raise ProgramError(f"{where(head_pos)}: unknown function '{shown(head)}' (functions: {', '.join(FUNCTIONS)})")
             codes.append(OPCODE[head])
             k += 1
-            arity = int(ARITY[OPCODE[head]])
-            for n in range(arity):
-                if k < len(tokens) and tokens[k][0] == ")":
-                    raise ProgramError(f"{where(tokens[k][1])}: '{head}' takes {arity} arguments, got {n}")
-                expression()
-            if k >= len(tokens):
-                raise ProgramError(f"{where(pos)}: '(' is never closed")
-            if tokens[k][0] != ")":
-                raise ProgramError(f"{where(tokens[k][1])}: '{head}' takes {arity} arguments, got more")
-            k += 1
-            return
+            open_lists.append([head, int(ARITY[OPCODE[head]]), 0, pos])
+            continue
         if token not in TERMINALS:
             hint = f" ('{token}' is a function: write it as ({token} ...))" if token in FUNCTIONS else f" (terminals: {' '.join(TERMINALS)})"
-            raise ProgramError(f"{where(pos)}: unknown symbol '{token}'{hint}")
+            raise ProgramError(f"{where(pos)}: unknown symbol '{shown(token)}'{hint}")
         codes.append(OPCODE[token])
         k += 1
+        if not open_lists:
+            break
+        open_lists[-1][2] += 1
 
-    expression()
     if k != len(tokens):
         raise ProgramError(f"{where(tokens[k][1])}: text after the end of the program")
     return np.array(codes, dtype=np.int8)

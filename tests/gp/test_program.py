@@ -58,3 +58,71 @@ def test_empty_program():
     """An empty text is refused."""
     with pytest.raises(ProgramError, match="empty"):
         parse("  ; nothing\n")
+
+
+def _nested(levels: int) -> str:
+    """``(if-not hit? (if-not hit? ... s- s+) s+)``: ``levels`` if-nots, each inside the one before."""
+    return "(if-not hit? " * levels + "s-" + " s+)" * levels
+
+
+def test_a_program_nested_thousands_deep_parses_and_prints():
+    """No RecursionError: the parser and the printer walk the text and the tree with explicit stacks."""
+    text = _nested(5000)
+    program = parse(text)
+    assert len(program) == 3 * 5000 + 1 and depth(program) == 5001
+    assert to_sexpr(program) == text
+    assert is_valid(program) and subtree_end(program, 0) == len(program)
+
+
+def test_a_deep_program_runs_on_the_robot():
+    """The robot controller evaluates the tree with an explicit stack too: a 3,000-deep program runs as its shallow equivalent does."""
+    from dataclasses import asdict
+
+    from handeye.act import run_on_robot
+    from handeye.lab.robot import LabRobot
+    from handeye.lab.scene import load_scene
+
+    scene = load_scene("problem1")
+    deep = run_on_robot(LabRobot(scene, seed=1), parse(_nested(3000)))
+    shallow = run_on_robot(LabRobot(scene, seed=1), parse("(if-not hit? s- s+)"))
+    assert asdict(deep) == asdict(shallow) and deep.moves > 0
+
+
+@pytest.mark.parametrize(
+    "text, where, why",
+    [
+        ("()", "1:1", "empty list '()'"),
+        ("(if-not see? () s+)", "1:14", "empty list '()'"),
+        ("((if-not see? s+ s-))", "1:2", "a list inside a list's first place"),
+    ],
+)
+def test_empty_and_headless_lists_are_named(text, where, why):
+    """`()` is not "unknown function ')'": the message says it is an empty list, and where."""
+    with pytest.raises(ProgramError) as info:
+        parse(text)
+    assert where in str(info.value) and why in str(info.value)
+    assert "unknown function ')'" not in str(info.value)
+
+
+def test_control_bytes_in_a_symbol_are_shown_escaped():
+    """A bell or an escape byte inside a symbol shows as \\x07 / \\x1b in the message, not invisibly."""
+    for text, shown in (("(if-not s\x07+ s- e+)", "'s\\x07+'"), ("(ju\x1bmp s+)", "'ju\\x1bmp'"), ("s\u200b+", "'s\\u200b+'")):
+        with pytest.raises(ProgramError) as info:
+            parse(text)
+        message = str(info.value)
+        assert shown in message and message.isprintable(), message
+
+
+def test_run_cli_names_an_empty_list_and_escapes_control_bytes(tmp_path):
+    """`handeye run "()" SCENE` exits 2 with the position, before any table is needed; so does a control byte, shown escaped."""
+    from typer.testing import CliRunner
+
+    from handeye.cli import app
+
+    runner = CliRunner()
+    done = runner.invoke(app, ["run", "()", "problem1"])
+    assert done.exit_code == 2 and "<PROGRAM>:1:1: empty list '()'" in done.stderr and done.exception.__class__ is SystemExit
+    program = tmp_path / "bell.sexp"
+    program.write_bytes(b"(if-not s\x07+ s- e+)")
+    done = runner.invoke(app, ["run", str(program), "problem1"])
+    assert done.exit_code == 2 and "'s\\x07+'" in done.stderr and "\x07" not in done.stderr
