@@ -328,7 +328,7 @@ def figure_distortion(
 def _prepare(scene: str, kinematics: str, table: Optional[Path], quiet: bool):
     """The simulated world of a scene; a missing table is built first, with its progress bar."""
     from handeye.lab.scene import SceneError
-    from handeye.study.worlds import SceneSetupError, prepare
+    from handeye.study.worlds import SceneSetupError, SceneUnreadableError, prepare
 
     bar, update = _progress("calibrating (no cached table)")
     started = [False]
@@ -342,6 +342,8 @@ def _prepare(scene: str, kinematics: str, table: Optional[Path], quiet: bool):
     log = (lambda m: None) if quiet else (lambda m: err.print(m, highlight=False))
     try:
         return prepare(scene, kinematics=kinematics, table_path=table, progress=progress, log=log)
+    except SceneUnreadableError as exc:  # a usable image vision cannot read: the work failed, as in `see`
+        raise fail(str(exc), EXIT_FAILED)
     except (SceneError, SceneSetupError) as exc:
         raise fail(str(exc))
     finally:

@@ -15,6 +15,10 @@ Positions are sub-pixel: intensity-weighted centroids over each blob.
 
 from __future__ import annotations
 
+import os
+import sys
+import tempfile
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -74,20 +78,60 @@ class Observation:
         return data
 
 
+@contextmanager
+def _stderr_caught():
+    """Catch what C libraries print to file descriptor 2 (libpng's "libpng error: ..."
+    lines) while decoding, so a bad file gives one clean error rather than
+    warnings first; yields a function returning what was caught. Anything another
+    thread writes to stderr meanwhile is caught too (decoding takes milliseconds)."""
+    caught = [b""]
+    try:
+        sys.stderr.flush()
+        saved = os.dup(2)
+    except (OSError, ValueError):  # no usable stderr: nothing to keep clean
+        yield lambda: ""
+        return
+    with tempfile.TemporaryFile() as sink:
+        os.dup2(sink.fileno(), 2)
+        try:
+            yield lambda: caught[0].decode("utf-8", "replace")
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            sink.seek(0)
+            caught[0] = sink.read()
+
+
 def read_image(path: str | Path) -> np.ndarray:
-    """A BGR uint8 frame from a PNG or JPEG file; ValueError naming the file otherwise."""
+    """A BGR uint8 frame from a PNG or JPEG file; ValueError naming the file and
+    what is wrong otherwise (missing, a folder, unreadable, not an image, greyscale)."""
     path = Path(path)
     if not path.exists():
         raise ValueError(f"{path}: no such image file")
-    data = np.fromfile(str(path), dtype=np.uint8)
-    image = cv2.imdecode(data, cv2.IMREAD_COLOR) if data.size else None
+    if path.is_dir():
+        raise ValueError(f"{path}: is a folder, not an image file")
+    try:
+        data = np.fromfile(str(path), dtype=np.uint8)
+    except OSError as exc:
+        raise ValueError(f"{path}: cannot be read: {exc.strerror or exc}") from None
+    if not data.size:
+        raise ValueError(f"{path}: is empty, not an image (PNG or JPEG expected)")
+    with _stderr_caught() as caught:
+        raw = cv2.imdecode(data, cv2.IMREAD_UNCHANGED)
+        image = cv2.imdecode(data, cv2.IMREAD_COLOR) if raw is not None else None
     if image is None:
-        raise ValueError(f"{path}: not an image OpenCV can read (PNG or JPEG expected)")
+        complaint = " ".join(line.strip() for line in caught().splitlines() if line.strip())
+        raise ValueError(f"{path}: not an image OpenCV can read (PNG or JPEG expected{'; ' + complaint if complaint else ''})")
+    channels = 1 if raw.ndim == 2 else raw.shape[2]
+    if channels < 3 or (np.array_equal(image[:, :, 0], image[:, :, 1]) and np.array_equal(image[:, :, 1], image[:, :, 2])):
+        raise ValueError(f"{path}: is a greyscale image{'' if channels < 3 else ' (its three channels are equal)'}; the vision system needs a colour (BGR) camera frame")
     return image
 
 
 def _check_frame(image: np.ndarray) -> np.ndarray:
     image = np.asarray(image)
+    if image.ndim == 2 or (image.ndim == 3 and image.shape[2] == 1):
+        raise VisionError("frame", f"a greyscale frame {image.shape}; the vision system needs a colour (H, W, 3) BGR frame")
     if image.ndim != 3 or image.shape[2] != 3 or image.dtype != np.uint8:
         raise VisionError("frame", f"expected an (H, W, 3) uint8 BGR image, got {image.shape} {image.dtype}")
     return image

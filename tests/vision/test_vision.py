@@ -217,3 +217,75 @@ def test_the_target_is_seen_at_its_true_size(name):
     true_radius = np.sqrt(0.5 * abs(np.dot(x, np.roll(y, 1)) - np.dot(y, np.roll(x, 1))) / np.pi)
     assert abs(seen.target_radius - true_radius) < 0.15
     assert np.linalg.norm(seen.target_center - robot.camera.project(np.asarray(scene.target.center)[None])[0]) < 0.15
+
+
+def invoke(*args):
+    """`handeye ARGS` in-process (typer's CliRunner): (exit code, stdout, stderr, exception)."""
+    from typer.testing import CliRunner
+
+    from handeye.cli import app
+
+    done = CliRunner().invoke(app, [str(a) for a in args])
+    return done.exit_code, done.stdout, done.stderr, done.exception
+
+
+def test_see_a_folder_is_bad_input(tmp_path):
+    """`see DIR`: exit 2, "is a folder", not IsADirectoryError."""
+    code, _, stderr, exception = invoke("see", tmp_path)
+    assert code == 2 and f"{tmp_path}: is a folder, not an image file" in stderr
+    assert isinstance(exception, SystemExit)
+
+
+def test_a_truncated_png_gives_one_line_and_no_libpng_warning(tmp_path):
+    """libpng's own "libpng error: ..." is caught during the read and folded into our one line (checked at the file descriptor, in a subprocess)."""
+    image, _ = rendered()
+    ok, data = cv2.imencode(".png", image)
+    path = tmp_path / "cut.png"
+    path.write_bytes(data.tobytes()[: len(data) // 2])
+    done = run_cli("see", str(path))
+    assert done.returncode == 2
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: ") and "cut.png: not an image OpenCV can read" in lines[0], done.stderr
+    with pytest.raises(ValueError, match="cut.png"):
+        read_image(path)
+
+
+def test_a_greyscale_frame_is_named_greyscale(tmp_path):
+    """One-channel PNGs and three equal channels: "greyscale", and that a colour (BGR) frame is needed; exit 2 from `see` and `evolve`."""
+    image, _ = rendered()
+    grey = cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
+    one = tmp_path / "grey.png"
+    three = tmp_path / "grey3.png"
+    cv2.imwrite(str(one), grey)
+    cv2.imwrite(str(three), cv2.cvtColor(grey, cv2.COLOR_GRAY2BGR))
+    for path in (one, three):
+        for command in (("see", path), ("evolve", path, "--generations", "1")):
+            code, _, stderr, _ = invoke(*command)
+            assert code == 2 and "is a greyscale image" in stderr and "colour (BGR)" in stderr, (command, stderr)
+            assert "no green target" not in stderr
+    with pytest.raises(VisionError, match="greyscale"):
+        observe(grey)
+
+
+@pytest.mark.parametrize("size", [(640, 480), (4000, 3000)])
+def test_a_picture_of_another_size_names_both_sizes(tmp_path, size):
+    """A picture scene that is not the camera's 320 x 240 is refused by its size (before any table is swept), not "matches no pose"."""
+    image, _ = rendered()
+    path = tmp_path / "big.png"
+    cv2.imwrite(str(path), cv2.resize(image, size, interpolation=cv2.INTER_NEAREST))
+    code, _, stderr, _ = invoke("run", "s+", path)
+    assert code == 2 and f"the picture is {size[0]} x {size[1]} px, not the camera's 320 x 240" in stderr, stderr
+
+
+def test_an_unreadable_frame_exits_alike_from_see_and_evolve(tmp_path):
+    """The README's codes: a usable image vision cannot read (no target, no arm) is "the work failed", 1, from `see` and from
+    `evolve IMAGE` alike (before any table is swept); a file that is no image is bad input, 2, from both."""
+    blank = tmp_path / "bench.png"
+    cv2.imwrite(str(blank), np.full((240, 320, 3), BENCH, np.uint8))
+    junk = tmp_path / "junk.png"
+    junk.write_bytes(b"\x89PNG not really")
+    for path, expected in ((blank, 1), (junk, 2)):
+        for command in (("see", path), ("evolve", path, "--generations", "1")):
+            code, _, stderr, _ = invoke(*command)
+            assert code == expected, (command, code, stderr)
+            assert path.name in stderr and len(stderr.strip().splitlines()) == 1

@@ -28,7 +28,12 @@ KINEMATICS = ("table", "model")
 
 
 class SceneSetupError(ValueError):
-    """A scene the simulator cannot be made from; the message says why."""
+    """A scene the simulator cannot be made from; the message says why (bad input)."""
+
+
+class SceneUnreadableError(SceneSetupError):
+    """A scene whose camera image the vision system cannot read: the work failed
+    (the frame itself is a usable image; the command line exits 1, not 2)."""
 
 
 @dataclass(frozen=True)
@@ -43,6 +48,22 @@ class PreparedScene:
 
 def is_image(spec: str) -> bool:
     return Path(spec).suffix.lower() in IMAGE_SUFFIXES
+
+
+def camera_size(table: LookupTable | None, rig: Rig) -> tuple[int, int]:
+    """(width, height) [px] of the camera a table was learned with (the rig's when unknown)."""
+    camera = (table.rig or {}).get("camera") if table is not None else None
+    try:
+        return int(camera["width"]), int(camera["height"])
+    except (TypeError, KeyError, ValueError):
+        return rig.camera.width, rig.camera.height
+
+
+def _observe(spec: str, image: np.ndarray):
+    try:
+        return observe(image)
+    except VisionError as exc:
+        raise SceneUnreadableError(f"{spec}: the vision system cannot read the scene: {exc}") from None
 
 
 def prepare(
@@ -70,21 +91,25 @@ def prepare(
     else:
         scene = load_scene(spec)  # SceneError is a ValueError the caller reports
         name = scene.name
+    table = None
     if table_path is not None:
         try:
             table = LookupTable.load(table_path)
         except TableError as exc:
             raise SceneSetupError(str(exc)) from None
-    else:
+    if scene is None:
+        width, height = camera_size(table, rig)
+        if image.shape[:2] != (height, width):
+            raise SceneSetupError(f"{spec}: the picture is {image.shape[1]} x {image.shape[0]} px, not the camera's {width} x {height} "
+                                  "(the look-up table is in the camera's pixels: give a frame from the camera, uncropped and unscaled)")
+        observation = _observe(spec, image)  # before any table is built: a picture vision cannot read costs no sweep
+    if table is None:
         table, _, _ = table_for(scene if scene is not None else load_scene("problem1"), rig, repeats=repeats, workers=workers, progress=progress, log=log)
     if scene is not None:
         robot = rig.robot(scene, seed=0)
         image = robot.capture()
         initial = robot.commanded
-    try:
-        observation = observe(image)
-    except VisionError as exc:
-        raise SceneSetupError(f"{spec}: the vision system cannot read the scene: {exc}") from None
+        observation = _observe(spec, image)
     if kinematics == "table":
         joints, known = table.all_joints(), table.known
     else:
