@@ -110,6 +110,12 @@ CASES = [
     ("target-only-through-obstacle", scene_text(top=top(initial="[0.0, 70.0, -45.0]"), target="center = [120.0, 240.0]\nradius = 12.0", obstacles=[f"polygon = [[{a}, 165.0], [{b}, 165.0], [{b}, 180.0], [{a}, 180.0]]" for a, b in ((-60.0, 10.0), (10.0, 70.0), (70.0, 190.0), (250.0, 380.0))]), "target", "is nowhere reachable"),
     ("target-out-of-view", scene_text(target="center = [400.0, 0.0]\nradius = 12.0"), "target.center", "outside the camera's view"),
     ("obstacle-on-target", scene_text(target="center = [185.0, 120.0]\nradius = 12.0"), "obstacles[0]", "overlaps the target"),
+    # the centre in view, the disc not: vision would read a cut, shifted target
+    ("target-disc-past-view", scene_text(target="center = [250.0, 60.0]\nradius = 200.0"), "target.radius", "200 mm takes the target disc (x 50 to 450, y -140 to 260 mm) past the camera's view"),
+    ("target-disc-over-the-edge", scene_text(target="center = [372.0, 60.0]\nradius = 12.0"), "target.radius", "past the camera's view"),
+    # the size limits
+    ("too-many-obstacles", scene_text(obstacles=["polygon = [[-50.0, 250.0], [-49.0, 250.0], [-49.0, 251.0]]"] * 1001), "obstacles", "1,001 obstacles; a scene may have at most 1,000"),
+    ("too-many-points", scene_text(obstacles=["polygon = [" + ", ".join(f"[{-50.0 + 1e-3 * i}, {250.0 + 1e-6 * i * i}]" for i in range(10_001)) + "]"]), "obstacles[0].polygon", "10,001 points; a scene may have at most 10,000 in all"),
     # not TOML at all
     ("not-toml", "this is not TOML, it is prose.\n", "", "is not valid TOML"),
     ("duplicate-key", scene_text(top=top() + '\nname = "again"'), "", "is not valid TOML"),
@@ -284,3 +290,25 @@ def test_executable_survives_markup_in_bad_value(tmp_path):
     assert "Traceback" not in proc.stdout + proc.stderr
     assert proc.returncode == 2
     assert strip_ansi(proc.stderr) == f"error: {path}: target.radius: must be a number, got str '[/b]'\n"
+
+
+def test_a_scene_file_over_1_mb_is_refused_before_it_is_read(tmp_path, run_cli):
+    """The 1 MB limit names the file, its size and the limit; the file is not parsed (a 17 MB scene used to run for minutes in silence)."""
+    path = tmp_path / "huge.toml"
+    path.write_text(scene_text() + "# " + "x" * 1_000_000 + "\n", encoding="utf-8")
+    with pytest.raises(SceneError, match="a scene file may be at most 1,000,000 bytes") as info:
+        load_scene(path)
+    assert info.value.source == str(path) and f"{path.stat().st_size:,} bytes" in str(info.value)
+    result = run_cli("scene", "show", path)
+    assert result.exit_code == 2 and result.stderr == f"error: {info.value}\n"
+
+
+@pytest.mark.parametrize("command", [("eye-test",), ("scene", "show"), ("calibrate",)])
+def test_a_picture_where_a_scene_is_needed(tmp_path, run_cli, command):
+    """`eye-test picture.png` says it needs a scene (a built-in name or a TOML file), not that UTF-8 decoding failed."""
+    picture = tmp_path / "picture.png"
+    picture.write_bytes(b"\x89PNG\r\n\x1a\n" + bytes(64))
+    result = run_cli(*command, picture)
+    assert result.exit_code == 2
+    assert_no_traceback(result)
+    assert result.stderr == f"error: {picture}: is a picture; this needs a scene: a built-in name (problem1, problem2, problem3) or a TOML scene file\n"

@@ -23,9 +23,17 @@ from handeye.lab import world
 from handeye.lab.arm import ArmParams, ServoParams, servo_envelope
 from handeye.robot import STEP_DEGREES
 
-#: The region every camera of the lab must see (issue 2), [mm].
+#: The region every camera of the lab must see (issue 2), [mm]; ``tests/lab/test_camera.py``
+#: holds the lab's camera to it, so a target disc inside it is wholly imaged.
 VIEW_X = (-60.0, 380.0)
 VIEW_Y = (-40.0, 290.0)
+
+#: How large a scene may be: a file of at most 1 MB, at most 1,000 obstacles and
+#: 10,000 polygon points in all. Generous (the paper's problems have 1 to 3
+#: obstacles of 4 to 8 points) and sane: a scene at the limits is checked in seconds.
+MAX_SCENE_BYTES = 1_000_000
+MAX_OBSTACLES = 1_000
+MAX_POINTS = 10_000
 
 
 class SceneError(ValueError):
@@ -81,6 +89,7 @@ _OBSTACLE_KEYS = {"polygon"}
 _ARM_KEYS = {"links", "ranges", "link_width"}
 
 BUILTIN = ("problem1", "problem2", "problem3")
+PICTURE_SUFFIXES = (".png", ".jpg", ".jpeg")  # camera frames, which some commands take in place of a scene
 
 
 def builtin_path(name: str) -> Path:
@@ -98,10 +107,18 @@ def load_scene(name_or_path: str | Path) -> Scene:
         path = builtin_path(text_name)
     else:
         path = Path(name_or_path)
+        if path.suffix.lower() in PICTURE_SUFFIXES:
+            raise SceneError(text_name, "", f"is a picture; this needs a scene: a built-in name ({', '.join(BUILTIN)}) or a TOML scene file")
         if not path.exists():
             raise SceneError(text_name, "", f"no such scene file (built-in scenes: {', '.join(BUILTIN)})")
         if path.is_dir():
             raise SceneError(text_name, "", "is a directory, not a scene file")
+        try:
+            size = path.stat().st_size
+        except OSError as exc:
+            raise SceneError(str(path), "", f"cannot be read: {exc.strerror or exc}") from None
+        if size > MAX_SCENE_BYTES:
+            raise SceneError(str(path), "", f"is {size:,} bytes; a scene file may be at most {MAX_SCENE_BYTES:,} bytes (1 MB)")
     try:
         text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
@@ -143,6 +160,9 @@ def _required(source: str, table: dict, key: str, full: str):
 
 def parse_scene(text: str, source: str = "<string>") -> Scene:
     """Read and check a scene from TOML text; raise :class:`SceneError` on bad input."""
+    size = len(text.encode("utf-8"))
+    if size > MAX_SCENE_BYTES:
+        raise SceneError(source, "", f"is {size:,} bytes; a scene may be at most {MAX_SCENE_BYTES:,} bytes (1 MB)")
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -196,7 +216,10 @@ def parse_scene(text: str, source: str = "<string>") -> Scene:
     raw_obstacles = data.get("obstacles", [])
     if not isinstance(raw_obstacles, list):
         raise SceneError(source, "obstacles", "must be an array of tables ([[obstacles]])")
+    if len(raw_obstacles) > MAX_OBSTACLES:
+        raise SceneError(source, "obstacles", f"{len(raw_obstacles):,} obstacles; a scene may have at most {MAX_OBSTACLES:,}")
     obstacles = []
+    points_so_far = 0
     for k, raw in enumerate(raw_obstacles):
         key = f"obstacles[{k}]"
         table = _table(source, key, raw, _OBSTACLE_KEYS)
@@ -205,6 +228,9 @@ def parse_scene(text: str, source: str = "<string>") -> Scene:
             raise SceneError(source, f"{key}.polygon", "must be a list of [x, y] points")
         if len(points) < 3:
             raise SceneError(source, f"{key}.polygon", f"needs at least 3 points, got {len(points)}")
+        points_so_far += len(points)
+        if points_so_far > MAX_POINTS:
+            raise SceneError(source, f"{key}.polygon", f"brings the obstacles to {points_so_far:,} points; a scene may have at most {MAX_POINTS:,} in all")
         polygon = tuple(_vector(source, f"{key}.polygon[{i}]", p, 2) for i, p in enumerate(points))
         if shapely.MultiPoint(polygon).convex_hull.area <= 0:
             raise SceneError(source, f"{key}.polygon", "has no area (its points are in a line)")
@@ -237,6 +263,10 @@ def check_scene(scene: Scene) -> None:
     cx, cy = scene.target.center
     if not (VIEW_X[0] <= cx <= VIEW_X[1] and VIEW_Y[0] <= cy <= VIEW_Y[1]):
         raise SceneError(source, "target.center", f"({cx:g}, {cy:g}) is outside the camera's view x {VIEW_X}, y {VIEW_Y}")
+    r = scene.target.radius
+    if not (VIEW_X[0] <= cx - r and cx + r <= VIEW_X[1] and VIEW_Y[0] <= cy - r and cy + r <= VIEW_Y[1]):
+        raise SceneError(source, "target.radius", f"{r:g} mm takes the target disc (x {cx - r:g} to {cx + r:g}, y {cy - r:g} to {cy + r:g} mm) "
+                                                  f"past the camera's view x {VIEW_X}, y {VIEW_Y}: the camera would see it cut")
     joints = arm.joints(scene.initial)
     for name, (x, y) in zip(("shoulder", "elbow", "wrist", "fingertip"), joints):
         if not (VIEW_X[0] <= x <= VIEW_X[1] and VIEW_Y[0] <= y <= VIEW_Y[1]):
