@@ -241,3 +241,32 @@ def test_model_fits_an_affine_camera_exactly():
     np.testing.assert_allclose(model.links, (150.0, 120.0, 50.0), rtol=0.01)
     np.testing.assert_allclose(model.offsets, 0.0, atol=0.5)
     assert model.rms_px < 0.3
+
+
+def test_a_file_that_is_no_table_is_named_so(tmp_path):
+    """A picture, a text file or a foreign .npz given as a table: "not a handeye look-up table", not numpy's allow_pickle advice; a folder is named a folder."""
+    import cv2
+
+    picture = tmp_path / "picture.png"
+    cv2.imwrite(str(picture), np.zeros((4, 4, 3), np.uint8))
+    foreign = tmp_path / "other.npz"
+    np.savez(foreign, x=np.arange(3))
+    for path in (picture, foreign):
+        with pytest.raises(TableError) as info:
+            LookupTable.load(path)
+        assert str(info.value).startswith(f"{path}: not a handeye look-up table") and "pickle" not in str(info.value)
+    with pytest.raises(TableError, match="is a folder, not a look-up table file"):
+        LookupTable.load(tmp_path)
+
+
+def test_table_option_given_a_picture_exits_2_before_any_work(tmp_path):
+    """`--table picture.png`: one line, exit 2, no word of pickles."""
+    import cv2
+    from typer.testing import CliRunner
+
+    from handeye.cli import app
+
+    picture = tmp_path / "picture.png"
+    cv2.imwrite(str(picture), np.zeros((4, 4, 3), np.uint8))
+    done = CliRunner().invoke(app, ["run", "s+", "problem1", "--table", str(picture)])
+    assert done.exit_code == 2 and done.stderr == f"error: {picture}: not a handeye look-up table (one is an .npz file written by `handeye calibrate -o FILE`)\n"

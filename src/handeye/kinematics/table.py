@@ -126,12 +126,26 @@ class LookupTable:
     def load(cls, path: str | Path) -> "LookupTable":
         """Read a table; :class:`TableError` naming the file if it is corrupt or of another format."""
         path = Path(path)
+        not_ours = f"{path}: not a handeye look-up table (one is an .npz file written by `handeye calibrate -o FILE`)"
+        if path.is_dir():
+            raise TableError(f"{path}: is a folder, not a look-up table file")
+        if path.exists() and not zipfile.is_zipfile(path):  # np.load would try to unpickle it, and say so
+            try:
+                with open(path, "rb") as handle:
+                    zipped = handle.read(4) == b"PK\x03\x04"
+            except OSError as exc:
+                raise TableError(f"{path}: cannot be read: {exc.strerror or exc}") from None
+            raise TableError(f"{path}: a damaged .npz archive (cut short?), not a readable look-up table" if zipped else not_ours)
         try:
             with np.load(path, allow_pickle=False) as data:
+                if "metadata" not in data.files:
+                    raise TableError(not_ours)
                 meta = json.loads(bytes(data["metadata"]).decode())
                 points = data["points"]
                 readable = data["readable"]
                 spread = data["spread"] if "spread" in data.files else None
+        except TableError:
+            raise
         except FileNotFoundError:
             raise TableError(f"{path}: no such table file") from None
         except (OSError, ValueError, KeyError, zipfile.BadZipFile, EOFError, json.JSONDecodeError, UnicodeDecodeError) as exc:
