@@ -11,14 +11,15 @@ import json
 import sys
 from dataclasses import replace
 from pathlib import Path
-from typing import Optional
+from typing import Literal, Optional
 
 import typer
 from rich.console import Console
 from rich.table import Table
 
-app = typer.Typer(add_completion=False, no_args_is_help=True, help="Hand-eye learning by genetic programming (Chongstitvatana and Polvichai).")
-scene_app = typer.Typer(no_args_is_help=True, help="List, inspect and render scenes.")
+# rich_markup_mode=None: help texts are plain text, so that units in brackets ("[px]", "[s]") are shown, not taken for markup
+app = typer.Typer(add_completion=False, no_args_is_help=True, rich_markup_mode=None, help="Hand-eye learning by genetic programming (Chongstitvatana and Polvichai).")
+scene_app = typer.Typer(no_args_is_help=True, rich_markup_mode=None, help="List, inspect and render scenes.")
 app.add_typer(scene_app, name="scene")
 
 out = Console()
@@ -27,10 +28,18 @@ err = Console(stderr=True)
 EXIT_FAILED = 1
 EXIT_BAD_INPUT = 2
 
+# the choices of --kinematics, --fitness and --method, checked by click before any work and listed in --help
+# (the same as handeye.study.worlds.KINEMATICS, handeye.gp.fitness.FORMULAS and handeye.planning.METHODS, which a test holds equal;
+# written out here because the command line imports those modules only when a command runs)
+Kinematics = Literal["table", "model"]
+Fitness = Literal["text", "printed"]
+Method = Literal["bfs", "rrtconnect", "prm"]
+
 
 def fail(message: str, code: int = EXIT_BAD_INPUT) -> "typer.Exit":
     from rich.markup import escape
 
+    message = "".join(c if c.isprintable() else repr(c)[1:-1] for c in message)  # one visible line: control bytes as \x07
     err.print(f"[bold red]error:[/] {escape(message)}", highlight=False, soft_wrap=True)
     return typer.Exit(code)
 
@@ -114,7 +123,7 @@ def scene_show(scene: str = typer.Argument(..., help="A built-in scene name or a
         return
     out.print(f"[bold]{loaded.name}[/]  ({loaded.source})")
     out.print(loaded.description)
-    out.print(f"initial pose: shoulder {loaded.initial[0]:g}, elbow {loaded.initial[1]:g}, wrist {loaded.initial[2]:g} [deg]")
+    out.print(f"initial pose: shoulder {loaded.initial[0]:g}, elbow {loaded.initial[1]:g}, wrist {loaded.initial[2]:g} \\[deg]")
     out.print(f"target: centre ({loaded.target.center[0]:g}, {loaded.target.center[1]:g}) mm, radius {loaded.target.radius:g} mm")
     for k, polygon in enumerate(loaded.obstacles):
         out.print(f"obstacle {k}: " + ", ".join(f"({x:g}, {y:g})" for x, y in polygon))
@@ -142,7 +151,7 @@ def scene_render(
     scene: str = typer.Argument(..., help="A built-in scene name or a TOML file."),
     output: Path = typer.Option(..., "-o", "--output", help="The PNG to write."),
     pose: Optional[tuple[float, float, float]] = typer.Option(None, "--pose", help="Shoulder, elbow, wrist [deg]; default: the scene's initial pose."),
-    seed: int = typer.Option(0, "--seed", help="Seed of the servo and camera noise."),
+    seed: int = typer.Option(0, "--seed", min=0, help="Seed of the servo and camera noise."),
 ) -> None:
     """Render what the lab's camera sees of a scene."""
     loaded = _load_scene(scene)
@@ -151,7 +160,7 @@ def scene_render(
 
 
 @scene_app.command("render-all")
-def scene_render_all(out_dir: Path = typer.Option(Path("out"), "--out", help="Folder for the PNGs."), seed: int = typer.Option(0, "--seed")) -> None:
+def scene_render_all(out_dir: Path = typer.Option(Path("out"), "--out", help="Folder for the PNGs."), seed: int = typer.Option(0, "--seed", min=0, help="Seed of the servo and camera noise.")) -> None:
     """Render the three built-in problems into a folder."""
     from handeye.lab.scene import BUILTIN
 
@@ -161,7 +170,7 @@ def scene_render_all(out_dir: Path = typer.Option(Path("out"), "--out", help="Fo
         out.print(f"wrote {path}")
 
 
-figure_app = typer.Typer(no_args_is_help=True, help="The paper's figures.")
+figure_app = typer.Typer(no_args_is_help=True, rich_markup_mode=None, help="The paper's figures.")
 app.add_typer(figure_app, name="figure")
 
 
@@ -244,7 +253,7 @@ def calibrate_command(
         return
     out.print(f"table: {path}" + (f" (also {output})" if output else "") + (" [built now]" if built else " [from cache]"))
     out.print(f"{result['known']} of {result['poses']} poses known; {table.repeats} repeats; {table.moves} robot moves; {seconds:.1f} s")
-    grid = Table("fingertip error vs ground truth [px]", "mean", "p99", "max", "worst image cell (mean)")
+    grid = Table("fingertip error vs ground truth \\[px]", "mean", "p99", "max", "worst image cell (mean)")
     for name, e in (("look-up table", table_error), ("fitted model", model_error)):
         worst = max(v for row in e["grid_mean_px"] for v in row if v is not None)
         grid.add_row(name, f"{e['mean_px']:.2f}", f"{e['p99_px']:.2f}", f"{e['max_px']:.2f}", f"{worst:.2f}")
@@ -287,7 +296,7 @@ def see_command(
 def eye_test_command(
     scene: str = typer.Argument(..., help="A built-in scene name or a TOML file."),
     poses: int = typer.Option(2000, "--poses", min=1, help="Random collision-free poses to test."),
-    seed: int = typer.Option(0, "--seed"),
+    seed: int = typer.Option(0, "--seed", min=0, help="Seed of the poses, the servos and the camera noise."),
     as_json: bool = typer.Option(False, "--json", help="Print JSON."),
 ) -> None:
     """Vision accuracy against the lab's ground truth, camera noise on."""
@@ -302,7 +311,7 @@ def eye_test_command(
     if as_json:
         print(json.dumps(result.to_json(), indent=2))
         return
-    t = Table("poses", "median error [px]", "p99 error [px]", "max [px]", "misnamed", "unreadable")
+    t = Table("poses", "median error \\[px]", "p99 error \\[px]", "max \\[px]", "misnamed", "unreadable")
     t.add_row(str(result.poses), f"{result.median_error_px:.3f}", f"{result.p99_error_px:.3f}", f"{result.max_error_px:.3f}", str(result.misnamed), str(result.unreadable))
     out.print(t)
 
@@ -390,12 +399,12 @@ def _perturbation(robust: bool, episodes: int, slip: float, margin: float, noise
 @app.command("evolve")
 def evolve_command(
     scene: str = typer.Argument(..., help="A built-in scene, a TOML file, or a picture (PNG/JPEG) of the arm among obstacles and target."),
-    seed: int = typer.Option(0, "--seed", help="The run's seed: the same seed gives the same run."),
+    seed: int = typer.Option(0, "--seed", min=0, help="The run's seed: the same seed gives the same run."),
     population: int = typer.Option(400, "--population", min=2, help="Programs per generation (the paper's proportions are kept)."),
     generations: int = typer.Option(10, "--generations", min=1),
-    kinematics: str = typer.Option("table", "--kinematics", help="table (learned look-up table) or model (fitted mathematical model)."),
+    kinematics: Kinematics = typer.Option("table", "--kinematics", help="table (learned look-up table) or model (fitted mathematical model)."),
     table: Optional[Path] = typer.Option(None, "--table", help="A look-up table file (default: the cached table of the lab's arm and camera)."),
-    fitness: str = typer.Option("text", "--fitness", help="text (the cost as the paper's text reads it) or printed (as the paper prints it)."),
+    fitness: Fitness = typer.Option("text", "--fitness", help="text (the cost as the paper's text reads it) or printed (as the paper prints it)."),
     output: Optional[Path] = typer.Option(None, "-o", "--output", help="Where to save the best program (default: evolved/SCENE-seedN.sexp)."),
     robust: bool = typer.Option(False, "--robust", help="Robust evolution: every program run on perturbed episodes (start, collision margin, slips, vision noise); solved only if it reaches in all."),
     episodes: int = typer.Option(16, "--episodes", help="With --robust: episodes per program and generation."),
@@ -462,7 +471,7 @@ def evolve_command(
 def run_command(
     program: str = typer.Argument(..., help="A program file (.sexp) or an S-expression, e.g. '(if-not see? s- e+)'."),
     scene: str = typer.Argument(..., help="A built-in scene, a TOML file, or a picture."),
-    kinematics: str = typer.Option("table", "--kinematics", help="table or model."),
+    kinematics: Kinematics = typer.Option("table", "--kinematics", help="table or model."),
     table: Optional[Path] = typer.Option(None, "--table", help="A look-up table file."),
     as_json: bool = typer.Option(False, "--json", help="Print JSON."),
 ) -> None:
@@ -497,9 +506,9 @@ def show_command(
     scene: str = typer.Argument(..., help="A built-in scene, a TOML file, or (without --robot) a picture."),
     robot: bool = typer.Option(False, "--robot", help="Run the program on the lab's robot (vision in the loop) and film its camera, instead of the simulator."),
     output: Optional[Path] = typer.Option(None, "-o", "--output", help="The GIF to write (default: SCENE-sim.gif or SCENE-robot.gif)."),
-    kinematics: str = typer.Option("table", "--kinematics", help="table or model (the simulator's kinematics)."),
+    kinematics: Kinematics = typer.Option("table", "--kinematics", help="table or model (the simulator's kinematics)."),
     table: Optional[Path] = typer.Option(None, "--table", help="A look-up table file."),
-    seed: int = typer.Option(0, "--seed", help="The robot's seed (servo errors and camera noise)."),
+    seed: int = typer.Option(0, "--seed", min=0, help="The robot's seed (servo errors and camera noise)."),
     fps: float = typer.Option(12.0, "--fps", min=1.0, max=50.0, help="Frames per second."),
     scale: int = typer.Option(2, "--scale", min=1, max=4, help="Enlarge the camera image this many times (simulator only)."),
     reach_margin: float = typer.Option(0.0, "--reach-margin", min=0.0, help="With --robot: the target counts as reached only when the fingertip is seen this far inside its rim [px] (the rule of `evolve --robust --reach-margin`)."),
@@ -570,12 +579,12 @@ def _open_results(out_dir: Path):
 def experiment_command(
     scene: str = typer.Argument(..., help="A built-in scene, a TOML file, or a picture."),
     runs: int = typer.Option(20, "--runs", min=1, help="Seeded GP runs."),
-    seed: int = typer.Option(0, "--seed", help="Run k is seeded by (seed, k)."),
+    seed: int = typer.Option(0, "--seed", min=0, help="Run k is seeded by (seed, k)."),
     workers: int = typer.Option(2, "--workers", min=1, help="Worker processes (the results do not depend on it)."),
     out_dir: Path = typer.Option(Path("results"), "--out", help="Folder of the results database; an interrupted experiment started again on it goes on where it stopped."),
     population: int = typer.Option(400, "--population", min=2),
     generations: int = typer.Option(10, "--generations", min=1),
-    kinematics: str = typer.Option("table", "--kinematics", help="table or model."),
+    kinematics: Kinematics = typer.Option("table", "--kinematics", help="table or model."),
     table: Optional[Path] = typer.Option(None, "--table", help="A look-up table file."),
     dask: Optional[str] = typer.Option(None, "--dask", help="Send the runs to an existing Dask cluster (scheduler address, e.g. tcp://host:8786)."),
     as_json: bool = typer.Option(False, "--json", help="Print JSON."),
@@ -617,8 +626,8 @@ def experiment_command(
 @app.command("plan")
 def plan_command(
     scene: str = typer.Argument(..., help="A built-in scene, a TOML file, or a picture."),
-    method: str = typer.Option("bfs", "--method", help="bfs (the optimum on the 5-degree lattice), rrtconnect or prm (OMPL, continuous joint space)."),
-    kinematics: str = typer.Option("table", "--kinematics", help="table or model."),
+    method: Method = typer.Option("bfs", "--method", help="bfs (the optimum on the 5-degree lattice), rrtconnect or prm (OMPL, continuous joint space)."),
+    kinematics: Kinematics = typer.Option("table", "--kinematics", help="table or model."),
     table: Optional[Path] = typer.Option(None, "--table", help="A look-up table file."),
     time_limit: float = typer.Option(5.0, "--time-limit", min=0.001, help="The sampling planners' budget [s]."),
     seed: int = typer.Option(1, "--seed", min=1, help="OMPL's random seed (the sampling planners)."),
@@ -655,7 +664,7 @@ def reproduce_command(
     out_dir: Path = typer.Option(Path("report"), "--out", help="Folder for report.html, results.json, the figures and the results database."),
     workers: int = typer.Option(2, "--workers", min=1, help="Worker processes (the results do not depend on it)."),
     runs_scale: float = typer.Option(1.0, "--runs-scale", min=0.01, help="Multiply the paper's run counts (20, 20, 40)."),
-    seed: int = typer.Option(0, "--seed"),
+    seed: int = typer.Option(0, "--seed", min=0, help="The base seed of the GP runs, robot trials and studies."),
     dask: Optional[str] = typer.Option(None, "--dask", help="Send the GP runs to an existing Dask cluster (scheduler address)."),
     paper_only: bool = typer.Option(False, "--paper-only", help="Only the paper: skip robust evolution, online learning and the planners."),
     episodes: int = typer.Option(16, "--episodes", min=1, help="Robust evolution: episodes per program and generation."),

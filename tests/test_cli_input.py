@@ -1,0 +1,93 @@
+"""Bad input at the command line's edge: options checked before any work, named in one clear error, exit 2, no traceback."""
+
+from __future__ import annotations
+
+import typing
+
+import pytest
+from typer.testing import CliRunner
+
+from handeye import cli
+from handeye.cli import app
+
+
+def invoke(*args):
+    done = CliRunner().invoke(app, [str(a) for a in args])
+    assert done.exception is None or isinstance(done.exception, SystemExit), done.exception
+    return done
+
+
+@pytest.fixture
+def no_table(monkeypatch):
+    """Fail the test if a command gets as far as the look-up table (building one takes a minute)."""
+    def refuse(*args, **kwargs):
+        raise AssertionError("the command reached the look-up table")
+
+    monkeypatch.setattr("handeye.study.worlds.table_for", refuse)
+    monkeypatch.setattr("handeye.study.rig.table_for", refuse)
+
+
+@pytest.mark.parametrize("command", [
+    ("evolve", "problem1"),
+    ("experiment", "problem1"),
+    ("show", "s+", "problem1", "--robot"),
+    ("scene", "render", "problem1", "-o", "{tmp}/x.png"),
+    ("scene", "render-all", "--out", "{tmp}/all"),
+    ("eye-test", "problem1"),
+    ("reproduce", "--out", "{tmp}/report"),
+])
+def test_a_negative_seed_is_refused_naming_the_option_before_anything_is_written(tmp_path, monkeypatch, no_table, command):
+    """`--seed -1`: exit 2 naming --seed, not numpy's SeedSequence error; `experiment` leaves no results folder (no empty experiment row)."""
+    monkeypatch.chdir(tmp_path)
+    done = invoke(*[a.format(tmp=tmp_path) for a in command], "--seed", "-1")
+    assert done.exit_code == 2, done.output
+    assert "Invalid value for '--seed'" in done.stderr and "SeedSequence" not in done.output
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("command, option, choices", [
+    (("evolve", "problem1"), "--kinematics", "'table', 'model'"),
+    (("run", "s+", "problem1"), "--kinematics", "'table', 'model'"),
+    (("show", "s+", "problem1"), "--kinematics", "'table', 'model'"),
+    (("experiment", "problem1"), "--kinematics", "'table', 'model'"),
+    (("plan", "problem1"), "--kinematics", "'table', 'model'"),
+    (("evolve", "problem1"), "--fitness", "'text', 'printed'"),
+    (("plan", "problem1"), "--method", "'bfs', 'rrtconnect', 'prm'"),
+])
+def test_choices_are_checked_at_once(tmp_path, monkeypatch, no_table, command, option, choices):
+    """A wrong --kinematics, --fitness or --method is refused before the table is loaded, listing the choices."""
+    monkeypatch.chdir(tmp_path)
+    done = invoke(*command, option, "magic")
+    assert done.exit_code == 2 and f"Invalid value for '{option}'" in done.stderr and choices in done.stderr, done.stderr
+
+
+def test_the_choices_are_the_librarys():
+    from handeye.gp.fitness import FORMULAS
+    from handeye.planning import METHODS
+    from handeye.study.worlds import KINEMATICS
+
+    assert typing.get_args(cli.Kinematics) == KINEMATICS
+    assert typing.get_args(cli.Fitness) == FORMULAS
+    assert typing.get_args(cli.Method) == tuple(METHODS)
+
+
+def test_help_keeps_bracketed_units_and_lists_the_choices():
+    """Rich markup no longer eats "[px]" and "[s]"; the choices show in --help instead of <str>."""
+    evolve = " ".join(invoke("evolve", "--help").stdout.split())
+    assert "largest collision margin [px], drawn per episode" in evolve
+    assert "noise [px]." in evolve and "inside its rim [px]" in evolve
+    assert "--kinematics <table|model>" in evolve and "--fitness <text|printed>" in evolve
+    plan = " ".join(invoke("plan", "--help").stdout.split())
+    assert "budget [s]" in plan and "--method <bfs|rrtconnect|prm>" in plan
+    show = " ".join(invoke("show", "--help").stdout.split())
+    assert "its rim [px]" in show
+
+
+def test_scene_show_keeps_its_units():
+    assert "wrist -45 [deg]" in invoke("scene", "show", "problem1").stdout
+
+
+def test_error_messages_show_control_bytes_escaped(tmp_path):
+    """Whatever the message (here a scene file's name), a control byte is shown as \\x1b, never sent to the terminal."""
+    done = invoke("scene", "show", str(tmp_path / "bad\x1bname.toml"))
+    assert done.exit_code == 2 and "bad\\x1bname.toml" in done.stderr and "\x1b" not in done.stderr
