@@ -91,3 +91,34 @@ def test_error_messages_show_control_bytes_escaped(tmp_path):
     """Whatever the message (here a scene file's name), a control byte is shown as \\x1b, never sent to the terminal."""
     done = invoke("scene", "show", str(tmp_path / "bad\x1bname.toml"))
     assert done.exit_code == 2 and "bad\\x1bname.toml" in done.stderr and "\x1b" not in done.stderr
+
+
+@pytest.mark.parametrize("command", [
+    ("experiment", "problem1", "--out"),
+    ("scene", "render-all", "--out"),
+    ("reproduce", "--out"),
+])
+def test_a_folder_option_given_a_file_says_so(tmp_path, no_table, command):
+    """`--out FILE`: "is a file, not a folder" (reproduce's wording) everywhere, not "File exists"; the file is untouched."""
+    plain = tmp_path / "plain"
+    plain.write_text("mine")
+    for target in (plain, plain / "deeper"):
+        done = invoke(*command, target)
+        assert done.exit_code == 2 and done.stderr == f"error: {plain}: is a file, not a folder\n", done.stderr
+    assert plain.read_text() == "mine"
+
+
+@pytest.mark.parametrize("output, words", [
+    ("fig.txt", "the figure must end in .png, .pdf or .svg"),
+    ("{tmp}", "is a folder; the figure must be a file"),
+    ("/proc/handeye-fig.png", "cannot write in /proc"),
+    ("{tmp}/plain/fig.png", "plain: is a file, not a folder"),
+])
+def test_figure_output_is_checked_before_the_table(tmp_path, monkeypatch, no_table, output, words):
+    """`figure distortion -o` that cannot be written is refused before the table (which may need a sweep): no FileNotFoundError,
+    no matplotlib format error, and a folder is refused rather than "wrote DIR" over DIR.png."""
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "plain").write_text("x")
+    done = invoke("figure", "distortion", "-o", output.format(tmp=tmp_path))
+    assert done.exit_code == 2 and words in done.stderr, done.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["plain"]

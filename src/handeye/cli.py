@@ -164,6 +164,7 @@ def scene_render_all(out_dir: Path = typer.Option(Path("out"), "--out", help="Fo
     """Render the three built-in problems into a folder."""
     from handeye.lab.scene import BUILTIN
 
+    _check_folder(out_dir)
     for name in BUILTIN:
         path = out_dir / f"{name}.png"
         _write_png(path, _render(_load_scene(name), None, seed))
@@ -318,11 +319,12 @@ def eye_test_command(
 
 @figure_app.command("distortion")
 def figure_distortion(
-    output: Path = typer.Option(..., "-o", "--output", help="The PNG to write."),
+    output: Path = typer.Option(..., "-o", "--output", help="The figure to write: a .png, .pdf or .svg file."),
     scene: str = typer.Option("problem1", "--scene", help="The scene naming the arm and camera."),
     repeats: int = typer.Option(3, "--repeats", min=1),
 ) -> None:
     """The paper's Fig. 8: the finger's imaged length over the workspace against its average."""
+    output = _check_output(output, (".png", ".pdf", ".svg"), "the figure")  # before the table, which may take a sweep
     from handeye.study.figures import distortion_figure
     from handeye.study.rig import Rig
 
@@ -330,7 +332,10 @@ def figure_distortion(
     table, _, _ = _table(loaded, repeats)
     bench = Rig().robot(loaded.cleared(), seed=0)
     bench.reset(loaded.initial)
-    stats = distortion_figure(table, bench.capture(), output)
+    try:
+        stats = distortion_figure(table, bench.capture(), output)
+    except OSError as exc:
+        raise fail(f"{output}: cannot write: {exc.strerror or exc}", EXIT_FAILED)
     out.print(f"wrote {output}: finger {stats['shortest_px']:.1f} to {stats['longest_px']:.1f} px, average {stats['average_px']:.1f} px ({100 * stats['spread']:.0f}% spread)")
 
 
@@ -562,13 +567,7 @@ def show_command(
 def _open_results(out_dir: Path):
     from handeye.study.database import DatabaseError, Results
 
-    try:
-        out_dir.mkdir(parents=True, exist_ok=True)
-        probe = out_dir / ".handeye-write-test"
-        probe.write_text("")
-        probe.unlink()
-    except OSError as exc:
-        raise fail(f"{out_dir}: cannot write there: {exc.strerror or exc}")
+    _check_folder(out_dir)
     try:
         return Results(out_dir / "results.sqlite")
     except DatabaseError as exc:

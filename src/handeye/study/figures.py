@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 from pathlib import Path
 
 import matplotlib
@@ -10,6 +11,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from handeye.files import write_atomic  # noqa: E402
 from handeye.kinematics.table import LookupTable  # noqa: E402
 
 
@@ -75,7 +77,8 @@ def distortion_figure(table: LookupTable, background: np.ndarray, path: str | Pa
         handle.set_sizes([40])
     fig.tight_layout()
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path)
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format=path.suffix.lstrip(".").lower() or "png")  # written to ``path`` itself, whatever its suffix
     plt.close(fig)
+    write_atomic(path, buffer.getvalue())
     return {k: v for k, v in grid.items() if not isinstance(v, np.ndarray)}
