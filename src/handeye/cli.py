@@ -401,6 +401,51 @@ def _perturbation(robust: bool, episodes: int, slip: float, margin: float, noise
         raise fail(f"--robust: {exc}")
 
 
+def _default_program_path(prepared, seed: int, config, perturbation) -> Path:
+    """evolved/SCENE-seedN-DIGEST.sexp: DIGEST hashes everything the run depends on (the world, made from the scene's
+    image, the table and the kinematics; the GP settings; the robust options), so that runs differing in any of them
+    keep their own files, and the same run writes the same file."""
+    import hashlib
+    from dataclasses import asdict
+
+    settings = {"world": prepared.world.source_hash, "seed": seed, "config": asdict(config), "perturbation": perturbation.to_json() if perturbation else None}
+    digest = hashlib.sha256(json.dumps(settings, sort_keys=True, default=str).encode()).hexdigest()[:8]
+    return Path("evolved") / f"{prepared.name}-seed{seed}-{digest}.sexp"
+
+
+def _save_program(path: Path, text: str) -> None:
+    from handeye.files import write_atomic
+
+    write_atomic(path, (text + "\n").encode("utf-8"))
+
+
+def _save_interrupted(simulator, done: list, path: Path, as_json: bool) -> None:
+    """Ctrl-C during `evolve`: keep the best program of the last finished generation (saved to ``path`` and printed)."""
+    from handeye.program import parse
+
+    if not done:
+        err.print("interrupted before the first generation was evaluated: nothing to save", highlight=False)
+        return
+    last = done[-1]
+    solved = next((g.generation for g in done if g.solved), None)
+    reaches = simulator.run(parse(last.best_program)).reached
+    try:
+        _save_program(path, last.best_program)
+        saved = str(path)
+    except OSError as exc:
+        saved = None
+        err.print(f"error: {path}: cannot save the best program: {exc.strerror or exc}", highlight=False, markup=False, soft_wrap=True)
+    if as_json:
+        print(json.dumps({"interrupted": True, "generations_done": len(done), "solved_generation": solved, "best_program": last.best_program,
+                          "best_cost": last.best_cost, "best_reached": reaches, "saved": saved}, indent=2))
+    else:
+        out.print(last.best_program, highlight=False, soft_wrap=True)
+    where = f"saved to {saved}" if saved else "printed above, not saved"
+    err.print(f"interrupted after generation {last.generation}: the best program so far (cost {last.best_cost:.1f}, "
+              f"{'reaches the target' if reaches else 'does not reach the target'}{'; solutions since generation ' + str(solved) if solved is not None else ''}) {where}",
+              highlight=False, markup=False, soft_wrap=True)
+
+
 @app.command("evolve")
 def evolve_command(
     scene: str = typer.Argument(..., help="A built-in scene, a TOML file, or a picture (PNG/JPEG) of the arm among obstacles and target."),
@@ -410,7 +455,7 @@ def evolve_command(
     kinematics: Kinematics = typer.Option("table", "--kinematics", help="table (learned look-up table) or model (fitted mathematical model)."),
     table: Optional[Path] = typer.Option(None, "--table", help="A look-up table file (default: the cached table of the lab's arm and camera)."),
     fitness: Fitness = typer.Option("text", "--fitness", help="text (the cost as the paper's text reads it) or printed (as the paper prints it)."),
-    output: Optional[Path] = typer.Option(None, "-o", "--output", help="Where to save the best program (default: evolved/SCENE-seedN.sexp)."),
+    output: Optional[Path] = typer.Option(None, "-o", "--output", help="Where to save the best program (default: evolved/SCENE-seedN-DIGEST.sexp, DIGEST a short hash of every setting of the run: the scene's image, the table, --kinematics, --population, --generations, --fitness, the --robust options; a run with other settings never overwrites it). Checked before the run; on Ctrl-C the best program so far is saved there."),
     robust: bool = typer.Option(False, "--robust", help="Robust evolution: every program run on perturbed episodes (start, collision margin, slips, vision noise); solved only if it reaches in all."),
     episodes: int = typer.Option(16, "--episodes", help="With --robust: episodes per program and generation."),
     slip: float = typer.Option(0.05, "--slip", help="With --robust: probability that an accepted step does not happen."),
@@ -433,24 +478,34 @@ def evolve_command(
     except ValueError as exc:
         raise fail(str(exc))
     perturbation = _perturbation(robust, episodes, slip, margin, noise, reach_margin)
+    if output is not None:
+        _check_output(output, what="the program file")  # before the run, not after it
     prepared = _prepare(scene, kinematics, table, as_json)
+    path = output or _default_program_path(prepared, seed, config, perturbation)
+    if output is None:
+        _check_output(path, what="the program file")
     simulator = Simulator(prepared.world)
     table_view = None
     if not as_json:
         table_view = Table("generation", "best cost", "mean cost (best 40)", "best size", "solution")
+    done = []  # the generations finished so far, for Ctrl-C
 
     def show(g):
+        done.append(g)
         if table_view is not None:
             out.print(f"generation {g.generation:2d}  best {g.best_cost:9.1f}  mean of best {config.elite} {g.mean_cost_top:9.1f}  size {g.best_size:4d}  {'solution' if g.solved else '-'}", highlight=False)
 
-    result = evolve(simulator, config, seed=seed, on_generation=show, perturbation=perturbation)
-    best = simulator.run(result.best_program)
-    path = output or Path("evolved") / f"{prepared.name}-seed{seed}.sexp"
     try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(to_sexpr(result.best_program) + "\n", encoding="utf-8")
+        result = evolve(simulator, config, seed=seed, on_generation=show, perturbation=perturbation)
+    except KeyboardInterrupt:
+        _save_interrupted(simulator, done, path, as_json)
+        raise typer.Exit(130)
+    best = simulator.run(result.best_program)
+    try:
+        _save_program(path, to_sexpr(result.best_program))
     except OSError as exc:
-        raise fail(f"{path}: cannot save the best program: {exc.strerror}", EXIT_FAILED)
+        out.print(to_sexpr(result.best_program), highlight=False, soft_wrap=True)
+        raise fail(f"{path}: cannot save the best program (printed above): {exc.strerror or exc}", EXIT_FAILED)
     if as_json:
         print(json.dumps({
             "scene": prepared.name,
