@@ -122,3 +122,44 @@ def test_figure_output_is_checked_before_the_table(tmp_path, monkeypatch, no_tab
     done = invoke("figure", "distortion", "-o", output.format(tmp=tmp_path))
     assert done.exit_code == 2 and words in done.stderr, done.stderr
     assert sorted(p.name for p in tmp_path.iterdir()) == ["plain"]
+
+
+def test_no_progress_bar_when_the_table_is_cached(monkeypatch):
+    """A cached table sweeps nothing: no empty "calibrating 0/?" bar; a sweep that reports progress gets its bar."""
+    import io
+
+    from rich.console import Console
+
+    from handeye.lab.scene import load_scene
+
+    for sweeps, bar_shown in ((False, False), (True, True)):
+        stream = io.StringIO()
+        monkeypatch.setattr(cli, "err", Console(file=stream, force_terminal=False, width=100))
+
+        def table_for(scene, rig, progress=None, log=None, **kwargs):
+            log("look-up table from the cache: somewhere")
+            if sweeps:
+                progress(5, 10)
+            return "table", "path", sweeps
+
+        monkeypatch.setattr("handeye.study.rig.table_for", table_for)
+        assert cli._table(load_scene("problem1")) == ("table", "path", sweeps)
+        text = stream.getvalue()
+        assert "look-up table from the cache" in text
+        assert ("calibrating" in text) == bar_shown, text
+        assert "0/?" not in text
+
+
+def test_effort_of_an_experiment_no_run_solved(tmp_path, monkeypatch):
+    """No run solved: the table says "none (no run solved)", not "None"; the JSON keeps null."""
+    from types import SimpleNamespace
+
+    from cli_helpers import tiny_world
+
+    monkeypatch.setattr("handeye.cli._prepare", lambda *a: SimpleNamespace(name="tiny", world=tiny_world("unsolvable", reachable=False)))
+    args = ["experiment", "problem1", "--runs", "2", "--workers", "1", "--population", "20", "--generations", "2"]
+    done = invoke(*args, "--out", tmp_path / "a")
+    assert done.exit_code == 0, done.output
+    assert "None" not in done.stdout and "none (no run" in done.stdout  # (the table may wrap the cell)
+    data = __import__("json").loads(invoke(*args, "--out", tmp_path / "b", "--json").stdout)
+    assert data["solved"] == 0 and data["effort"]["koza"]["effort"] is None and data["effort"]["paper"]["effort"] is None

@@ -8,27 +8,12 @@ from __future__ import annotations
 import json
 from types import SimpleNamespace
 
-import numpy as np
 import pytest
 from typer.testing import CliRunner
 
 from handeye.cli import app
+from cli_helpers import tiny_world
 from handeye.program import parse
-from handeye.simulator.world import SimWorld
-
-
-def tiny_world(source_hash: str = "tiny") -> SimWorld:
-    """Fingertip of pose (s, e, w) at (10 s, 10 e) px; the target at (40, 20), reached by s- from the start (0, 2, 2)."""
-    shape = (5, 5, 5)
-    grid = np.stack(np.meshgrid(*[np.arange(5)] * 3, indexing="ij"), -1)
-    tip = np.stack([10.0 * grid[..., 0], 10.0 * grid[..., 1]], -1)
-    distance = np.hypot(tip[..., 0] - 40.0, tip[..., 1] - 20.0)
-    return SimWorld(
-        known=np.ones(shape, bool), collide=np.zeros(shape, bool), out=np.zeros(shape, bool), see=np.ones(shape, bool), tip=tip,
-        distance=distance, reached=distance <= 1.0, blocked_edge=np.zeros((3,) + shape, bool), initial=(0, 2, 2),
-        ranges=((0, 20), (0, 20), (0, 20)), step=5.0, target_center=(40.0, 20.0), target_radius=1.0, half_width=2.0,
-        kinematics="table", source_hash=source_hash,
-    )
 
 
 @pytest.fixture

@@ -193,14 +193,24 @@ def _table(scene, repeats: int = 3, workers: int = 2, output: Optional[Path] = N
     from handeye.study.rig import Rig, table_for
 
     bar, update = _progress("calibrating")
+    started = [False]
+
+    def progress(done, total):  # the bar appears only when a sweep reports, not for a cached table
+        if not started[0]:
+            started[0] = True
+            bar.start()
+        update(done, total)
+
     log = (lambda m: None) if quiet else (lambda m: err.print(m, highlight=False))
     try:
-        with bar:
-            return table_for(scene, Rig(), repeats=repeats, workers=workers, output=output, rebuild=rebuild, progress=update, log=log)
+        return table_for(scene, Rig(), repeats=repeats, workers=workers, output=output, rebuild=rebuild, progress=progress, log=log)
     except TableError as exc:
         raise fail(str(exc))
     except OSError as exc:
         raise fail(f"{output or 'the table cache'}: cannot write: {exc.strerror or exc}")
+    finally:
+        if started[0]:
+            bar.stop()
 
 
 @app.command("calibrate")
@@ -670,8 +680,10 @@ def experiment_command(
     e = summary["effort"]
     t = Table("scene", "runs", "solved", "effort (paper: R*M*i)", "effort (Koza: R*M*(i+1))", "95% interval (Wilson, Koza)")
     koza = e["koza"]
-    interval = f"{koza['wilson']['effort_lower']} to {koza['wilson']['effort_upper']}" if koza.get("wilson") else "-"
-    t.add_row(prepared.name, str(summary["runs"]), str(summary["solved"]), str(e["paper"]["effort"]), str(koza["effort"]), interval)
+    wilson = koza.get("wilson") or {}
+    effort = lambda v: "none (no run solved)" if v is None else str(v)  # noqa: E731  (the JSON keeps null)
+    interval = "-" if wilson.get("effort_lower") is None else f"{wilson['effort_lower']} to {'unbounded' if wilson.get('effort_upper') is None else wilson['effort_upper']}"
+    t.add_row(prepared.name, str(summary["runs"]), str(summary["solved"]), effort(e["paper"]["effort"]), effort(koza["effort"]), interval)
     out.print(t)
     out.print("P(M,i): " + " ".join(f"{p:.2f}" for p in summary["p_success"]))
     out.print(f"results in {out_dir / 'results.sqlite'}")
@@ -762,7 +774,7 @@ def reproduce_command(
         t.add_column(heading, no_wrap=True)
     for a, b in zip(table1, table2):
         pct = lambda v: "-" if v is None else f"{v:.0%}"
-        t.add_row(a["problem"], f"{a['solved']}/{a['runs']}", f"{a['effort_koza']} ({a['paper_effort']})", f"{a['size']:.0f} ({a['paper_size']})" if a["size"] else "-",
+        t.add_row(a["problem"], f"{a['solved']}/{a['runs']}", f"{'-' if a['effort_koza'] is None else a['effort_koza']} ({a['paper_effort']})", f"{a['size']:.0f} ({a['paper_size']})" if a["size"] else "-",
                   f"{pct(b['table'])} ({pct(b['paper'])})", f"{pct(b['model'])} ({pct(b['paper_ref15'])})")
     out.print(t)
     for finding in results["findings"]:
