@@ -163,3 +163,16 @@ def test_effort_of_an_experiment_no_run_solved(tmp_path, monkeypatch):
     assert "None" not in done.stdout and "none (no run" in done.stdout  # (the table may wrap the cell)
     data = __import__("json").loads(invoke(*args, "--out", tmp_path / "b", "--json").stdout)
     assert data["solved"] == 0 and data["effort"]["koza"]["effort"] is None and data["effort"]["paper"]["effort"] is None
+
+
+@pytest.mark.parametrize("command", [
+    ("calibrate", "problem1", "-o", "/proc/handeye-table.npz"),
+    ("show", "s+", "problem1", "--robot", "-o", "/proc/handeye-anim.gif"),
+    ("see", "frame.png", "--overlay", "/proc/handeye-overlay.png"),
+])
+def test_other_outputs_are_checked_before_the_work(tmp_path, monkeypatch, no_table, command):
+    """calibrate -o (a sweep), show -o (a run on the robot), see --overlay: an unwritable output is refused first."""
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr("handeye.study.playback.robot_film", lambda *a, **k: pytest.fail("the robot ran"))
+    done = invoke(*command)
+    assert done.exit_code == 2 and "cannot write in /proc" in done.stderr, done.stderr

@@ -232,6 +232,8 @@ def calibrate_command(
     from handeye.study.rig import Rig
 
     loaded = _load_scene(scene)
+    if output is not None:
+        _check_output(output, what="the table file")  # before the sweep, not after it
     started = time.perf_counter()
     table, path, built = _table(loaded, repeats, workers, output, rebuild, quiet=as_json)
     seconds = time.perf_counter() - started
@@ -280,6 +282,8 @@ def see_command(
     """Find the target, the obstacles and the arm's joints in a camera image."""
     from handeye.vision import JOINT_NAMES, VisionError, draw_overlay, observe, read_image
 
+    if overlay is not None:
+        _check_output(overlay, (".png", ".jpg", ".jpeg"), "the overlay")
     try:
         frame = read_image(image)
         seen = observe(frame)
@@ -594,9 +598,7 @@ def show_command(
     if robot and is_image(scene):
         raise fail(f"{scene}: --robot needs a built-in scene or a TOML scene for the lab's robot, not a picture")
     name = Path(scene).stem if (scene.endswith(".toml") or is_image(scene)) else scene
-    path = output or Path(f"{name}-{'robot' if robot else 'sim'}.gif")
-    if path.suffix.lower() != ".gif":
-        raise fail(f"{path}: the animation must end in .gif")
+    path = _check_output(output or Path(f"{name}-{'robot' if robot else 'sim'}.gif"), (".gif",), "the animation")  # before the run
     if robot:
         from handeye.study.rig import Rig
         from handeye.vision import VisionError

@@ -126,3 +126,13 @@ def test_run_cli_names_an_empty_list_and_escapes_control_bytes(tmp_path):
     program.write_bytes(b"(if-not s\x07+ s- e+)")
     done = runner.invoke(app, ["run", str(program), "problem1"])
     assert done.exit_code == 2 and "'s\\x07+'" in done.stderr and "\x07" not in done.stderr
+
+
+def test_a_deep_program_runs_in_the_simulator():
+    """The simulator's compiled walk has a stack as long as the program: a 3,000-deep program runs as its shallow equivalent."""
+    from cli_helpers import tiny_world
+    from handeye.simulator.execute import Simulator
+
+    simulator = Simulator(tiny_world())
+    deep = simulator.run(parse(_nested(3000)))
+    assert deep == simulator.run(parse("(if-not hit? s- s+)")) and deep.reached
