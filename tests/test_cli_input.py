@@ -176,3 +176,10 @@ def test_other_outputs_are_checked_before_the_work(tmp_path, monkeypatch, no_tab
     monkeypatch.setattr("handeye.study.playback.robot_film", lambda *a, **k: pytest.fail("the robot ran"))
     done = invoke(*command)
     assert done.exit_code == 2 and "cannot write in /proc" in done.stderr, done.stderr
+
+
+def test_output_lines_keep_bracketed_paths(tmp_path):
+    """A folder named "[old]" is printed as it is, not taken for markup."""
+    path = tmp_path / "[old]" / "p1.png"
+    done = invoke("scene", "render", "problem1", "-o", path)
+    assert done.exit_code == 0 and done.stdout == f"wrote {path}\n"

@@ -121,7 +121,9 @@ def scene_show(scene: str = typer.Argument(..., help="A built-in scene name or a
     if as_json:
         print(json.dumps(summary, indent=2))
         return
-    out.print(f"[bold]{loaded.name}[/]  ({loaded.source})")
+    from rich.markup import escape
+
+    out.print(f"[bold]{escape(loaded.name)}[/]  ({escape(loaded.source)})")
     out.print(loaded.description)
     out.print(f"initial pose: shoulder {loaded.initial[0]:g}, elbow {loaded.initial[1]:g}, wrist {loaded.initial[2]:g} \\[deg]")
     out.print(f"target: centre ({loaded.target.center[0]:g}, {loaded.target.center[1]:g}) mm, radius {loaded.target.radius:g} mm")
@@ -156,7 +158,7 @@ def scene_render(
     """Render what the lab's camera sees of a scene."""
     loaded = _load_scene(scene)
     _write_png(output, _render(loaded, pose, seed))
-    out.print(f"wrote {output}")
+    out.print(f"wrote {output}", markup=False, soft_wrap=True)
 
 
 @scene_app.command("render-all")
@@ -168,7 +170,7 @@ def scene_render_all(out_dir: Path = typer.Option(Path("out"), "--out", help="Fo
     for name in BUILTIN:
         path = out_dir / f"{name}.png"
         _write_png(path, _render(_load_scene(name), None, seed))
-        out.print(f"wrote {path}")
+        out.print(f"wrote {path}", markup=False, soft_wrap=True)
 
 
 figure_app = typer.Typer(no_args_is_help=True, rich_markup_mode=None, help="The paper's figures.")
@@ -264,7 +266,7 @@ def calibrate_command(
     if as_json:
         print(json.dumps(result, indent=2))
         return
-    out.print(f"table: {path}" + (f" (also {output})" if output else "") + (" [built now]" if built else " [from cache]"))
+    out.print(f"table: {path}" + (f" (also {output})" if output else "") + (" [built now]" if built else " [from cache]"), markup=False, highlight=False, soft_wrap=True)
     out.print(f"{result['known']} of {result['poses']} poses known; {table.repeats} repeats; {table.moves} robot moves; {seconds:.1f} s")
     grid = Table("fingertip error vs ground truth \\[px]", "mean", "p99", "max", "worst image cell (mean)")
     for name, e in (("look-up table", table_error), ("fitted model", model_error)):
@@ -304,7 +306,7 @@ def see_command(
     out.print(f"target     centre ({t['center'][0]:.2f}, {t['center'][1]:.2f}) px, radius {t['radius']:.2f} px")
     out.print(f"obstacles  {data['obstacle_pixels']} px")
     if overlay is not None:
-        out.print(f"wrote {overlay}")
+        out.print(f"wrote {overlay}", markup=False, soft_wrap=True)
 
 
 @app.command("eye-test")
@@ -350,7 +352,7 @@ def figure_distortion(
         stats = distortion_figure(table, bench.capture(), output)
     except OSError as exc:
         raise fail(f"{output}: cannot write: {exc.strerror or exc}", EXIT_FAILED)
-    out.print(f"wrote {output}: finger {stats['shortest_px']:.1f} to {stats['longest_px']:.1f} px, average {stats['average_px']:.1f} px ({100 * stats['spread']:.0f}% spread)")
+    out.print(f"wrote {output}: finger {stats['shortest_px']:.1f} to {stats['longest_px']:.1f} px, average {stats['average_px']:.1f} px ({100 * stats['spread']:.0f}% spread)", markup=False, soft_wrap=True)
 
 
 def _prepare(scene: str, kinematics: str, table: Optional[Path], quiet: bool):
@@ -538,7 +540,7 @@ def evolve_command(
     verdict = f"solved in generation {result.solved_generation}" if result.solved else "no solution"
     out.print(f"{verdict}; the best program ({len(result.best_program)} symbols, cost {result.best_cost:.1f}, {'reaches the target' if best.reached else 'does not reach the target'}):")
     out.print(to_sexpr(result.best_program), highlight=False, soft_wrap=True)
-    out.print(f"saved to {path}")
+    out.print(f"saved to {path}", markup=False, soft_wrap=True)
 
 
 @app.command("run")
@@ -628,7 +630,7 @@ def show_command(
     if as_json:
         print(json.dumps(data, indent=2))
         return
-    out.print(f"wrote {path}: {len(frames)} frames on the {data['on']}; {'reached the target' if data['reached'] else 'did not reach the target'} in {data['moves']} moves")
+    out.print(f"wrote {path}: {len(frames)} frames on the {data['on']}; {'reached the target' if data['reached'] else 'did not reach the target'} in {data['moves']} moves", markup=False, soft_wrap=True)
 
 
 def _open_results(out_dir: Path):
@@ -688,7 +690,7 @@ def experiment_command(
     t.add_row(prepared.name, str(summary["runs"]), str(summary["solved"]), effort(e["paper"]["effort"]), effort(koza["effort"]), interval)
     out.print(t)
     out.print("P(M,i): " + " ".join(f"{p:.2f}" for p in summary["p_success"]))
-    out.print(f"results in {out_dir / 'results.sqlite'}")
+    out.print(f"results in {out_dir / 'results.sqlite'}", markup=False, soft_wrap=True)
 
 
 @app.command("plan")
@@ -781,7 +783,7 @@ def reproduce_command(
     out.print(t)
     for finding in results["findings"]:
         out.print("- " + finding, highlight=False)
-    out.print(f"report: {out_dir / 'report.html'} ({results['seconds']:.0f} s)")
+    out.print(f"report: {out_dir / 'report.html'} ({results['seconds']:.0f} s)", markup=False, soft_wrap=True)
 
 
 def main() -> None:
