@@ -88,10 +88,11 @@ def check_output_file(path: str | Path, suffixes: tuple[str, ...] = (), what: st
     not a folder, one of ``suffixes`` (lower case, with the dot) if any are
     given, its folder creatable and writable. Creates the folder. :class:`OutputError` otherwise."""
     path = Path(path)
+    endings = suffixes[0] if len(suffixes) == 1 else ", ".join(suffixes[:-1]) + " or " + suffixes[-1] if suffixes else ""
     if path.is_dir():
-        raise OutputError(f"{path}: is a folder; {what} must be a file{' ending in ' + ', '.join(suffixes) if suffixes else ''}")
+        raise OutputError(f"{path}: is a folder; {what} must be a file{' ending in ' + endings if suffixes else ''}")
     if suffixes and path.suffix.lower() not in suffixes:
-        raise OutputError(f"{path}: {what} must end in {' or '.join(suffixes) if len(suffixes) < 3 else ', '.join(suffixes[:-1]) + ' or ' + suffixes[-1]}")
+        raise OutputError(f"{path}: {what} must end in {endings}")
     ancestor = _existing_ancestor(path)
     if not ancestor.is_dir():
         raise OutputError(f"{ancestor}: is a file, not a folder")
