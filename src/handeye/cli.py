@@ -417,14 +417,15 @@ def _perturbation(robust: bool, episodes: int, slip: float, margin: float, noise
         raise fail(f"--robust: {exc}")
 
 
-def _default_program_path(prepared, seed: int, config, perturbation) -> Path:
-    """evolved/SCENE-seedN-DIGEST.sexp: DIGEST hashes everything the run depends on (the world, made from the scene's
-    image, the table and the kinematics; the GP settings; the robust options), so that runs differing in any of them
-    keep their own files, and the same run writes the same file."""
+def _default_program_path(ctx: typer.Context, prepared, seed: int) -> Path:
+    """evolved/SCENE-seedN-DIGEST.sexp: DIGEST hashes the world (made from the scene's image, the table and the
+    kinematics) and every option of the command but -o and --json (population, generations, fitness, the robust
+    options, and any option added later), so that runs differing in any of them keep their own files, and the
+    same run writes the same file."""
     import hashlib
-    from dataclasses import asdict
 
-    settings = {"world": prepared.world.source_hash, "seed": seed, "config": asdict(config), "perturbation": perturbation.to_json() if perturbation else None}
+    options = {k: v for k, v in ctx.params.items() if k not in ("output", "as_json")}
+    settings = {"world": prepared.world.source_hash, "options": options}
     digest = hashlib.sha256(json.dumps(settings, sort_keys=True, default=str).encode()).hexdigest()[:8]
     return Path("evolved") / f"{prepared.name}-seed{seed}-{digest}.sexp"
 
@@ -464,6 +465,7 @@ def _save_interrupted(simulator, done: list, path: Path, as_json: bool) -> None:
 
 @app.command("evolve")
 def evolve_command(
+    ctx: typer.Context,
     scene: str = typer.Argument(..., help="A built-in scene, a TOML file, or a picture (PNG/JPEG) of the arm among obstacles and target."),
     seed: int = typer.Option(0, "--seed", min=0, help="The run's seed: the same seed gives the same run."),
     population: int = typer.Option(400, "--population", min=2, help="Programs per generation (the paper's proportions are kept)."),
@@ -471,7 +473,7 @@ def evolve_command(
     kinematics: Kinematics = typer.Option("table", "--kinematics", help="table (learned look-up table) or model (fitted mathematical model)."),
     table: Optional[Path] = typer.Option(None, "--table", help="A look-up table file (default: the cached table of the lab's arm and camera)."),
     fitness: Fitness = typer.Option("text", "--fitness", help="text (the cost as the paper's text reads it) or printed (as the paper prints it)."),
-    output: Optional[Path] = typer.Option(None, "-o", "--output", help="Where to save the best program (default: evolved/SCENE-seedN-DIGEST.sexp, DIGEST a short hash of every setting of the run: the scene's image, the table, --kinematics, --population, --generations, --fitness, the --robust options; a run with other settings never overwrites it). Checked before the run; on Ctrl-C the best program so far is saved there."),
+    output: Optional[Path] = typer.Option(None, "-o", "--output", help="Where to save the best program (default: evolved/SCENE-seedN-DIGEST.sexp, DIGEST a short hash of every setting of the run: the scene's image, the table and every option but -o and --json; a run with other settings never overwrites it). Checked before the run; on Ctrl-C the best program so far is saved there."),
     robust: bool = typer.Option(False, "--robust", help="Robust evolution: every program run on perturbed episodes (start, collision margin, slips, vision noise); solved only if it reaches in all."),
     episodes: int = typer.Option(16, "--episodes", help="With --robust: episodes per program and generation."),
     slip: float = typer.Option(0.05, "--slip", help="With --robust: probability that an accepted step does not happen."),
@@ -497,7 +499,7 @@ def evolve_command(
     if output is not None:
         _check_output(output, what="the program file")  # before the run, not after it
     prepared = _prepare(scene, kinematics, table, as_json)
-    path = output or _default_program_path(prepared, seed, config, perturbation)
+    path = output or _default_program_path(ctx, prepared, seed)
     if output is None:
         _check_output(path, what="the program file")
     simulator = Simulator(prepared.world)
