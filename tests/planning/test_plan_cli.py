@@ -77,11 +77,11 @@ def test_rrtconnect_json_and_human_output(truth_table):
 
 
 def test_unknown_method_is_bad_input():
-    """An unknown method exits 2 with one line naming it and the choices, no traceback (checked before any
-    scene is prepared, so no table is needed)."""
+    """An unknown method exits 2 with an error line naming the option, the value and the choices, no traceback (a click
+    choice, checked before any scene is prepared, so no table is needed)."""
     completed = subprocess.run([str(HANDEYE), "plan", "problem1", "--method", "astar"], capture_output=True, text=True, timeout=120)
     assert completed.returncode == 2
-    assert "astar" in completed.stderr and "bfs, rrtconnect, prm" in completed.stderr
+    assert "'--method'" in completed.stderr and "'astar'" in completed.stderr and "'bfs', 'rrtconnect', 'prm'" in completed.stderr
     assert "Traceback" not in completed.stderr + completed.stdout
 
 
