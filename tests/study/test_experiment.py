@@ -124,7 +124,8 @@ def test_experiment_cli_bad_folder(lab_table, tmp_path):
     blocker = tmp_path / "file"
     blocker.write_text("keep me")
     done = cli("experiment", "problem1", "--table", table, "--runs", 1, "--out", blocker / "sub")
-    assert done.returncode == 2 and "cannot write" in done.stderr and "Traceback" not in done.stderr
+    assert done.returncode == 2 and f"{blocker}: is a file, not a folder" in done.stderr and "Traceback" not in done.stderr
+    assert blocker.read_text() == "keep me"
     other = tmp_path / "other"
     other.mkdir()
     with sqlite3.connect(other / "results.sqlite") as db:
