@@ -11,14 +11,15 @@ import json
 import sys
 from dataclasses import replace
 from pathlib import Path
-from typing import Optional
+from typing import Literal, Optional
 
 import typer
 from rich.console import Console
 from rich.table import Table
 
-app = typer.Typer(add_completion=False, no_args_is_help=True, help="Hand-eye learning by genetic programming (Chongstitvatana and Polvichai).")
-scene_app = typer.Typer(no_args_is_help=True, help="List, inspect and render scenes.")
+# rich_markup_mode=None: help texts are plain text, so that units in brackets ("[px]", "[s]") are shown, not taken for markup
+app = typer.Typer(add_completion=False, no_args_is_help=True, rich_markup_mode=None, help="Hand-eye learning by genetic programming (Chongstitvatana and Polvichai).")
+scene_app = typer.Typer(no_args_is_help=True, rich_markup_mode=None, help="List, inspect and render scenes.")
 app.add_typer(scene_app, name="scene")
 from handeye.rig.cli import rig_app, rig_session  # noqa: E402  (the bench's commands; --rig for the others)
 app.add_typer(rig_app, name="rig")
@@ -29,10 +30,18 @@ err = Console(stderr=True)
 EXIT_FAILED = 1
 EXIT_BAD_INPUT = 2
 
+# the choices of --kinematics, --fitness and --method, checked by click before any work and listed in --help
+# (the same as handeye.study.worlds.KINEMATICS, handeye.gp.fitness.FORMULAS and handeye.planning.METHODS, which a test holds equal;
+# written out here because the command line imports those modules only when a command runs)
+Kinematics = Literal["table", "model"]
+Fitness = Literal["text", "printed"]
+Method = Literal["bfs", "rrtconnect", "prm"]
+
 
 def fail(message: str, code: int = EXIT_BAD_INPUT) -> "typer.Exit":
     from rich.markup import escape
 
+    message = "".join(c if c.isprintable() else repr(c)[1:-1] for c in message)  # one visible line: control bytes as \x07
     err.print(f"[bold red]error:[/] {escape(message)}", highlight=False, soft_wrap=True)
     return typer.Exit(code)
 
@@ -52,21 +61,35 @@ def _load_scene(name: str):
         raise fail(str(exc))
 
 
+def _check_output(path: Path, suffixes: tuple[str, ...] = (), what: str = "the output") -> Path:
+    """Refuse, before any work, an output file that cannot be written."""
+    from handeye.files import OutputError, check_output_file
+
+    try:
+        return check_output_file(path, suffixes, what)
+    except OutputError as exc:
+        raise fail(str(exc))
+
+
+def _check_folder(path: Path) -> Path:
+    """Refuse, before any work, an output folder that cannot be written."""
+    from handeye.files import OutputError, check_output_folder
+
+    try:
+        return check_output_folder(path)
+    except OutputError as exc:
+        raise fail(str(exc))
+
+
 def _write_png(path: Path, image) -> None:
     import cv2
 
-    path = Path(path)
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise fail(f"{path}: cannot create its folder: {exc.strerror}")
-    if path.suffix.lower() not in (".png", ".jpg", ".jpeg"):
-        raise fail(f"{path}: the output must end in .png, .jpg or .jpeg")
+    from handeye.files import write_atomic
+
+    path = _check_output(Path(path), (".png", ".jpg", ".jpeg"))
     ok, data = cv2.imencode(path.suffix.lower(), image)
     try:
-        tmp = path.with_name(path.name + ".part")
-        tmp.write_bytes(data.tobytes())
-        tmp.replace(path)
+        write_atomic(path, data.tobytes())
     except OSError as exc:
         raise fail(f"{path}: cannot write: {exc.strerror}")
 
@@ -106,9 +129,11 @@ def scene_show(scene: str = typer.Argument(..., help="A built-in scene name or a
     if as_json:
         print(json.dumps(summary, indent=2))
         return
-    out.print(f"[bold]{loaded.name}[/]  ({loaded.source})")
+    from rich.markup import escape
+
+    out.print(f"[bold]{escape(loaded.name)}[/]  ({escape(loaded.source)})")
     out.print(loaded.description)
-    out.print(f"initial pose: shoulder {loaded.initial[0]:g}, elbow {loaded.initial[1]:g}, wrist {loaded.initial[2]:g} [deg]")
+    out.print(f"initial pose: shoulder {loaded.initial[0]:g}, elbow {loaded.initial[1]:g}, wrist {loaded.initial[2]:g} \\[deg]")
     out.print(f"target: centre ({loaded.target.center[0]:g}, {loaded.target.center[1]:g}) mm, radius {loaded.target.radius:g} mm")
     for k, polygon in enumerate(loaded.obstacles):
         out.print(f"obstacle {k}: " + ", ".join(f"({x:g}, {y:g})" for x, y in polygon))
@@ -136,26 +161,27 @@ def scene_render(
     scene: str = typer.Argument(..., help="A built-in scene name or a TOML file."),
     output: Path = typer.Option(..., "-o", "--output", help="The PNG to write."),
     pose: Optional[tuple[float, float, float]] = typer.Option(None, "--pose", help="Shoulder, elbow, wrist [deg]; default: the scene's initial pose."),
-    seed: int = typer.Option(0, "--seed", help="Seed of the servo and camera noise."),
+    seed: int = typer.Option(0, "--seed", min=0, help="Seed of the servo and camera noise."),
 ) -> None:
     """Render what the lab's camera sees of a scene."""
     loaded = _load_scene(scene)
     _write_png(output, _render(loaded, pose, seed))
-    out.print(f"wrote {output}")
+    out.print(f"wrote {output}", markup=False, soft_wrap=True)
 
 
 @scene_app.command("render-all")
-def scene_render_all(out_dir: Path = typer.Option(Path("out"), "--out", help="Folder for the PNGs."), seed: int = typer.Option(0, "--seed")) -> None:
+def scene_render_all(out_dir: Path = typer.Option(Path("out"), "--out", help="Folder for the PNGs."), seed: int = typer.Option(0, "--seed", min=0, help="Seed of the servo and camera noise.")) -> None:
     """Render the three built-in problems into a folder."""
     from handeye.lab.scene import BUILTIN
 
+    _check_folder(out_dir)
     for name in BUILTIN:
         path = out_dir / f"{name}.png"
         _write_png(path, _render(_load_scene(name), None, seed))
-        out.print(f"wrote {path}")
+        out.print(f"wrote {path}", markup=False, soft_wrap=True)
 
 
-figure_app = typer.Typer(no_args_is_help=True, help="The paper's figures.")
+figure_app = typer.Typer(no_args_is_help=True, rich_markup_mode=None, help="The paper's figures.")
 app.add_typer(figure_app, name="figure")
 
 
@@ -177,14 +203,24 @@ def _table(scene, repeats: int = 3, workers: int = 2, output: Optional[Path] = N
     from handeye.study.rig import Rig, table_for
 
     bar, update = _progress("calibrating")
+    started = [False]
+
+    def progress(done, total):  # the bar appears only when a sweep reports, not for a cached table
+        if not started[0]:
+            started[0] = True
+            bar.start()
+        update(done, total)
+
     log = (lambda m: None) if quiet else (lambda m: err.print(m, highlight=False))
     try:
-        with bar:
-            return table_for(scene, rig or Rig(), repeats=repeats, workers=workers, output=output, rebuild=rebuild, progress=update, log=log)
+        return table_for(scene, rig or Rig(), repeats=repeats, workers=workers, output=output, rebuild=rebuild, progress=progress, log=log)
     except TableError as exc:
         raise fail(str(exc))
     except OSError as exc:
         raise fail(f"{output or 'the table cache'}: cannot write: {exc.strerror or exc}")
+    finally:
+        if started[0]:
+            bar.stop()
 
 
 @app.command("calibrate")
@@ -213,6 +249,8 @@ def calibrate_command(
             calibrate_rig(real, repeats=repeats, output=output, rebuild=rebuild, as_json=as_json, table=lambda bench: _table(bench, repeats, 1, output, rebuild, as_json, rig=real))
         return
     loaded = _load_scene(scene)
+    if output is not None:
+        _check_output(output, what="the table file")  # before the sweep, not after it
     started = time.perf_counter()
     table, path, built = _table(loaded, repeats, workers, output, rebuild, quiet=as_json)
     seconds = time.perf_counter() - started
@@ -243,9 +281,9 @@ def calibrate_command(
     if as_json:
         print(json.dumps(result, indent=2))
         return
-    out.print(f"table: {path}" + (f" (also {output})" if output else "") + (" [built now]" if built else " [from cache]"))
+    out.print(f"table: {path}" + (f" (also {output})" if output else "") + (" [built now]" if built else " [from cache]"), markup=False, highlight=False, soft_wrap=True)
     out.print(f"{result['known']} of {result['poses']} poses known; {table.repeats} repeats; {table.moves} robot moves; {seconds:.1f} s")
-    grid = Table("fingertip error vs ground truth [px]", "mean", "p99", "max", "worst image cell (mean)")
+    grid = Table("fingertip error vs ground truth \\[px]", "mean", "p99", "max", "worst image cell (mean)")
     for name, e in (("look-up table", table_error), ("fitted model", model_error)):
         worst = max(v for row in e["grid_mean_px"] for v in row if v is not None)
         grid.add_row(name, f"{e['mean_px']:.2f}", f"{e['p99_px']:.2f}", f"{e['max_px']:.2f}", f"{worst:.2f}")
@@ -261,6 +299,8 @@ def see_command(
     """Find the target, the obstacles and the arm's joints in a camera image."""
     from handeye.vision import JOINT_NAMES, VisionError, draw_overlay, observe, read_image
 
+    if overlay is not None:
+        _check_output(overlay, (".png", ".jpg", ".jpeg"), "the overlay")
     try:
         frame = read_image(image)
         seen = observe(frame)
@@ -281,14 +321,14 @@ def see_command(
     out.print(f"target     centre ({t['center'][0]:.2f}, {t['center'][1]:.2f}) px, radius {t['radius']:.2f} px")
     out.print(f"obstacles  {data['obstacle_pixels']} px")
     if overlay is not None:
-        out.print(f"wrote {overlay}")
+        out.print(f"wrote {overlay}", markup=False, soft_wrap=True)
 
 
 @app.command("eye-test")
 def eye_test_command(
     scene: str = typer.Argument(..., help="A built-in scene name or a TOML file."),
     poses: int = typer.Option(2000, "--poses", min=1, help="Random collision-free poses to test."),
-    seed: int = typer.Option(0, "--seed"),
+    seed: int = typer.Option(0, "--seed", min=0, help="Seed of the poses, the servos and the camera noise."),
     as_json: bool = typer.Option(False, "--json", help="Print JSON."),
 ) -> None:
     """Vision accuracy against the lab's ground truth, camera noise on."""
@@ -303,18 +343,19 @@ def eye_test_command(
     if as_json:
         print(json.dumps(result.to_json(), indent=2))
         return
-    t = Table("poses", "median error [px]", "p99 error [px]", "max [px]", "misnamed", "unreadable")
+    t = Table("poses", "median error \\[px]", "p99 error \\[px]", "max \\[px]", "misnamed", "unreadable")
     t.add_row(str(result.poses), f"{result.median_error_px:.3f}", f"{result.p99_error_px:.3f}", f"{result.max_error_px:.3f}", str(result.misnamed), str(result.unreadable))
     out.print(t)
 
 
 @figure_app.command("distortion")
 def figure_distortion(
-    output: Path = typer.Option(..., "-o", "--output", help="The PNG to write."),
+    output: Path = typer.Option(..., "-o", "--output", help="The figure to write: a .png, .pdf or .svg file."),
     scene: str = typer.Option("problem1", "--scene", help="The scene naming the arm and camera."),
     repeats: int = typer.Option(3, "--repeats", min=1),
 ) -> None:
     """The paper's Fig. 8: the finger's imaged length over the workspace against its average."""
+    output = _check_output(output, (".png", ".pdf", ".svg"), "the figure")  # before the table, which may take a sweep
     from handeye.study.figures import distortion_figure
     from handeye.study.rig import Rig
 
@@ -322,14 +363,17 @@ def figure_distortion(
     table, _, _ = _table(loaded, repeats)
     bench = Rig().robot(loaded.cleared(), seed=0)
     bench.reset(loaded.initial)
-    stats = distortion_figure(table, bench.capture(), output)
-    out.print(f"wrote {output}: finger {stats['shortest_px']:.1f} to {stats['longest_px']:.1f} px, average {stats['average_px']:.1f} px ({100 * stats['spread']:.0f}% spread)")
+    try:
+        stats = distortion_figure(table, bench.capture(), output)
+    except OSError as exc:
+        raise fail(f"{output}: cannot write: {exc.strerror or exc}", EXIT_FAILED)
+    out.print(f"wrote {output}: finger {stats['shortest_px']:.1f} to {stats['longest_px']:.1f} px, average {stats['average_px']:.1f} px ({100 * stats['spread']:.0f}% spread)", markup=False, soft_wrap=True)
 
 
 def _prepare(scene: str, kinematics: str, table: Optional[Path], quiet: bool, rig=None):
     """The simulated world of a scene (photographed by ``rig``, the lab's by default); a missing table is built first, with its progress bar."""
     from handeye.lab.scene import SceneError
-    from handeye.study.worlds import SceneSetupError, prepare
+    from handeye.study.worlds import SceneSetupError, SceneUnreadableError, prepare
 
     bar, update = _progress("calibrating (no cached table)")
     started = [False]
@@ -343,6 +387,8 @@ def _prepare(scene: str, kinematics: str, table: Optional[Path], quiet: bool, ri
     log = (lambda m: None) if quiet else (lambda m: err.print(m, highlight=False))
     try:
         return prepare(scene, kinematics=kinematics, table_path=table, progress=progress, log=log, **({} if rig is None else {"rig": rig}))
+    except SceneUnreadableError as exc:  # a usable image vision cannot read: the work failed, as in `see`
+        raise fail(str(exc), EXIT_FAILED)
     except (SceneError, SceneSetupError) as exc:
         raise fail(str(exc))
     finally:
@@ -401,16 +447,63 @@ def _perturbation(robust: bool, episodes: int, slip: float, margin: float, noise
         raise fail(f"--robust: {exc}")
 
 
+def _default_program_path(ctx: typer.Context, prepared, seed: int) -> Path:
+    """evolved/SCENE-seedN-DIGEST.sexp: DIGEST hashes the world (made from the scene's image, the table and the
+    kinematics) and every option of the command but -o and --json (population, generations, fitness, the robust
+    options, and any option added later), so that runs differing in any of them keep their own files, and the
+    same run writes the same file."""
+    import hashlib
+
+    options = {k: v for k, v in ctx.params.items() if k not in ("output", "as_json")}
+    settings = {"world": prepared.world.source_hash, "options": options}
+    digest = hashlib.sha256(json.dumps(settings, sort_keys=True, default=str).encode()).hexdigest()[:8]
+    return Path("evolved") / f"{prepared.name}-seed{seed}-{digest}.sexp"
+
+
+def _save_program(path: Path, text: str) -> None:
+    from handeye.files import write_atomic
+
+    write_atomic(path, (text + "\n").encode("utf-8"))
+
+
+def _save_interrupted(simulator, done: list, path: Path, as_json: bool) -> None:
+    """Ctrl-C during `evolve`: keep the best program of the last finished generation (saved to ``path`` and printed)."""
+    from handeye.program import parse
+
+    if not done:
+        err.print("interrupted before the first generation was evaluated: nothing to save", highlight=False)
+        return
+    last = done[-1]
+    solved = next((g.generation for g in done if g.solved), None)
+    reaches = simulator.run(parse(last.best_program)).reached
+    try:
+        _save_program(path, last.best_program)
+        saved = str(path)
+    except OSError as exc:
+        saved = None
+        err.print(f"error: {path}: cannot save the best program: {exc.strerror or exc}", highlight=False, markup=False, soft_wrap=True)
+    if as_json:
+        print(json.dumps({"interrupted": True, "generations_done": len(done), "solved_generation": solved, "best_program": last.best_program,
+                          "best_cost": last.best_cost, "best_reached": reaches, "saved": saved}, indent=2))
+    else:
+        out.print(last.best_program, highlight=False, soft_wrap=True)
+    where = f"saved to {saved}" if saved else "printed above, not saved"
+    err.print(f"interrupted after generation {last.generation}: the best program so far (cost {last.best_cost:.1f}, "
+              f"{'reaches the target' if reaches else 'does not reach the target'}{'; solutions since generation ' + str(solved) if solved is not None else ''}) {where}",
+              highlight=False, markup=False, soft_wrap=True)
+
+
 @app.command("evolve")
 def evolve_command(
+    ctx: typer.Context,
     scene: str = typer.Argument(..., help="A built-in scene, a TOML file, or a picture (PNG/JPEG) of the arm among obstacles and target."),
-    seed: int = typer.Option(0, "--seed", help="The run's seed: the same seed gives the same run."),
+    seed: int = typer.Option(0, "--seed", min=0, help="The run's seed: the same seed gives the same run."),
     population: int = typer.Option(400, "--population", min=2, help="Programs per generation (the paper's proportions are kept)."),
     generations: int = typer.Option(10, "--generations", min=1),
-    kinematics: str = typer.Option("table", "--kinematics", help="table (learned look-up table) or model (fitted mathematical model)."),
+    kinematics: Kinematics = typer.Option("table", "--kinematics", help="table (learned look-up table) or model (fitted mathematical model)."),
     table: Optional[Path] = typer.Option(None, "--table", help="A look-up table file (default: the cached table of the lab's arm and camera)."),
-    fitness: str = typer.Option("text", "--fitness", help="text (the cost as the paper's text reads it) or printed (as the paper prints it)."),
-    output: Optional[Path] = typer.Option(None, "-o", "--output", help="Where to save the best program (default: evolved/SCENE-seedN.sexp)."),
+    fitness: Fitness = typer.Option("text", "--fitness", help="text (the cost as the paper's text reads it) or printed (as the paper prints it)."),
+    output: Optional[Path] = typer.Option(None, "-o", "--output", help="Where to save the best program (default: evolved/SCENE-seedN-DIGEST.sexp, DIGEST a short hash of every setting of the run: the scene's image, the table and every option but -o and --json; a run with other settings never overwrites it). Checked before the run; on Ctrl-C the best program so far is saved there."),
     robust: bool = typer.Option(False, "--robust", help="Robust evolution: every program run on perturbed episodes (start, collision margin, slips, vision noise); solved only if it reaches in all."),
     episodes: int = typer.Option(16, "--episodes", help="With --robust: episodes per program and generation."),
     slip: float = typer.Option(0.05, "--slip", help="With --robust: probability that an accepted step does not happen."),
@@ -436,28 +529,38 @@ def evolve_command(
         raise fail(str(exc))
     semantics = _semantics(semantics_text, fitness)
     perturbation = _perturbation(robust, episodes, slip, margin, noise, reach_margin)
+    if output is not None:
+        _check_output(output, what="the program file")  # before the run, not after it
     if rig_spec is not None:
         with rig_session(rig_spec, quiet=as_json) as real:
             prepared = _prepare(scene, kinematics, table, as_json, rig=real)
     else:
         prepared = _prepare(scene, kinematics, table, as_json)
+    path = output or _default_program_path(ctx, prepared, seed)
+    if output is None:
+        _check_output(path, what="the program file")
     simulator = Simulator(prepared.world, semantics=semantics)
     table_view = None
     if not as_json:
         table_view = Table("generation", "best cost", "mean cost (best 40)", "best size", "solution")
+    done = []  # the generations finished so far, for Ctrl-C
 
     def show(g):
+        done.append(g)
         if table_view is not None:
             out.print(f"generation {g.generation:2d}  best {g.best_cost:9.1f}  mean of best {config.elite} {g.mean_cost_top:9.1f}  size {g.best_size:4d}  {'solution' if g.solved else '-'}", highlight=False)
 
-    result = evolve(simulator, config, seed=seed, on_generation=show, perturbation=perturbation)
-    best = simulator.run(result.best_program)
-    path = output or Path("evolved") / f"{prepared.name}-seed{seed}.sexp"
     try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(to_sexpr(result.best_program) + "\n", encoding="utf-8")
+        result = evolve(simulator, config, seed=seed, on_generation=show, perturbation=perturbation)
+    except KeyboardInterrupt:
+        _save_interrupted(simulator, done, path, as_json)
+        raise typer.Exit(130)
+    best = simulator.run(result.best_program)
+    try:
+        _save_program(path, to_sexpr(result.best_program))
     except OSError as exc:
-        raise fail(f"{path}: cannot save the best program: {exc.strerror}", EXIT_FAILED)
+        out.print(to_sexpr(result.best_program), highlight=False, soft_wrap=True)
+        raise fail(f"{path}: cannot save the best program (printed above): {exc.strerror or exc}", EXIT_FAILED)
     if as_json:
         print(json.dumps({
             "scene": prepared.name,
@@ -478,14 +581,14 @@ def evolve_command(
     verdict = f"solved in generation {result.solved_generation}" if result.solved else "no solution"
     out.print(f"{verdict}; the best program ({len(result.best_program)} symbols, cost {result.best_cost:.1f}, {'reaches the target' if best.reached else 'does not reach the target'}):")
     out.print(to_sexpr(result.best_program), highlight=False, soft_wrap=True)
-    out.print(f"saved to {path}")
+    out.print(f"saved to {path}", markup=False, soft_wrap=True)
 
 
 @app.command("run")
 def run_command(
     program: str = typer.Argument(..., help="A program file (.sexp) or an S-expression, e.g. '(if-not see? s- e+)'."),
     scene: str = typer.Argument(..., help="A built-in scene, a TOML file, or a picture."),
-    kinematics: str = typer.Option("table", "--kinematics", help="table or model."),
+    kinematics: Kinematics = typer.Option("table", "--kinematics", help="table or model."),
     table: Optional[Path] = typer.Option(None, "--table", help="A look-up table file."),
     semantics_text: str = typer.Option("default", "--semantics", help=SEMANTICS_HELP),
     as_json: bool = typer.Option(False, "--json", help="Print JSON."),
@@ -524,9 +627,9 @@ def show_command(
     scene: str = typer.Argument(..., help="A built-in scene, a TOML file, or (without --robot) a picture."),
     robot: bool = typer.Option(False, "--robot", help="Run the program on the lab's robot (vision in the loop) and film its camera, instead of the simulator."),
     output: Optional[Path] = typer.Option(None, "-o", "--output", help="The GIF to write (default: SCENE-sim.gif or SCENE-robot.gif)."),
-    kinematics: str = typer.Option("table", "--kinematics", help="table or model (the simulator's kinematics)."),
+    kinematics: Kinematics = typer.Option("table", "--kinematics", help="table or model (the simulator's kinematics)."),
     table: Optional[Path] = typer.Option(None, "--table", help="A look-up table file."),
-    seed: int = typer.Option(0, "--seed", help="The robot's seed (servo errors and camera noise)."),
+    seed: int = typer.Option(0, "--seed", min=0, help="The robot's seed (servo errors and camera noise)."),
     fps: float = typer.Option(12.0, "--fps", min=1.0, max=50.0, help="Frames per second."),
     scale: int = typer.Option(2, "--scale", min=1, max=4, help="Enlarge the camera image this many times (simulator only)."),
     reach_margin: float = typer.Option(0.0, "--reach-margin", min=0.0, help="With --robot: the target counts as reached only when the fingertip is seen this far inside its rim [px] (the rule of `evolve --robust --reach-margin`)."),
@@ -545,9 +648,7 @@ def show_command(
     if robot and is_image(scene):
         raise fail(f"{scene}: --robot needs a built-in scene or a TOML scene for the lab's robot, not a picture")
     name = Path(scene).stem if (scene.endswith(".toml") or is_image(scene)) else scene
-    path = output or Path(f"{name}-{'robot' if robot else 'sim'}.gif")
-    if path.suffix.lower() != ".gif":
-        raise fail(f"{path}: the animation must end in .gif")
+    path = _check_output(output or Path(f"{name}-{'robot' if robot else 'sim'}.gif"), (".gif",), "the animation")  # before the run
     if rig_spec is not None and not robot:
         raise fail("--rig needs --robot (the simulator's run needs no arm)")
     if robot:
@@ -583,19 +684,13 @@ def show_command(
     if as_json:
         print(json.dumps(data, indent=2))
         return
-    out.print(f"wrote {path}: {len(frames)} frames on the {data['on']}; {'reached the target' if data['reached'] else 'did not reach the target'} in {data['moves']} moves")
+    out.print(f"wrote {path}: {len(frames)} frames on the {data['on']}; {'reached the target' if data['reached'] else 'did not reach the target'} in {data['moves']} moves", markup=False, soft_wrap=True)
 
 
 def _open_results(out_dir: Path):
     from handeye.study.database import DatabaseError, Results
 
-    try:
-        out_dir.mkdir(parents=True, exist_ok=True)
-        probe = out_dir / ".handeye-write-test"
-        probe.write_text("")
-        probe.unlink()
-    except OSError as exc:
-        raise fail(f"{out_dir}: cannot write there: {exc.strerror or exc}")
+    _check_folder(out_dir)
     try:
         return Results(out_dir / "results.sqlite")
     except DatabaseError as exc:
@@ -606,12 +701,12 @@ def _open_results(out_dir: Path):
 def experiment_command(
     scene: str = typer.Argument(..., help="A built-in scene, a TOML file, or a picture."),
     runs: int = typer.Option(20, "--runs", min=1, help="Seeded GP runs."),
-    seed: int = typer.Option(0, "--seed", help="Run k is seeded by (seed, k)."),
+    seed: int = typer.Option(0, "--seed", min=0, help="Run k is seeded by (seed, k)."),
     workers: int = typer.Option(2, "--workers", min=1, help="Worker processes (the results do not depend on it)."),
     out_dir: Path = typer.Option(Path("results"), "--out", help="Folder of the results database; an interrupted experiment started again on it goes on where it stopped."),
     population: int = typer.Option(400, "--population", min=2),
     generations: int = typer.Option(10, "--generations", min=1),
-    kinematics: str = typer.Option("table", "--kinematics", help="table or model."),
+    kinematics: Kinematics = typer.Option("table", "--kinematics", help="table or model."),
     table: Optional[Path] = typer.Option(None, "--table", help="A look-up table file."),
     dask: Optional[str] = typer.Option(None, "--dask", help="Send the runs to an existing Dask cluster (scheduler address, e.g. tcp://host:8786)."),
     random_search: bool = typer.Option(False, "--random-search", help="Random search at GP's cost instead of GP: population x generations fresh programs per run from generation 0's generator, counted in blocks of the population."),
@@ -649,18 +744,20 @@ def experiment_command(
     e = summary["effort"]
     t = Table("scene", "runs", "solved", "effort (paper: R*M*i)", "effort (Koza: R*M*(i+1))", "95% interval (Wilson, Koza)")
     koza = e["koza"]
-    interval = f"{koza['wilson']['effort_lower']} to {koza['wilson']['effort_upper']}" if koza.get("wilson") else "-"
-    t.add_row(prepared.name, str(summary["runs"]), str(summary["solved"]), str(e["paper"]["effort"]), str(koza["effort"]), interval)
+    wilson = koza.get("wilson") or {}
+    effort = lambda v: "none (no run solved)" if v is None else str(v)  # noqa: E731  (the JSON keeps null)
+    interval = "-" if wilson.get("effort_lower") is None else f"{wilson['effort_lower']} to {'unbounded' if wilson.get('effort_upper') is None else wilson['effort_upper']}"
+    t.add_row(prepared.name, str(summary["runs"]), str(summary["solved"]), effort(e["paper"]["effort"]), effort(koza["effort"]), interval)
     out.print(t)
     out.print("P(M,i): " + " ".join(f"{p:.2f}" for p in summary["p_success"]))
-    out.print(f"results in {out_dir / 'results.sqlite'}")
+    out.print(f"results in {out_dir / 'results.sqlite'}", markup=False, soft_wrap=True)
 
 
 @app.command("plan")
 def plan_command(
     scene: str = typer.Argument(..., help="A built-in scene, a TOML file, or a picture."),
-    method: str = typer.Option("bfs", "--method", help="bfs (the optimum on the 5-degree lattice), rrtconnect or prm (OMPL, continuous joint space)."),
-    kinematics: str = typer.Option("table", "--kinematics", help="table or model."),
+    method: Method = typer.Option("bfs", "--method", help="bfs (the optimum on the 5-degree lattice), rrtconnect or prm (OMPL, continuous joint space)."),
+    kinematics: Kinematics = typer.Option("table", "--kinematics", help="table or model."),
     table: Optional[Path] = typer.Option(None, "--table", help="A look-up table file."),
     time_limit: float = typer.Option(5.0, "--time-limit", min=0.001, help="The sampling planners' budget [s]."),
     seed: int = typer.Option(1, "--seed", min=1, help="OMPL's random seed (the sampling planners)."),
@@ -697,7 +794,7 @@ def reproduce_command(
     out_dir: Path = typer.Option(Path("report"), "--out", help="Folder for report.html, results.json, the figures and the results database."),
     workers: int = typer.Option(2, "--workers", min=1, help="Worker processes (the results do not depend on it)."),
     runs_scale: float = typer.Option(1.0, "--runs-scale", min=0.01, help="Multiply the paper's run counts (20, 20, 40)."),
-    seed: int = typer.Option(0, "--seed"),
+    seed: int = typer.Option(0, "--seed", min=0, help="The base seed of the GP runs, robot trials and studies."),
     dask: Optional[str] = typer.Option(None, "--dask", help="Send the GP runs to an existing Dask cluster (scheduler address)."),
     paper_only: bool = typer.Option(False, "--paper-only", help="Only the paper: skip robust evolution, online learning and the planners."),
     episodes: int = typer.Option(16, "--episodes", min=1, help="Robust evolution: episodes per program and generation."),
@@ -757,12 +854,12 @@ def reproduce_command(
         t.add_column(heading, no_wrap=True)
     for a, b in zip(table1, table2):
         pct = lambda v: "-" if v is None else f"{v:.0%}"
-        t.add_row(a["problem"], f"{a['solved']}/{a['runs']}", f"{a['effort_koza']} ({a['paper_effort']})", f"{a['size']:.0f} ({a['paper_size']})" if a["size"] else "-",
+        t.add_row(a["problem"], f"{a['solved']}/{a['runs']}", f"{'-' if a['effort_koza'] is None else a['effort_koza']} ({a['paper_effort']})", f"{a['size']:.0f} ({a['paper_size']})" if a["size"] else "-",
                   f"{pct(b['table'])} ({pct(b['paper'])})", f"{pct(b['model'])} ({pct(b['paper_ref15'])})")
     out.print(t)
     for finding in results["findings"]:
         out.print("- " + finding, highlight=False)
-    out.print(f"report: {out_dir / 'report.html'} ({results['seconds']:.0f} s)")
+    out.print(f"report: {out_dir / 'report.html'} ({results['seconds']:.0f} s)", markup=False, soft_wrap=True)
 
 
 def _effort_text(value) -> str:

@@ -27,7 +27,12 @@ KINEMATICS = ("table", "model")
 
 
 class SceneSetupError(ValueError):
-    """A scene the simulator cannot be made from; the message says why."""
+    """A scene the simulator cannot be made from; the message says why (bad input)."""
+
+
+class SceneUnreadableError(SceneSetupError):
+    """A scene whose camera image the vision system cannot read: the work failed
+    (the frame itself is a usable image; the command line exits 1, not 2)."""
 
 
 @dataclass(frozen=True)
@@ -42,6 +47,23 @@ class PreparedScene:
 
 def is_image(spec: str) -> bool:
     return Path(spec).suffix.lower() in IMAGE_SUFFIXES
+
+
+def camera_size(table: LookupTable | None, rig: Rig) -> tuple[int, int]:
+    """(width, height) [px] of the camera a table was learned with (the rig's when unknown)."""
+    camera = (table.rig or {}).get("camera") if table is not None else None
+    try:
+        return int(camera["width"]), int(camera["height"])
+    except (TypeError, KeyError, ValueError):
+        camera = getattr(rig, "camera", None)  # a real rig's camera size is its rig file's
+        return (camera.width, camera.height) if hasattr(camera, "width") else (int(rig.rigfile.camera.width), int(rig.rigfile.camera.height))
+
+
+def _observe(spec: str, image: np.ndarray, params):
+    try:
+        return observe(image, params)
+    except VisionError as exc:
+        raise SceneUnreadableError(f"{spec}: the vision system cannot read the scene: {exc}") from None
 
 
 def prepare(
@@ -69,19 +91,23 @@ def prepare(
     else:
         scene = rig.scene(spec)  # the lab's scene (SceneError is a ValueError the caller reports), or a real rig's bench
         name = scene.name
+    table = None
     if table_path is not None:
         try:
             table = LookupTable.load(table_path)
         except TableError as exc:
             raise SceneSetupError(str(exc)) from None
-    else:
+    if scene is None:
+        width, height = camera_size(table, rig)
+        if image.shape[:2] != (height, width):
+            raise SceneSetupError(f"{spec}: the picture is {image.shape[1]} x {image.shape[0]} px, not the camera's {width} x {height} "
+                                  "(the look-up table is in the camera's pixels: give a frame from the camera, uncropped and unscaled)")
+        observation = _observe(spec, image, vision_of(rig))  # before any table is built: a picture vision cannot read costs no sweep
+    if table is None:
         table, _, _ = table_for(scene if scene is not None else rig.scene("problem1"), rig, repeats=repeats, workers=workers, progress=progress, log=log)
     if scene is not None:
         image, initial = rig.photograph(scene)
-    try:
-        observation = observe(image, vision_of(rig))
-    except VisionError as exc:
-        raise SceneSetupError(f"{spec}: the vision system cannot read the scene: {exc}") from None
+        observation = _observe(spec, image, vision_of(rig))
     if kinematics == "table":
         joints, known = table.all_joints(), table.known
     else:
