@@ -42,7 +42,11 @@ def test_emulate_then_check_writes_the_overlay(tmp_path, run_cli):
         assert picture.shape == (480, 640, 3)
         data = json.loads(run_cli("rig", "check", rig, "--json").stdout)
         assert data["version"] == "SSC32-V2.50USB" and data["start"]["ok"] and data["vision"]["obstacle_regions"] == 1
-        assert abs(data["vision"]["target"]["radius"] - 8.6) < 0.3
+        from handeye.study.rig import Rig
+        from handeye.vision import observe
+
+        lab = observe(Rig().robot(load_scene("problem1"), seed=0).capture()).target_radius  # the lab's camera, read directly
+        assert abs(data["vision"]["target"]["radius"] - lab) < 0.3  # through the video file's compression
         process.send_signal(signal.SIGTERM)
         stdout, _ = process.communicate(timeout=10)
     finally:

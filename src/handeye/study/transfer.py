@@ -47,7 +47,7 @@ def transfer(scene: Scene, programs: list[tuple[int, str]], rig: Rig = Rig(), se
             rows.append({"run": run, "success": False, "robot_reached": False, "error": str(exc)})
             continue
         if not rig.ground_truth:  # a real rig: no tape measure, only what its own vision saw
-            rows.append({"run": run, "success": outcome.reached, "graded": "vision (no ground truth on a real rig)", "robot_reached": outcome.reached, "dead": outcome.dead,
+            rows.append({"run": run, "success": outcome.reached and (not semantics.strict or outcome.contacts == 0), "graded": "vision (no ground truth on a real rig)", "robot_reached": outcome.reached, "dead": outcome.dead,
                          "evaluations": outcome.evaluations, "moves": outcome.moves, "contacts": outcome.contacts, "final_distance_px": outcome.final_distance,
                          "trajectory": [list(p) for p in outcome.trajectory], "program": text, "film": film.to_json()})
             continue
