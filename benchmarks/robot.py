@@ -1,0 +1,122 @@
+"""Benchmark: robot steps with the camera and vision in the loop, as the robot
+trials run them (:mod:`handeye.act` on the lab's robot, used by the transfer,
+robust-transfer and online studies).
+
+Three figures per built-in problem, all CPU time of this one process
+(``time.process_time``, OpenCV held to one thread as in the sweep's workers):
+
+- ``step_us``: one robot step that moved, then a frame captured and the
+  joints located in it (``LabRobot.step`` + ``capture`` + ``locate_joints``),
+  over a random walk of ``--steps`` motion commands from the scene's initial
+  pose;
+- ``robot_ms``: a fresh lab robot (what every trial starts with), and
+  ``observe_ms``: the controller's first look (target, obstacles, joints);
+- ``trial_ms``: ``run_on_robot`` of ``--programs`` random programs (40 to 100
+  symbols, seeded), each on a fresh robot, construction included, with the
+  steps they moved.
+
+``digest`` hashes every reading (joints, trajectories, outcomes): the same
+digest before and after a speed-up shows the runs are unchanged.
+
+    .venv/bin/python benchmarks/robot.py [--steps 1000] [--programs 20]
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import time
+
+import cv2
+import numpy as np
+
+from handeye.act import run_on_robot
+from handeye.gp.operators import random_program
+from handeye.lab.scene import BUILTIN, load_scene
+from handeye.robot import MOTIONS
+from handeye.study.rig import Rig
+from handeye.vision import VisionError, locate_joints, observe
+
+
+def walk(scene, steps: int, digest) -> dict:
+    robot = Rig().robot(scene, seed=np.random.SeedSequence([5, 1]))
+    rng = np.random.default_rng(11)
+    names = sorted(MOTIONS)
+    moved = unreadable = 0
+    spent = 0.0
+    for _ in range(steps):
+        joint, direction = MOTIONS[names[rng.integers(len(names))]]
+        started = time.process_time()
+        result = robot.step(joint, direction)
+        if result.moved:
+            try:
+                joints = locate_joints(robot.capture())
+            except VisionError:
+                joints = None
+        spent += time.process_time() - started
+        if not result.moved:
+            continue
+        moved += 1
+        if joints is None:
+            unreadable += 1
+            digest.update(b"unreadable")
+        else:
+            digest.update(joints.tobytes())
+    return {"steps_moved": moved, "unreadable": unreadable, "step_us": round(spent / max(moved, 1) * 1e6, 1)}
+
+
+def trials(scene, programs: int, digest) -> dict:
+    rng = np.random.default_rng(23)
+    texts = [random_program(rng) for _ in range(programs)]
+    rig = Rig()
+    construct = look = total = 0.0
+    moves = commands = 0
+    for k, program in enumerate(texts):
+        started = time.process_time()
+        robot = rig.robot(scene, seed=np.random.SeedSequence([7, k]))
+        construct += time.process_time() - started
+        started = time.process_time()
+        first = observe(robot.capture())
+        look += time.process_time() - started
+        digest.update(first.joints.tobytes() + first.target_center.tobytes() + first.obstacle_mask.tobytes())
+        started = time.process_time()
+        robot = rig.robot(scene, seed=np.random.SeedSequence([7, k]))
+        try:
+            run = run_on_robot(robot, program)
+        except VisionError as exc:
+            digest.update(str(exc).encode())
+            total += time.process_time() - started
+            continue
+        total += time.process_time() - started
+        moves += run.moves
+        commands += run.commands
+        digest.update(json.dumps([run.reached, run.dead, run.evaluations, run.moves, run.commands, run.contacts, run.final_distance, run.trajectory]).encode())
+    return {
+        "robot_ms": round(construct / programs * 1e3, 2),
+        "observe_ms": round(look / programs * 1e3, 2),
+        "trial_ms": round(total / programs * 1e3, 1),
+        "trial_moves": round(moves / programs, 1),
+        "trial_commands": round(commands / programs, 1),
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--steps", type=int, default=1000)
+    parser.add_argument("--programs", type=int, default=20)
+    args = parser.parse_args()
+    cv2.setNumThreads(1)
+    digest = hashlib.sha256()
+    walk(load_scene("problem1"), 50, hashlib.sha256())  # warm: imports, compiled code
+    out = {}
+    for name in BUILTIN:
+        scene = load_scene(name)
+        out[name] = walk(scene, args.steps, digest) | trials(scene, args.programs, digest)
+    out["step_us_mean"] = round(float(np.mean([out[n]["step_us"] for n in BUILTIN])), 1)
+    out["digest"] = digest.hexdigest()[:16]
+    print(json.dumps(out))
+
+
+if __name__ == "__main__":
+    main()
