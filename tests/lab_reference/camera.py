@@ -1,0 +1,328 @@
+# Reference copy of src/handeye/lab/camera.py as of commit 12b42e5, before the speed work
+# (issue 15). Do not edit: tests/lab/test_render_fast_path.py holds the fast path
+# bit-equal to it. Only the imports of the other reference modules differ.
+"""The lab's camera: a tilted pinhole with lens distortion, and a renderer of
+what it sees.
+
+The paper's camera was non-linear (section 6, Fig. 8: "the top-left corner
+appears compressed and the middle region appears enlarged. The distortion is
+highly non-linear"). This one is too: it hangs 700 mm above the bench, a
+little right of and below its middle, tilted slightly so the far top left of
+the bench is farthest from it, and its cheap wide lens has strong barrel
+distortion (k1 = -0.55, k2 = 0.15): the middle of the view is magnified
+against the edges, most of all against the top left. Projection is OpenCV's
+pinhole model with radial and tangential distortion (``cv2.projectPoints``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from handeye.lab.arm import ArmParams
+from handeye.lab.scene import VIEW_X, VIEW_Y, Scene
+
+# Colours, BGR. The arm is orange with blue joint markers and a blue triangular
+# fingertip; obstacles are dark; the target is green; the bench is pale grey.
+BENCH = (180, 190, 196)
+OBSTACLE = (70, 62, 58)
+TARGET = (60, 175, 50)
+LINK = (40, 130, 235)
+MARKER = (170, 60, 30)
+
+
+@dataclass(frozen=True)
+class CameraParams:
+    """Where the camera is and how its lens and sensor behave."""
+
+    width: int = 320  # [px]
+    height: int = 240  # [px]
+    position: tuple[float, float, float] = (170.0, 100.0, 700.0)  # [mm] above the bench, a little right of and below its middle
+    look_at: tuple[float, float] = (161.6, 123.0)  # [mm] point on the bench at the optical axis
+    focal: float = 501.4  # [px]
+    distortion: tuple[float, float, float, float, float] = (-0.55, 0.15, 0.0, 0.0, 0.0)  # k1 k2 p1 p2 k3 (OpenCV)
+    noise: float = 3.0  # [grey levels] sensor noise, standard deviation
+    gain_jitter: float = 0.03  # relative frame-to-frame lighting gain, standard deviation
+    offset_jitter: float = 3.0  # [grey levels] frame-to-frame lighting offset, standard deviation
+    vignette: float = 0.12  # relative darkening at the image corners
+
+    def noiseless(self) -> "CameraParams":
+        from dataclasses import replace
+
+        return replace(self, noise=0.0, gain_jitter=0.0, offset_jitter=0.0)
+
+
+def _rotation(position: np.ndarray, look_at: np.ndarray) -> np.ndarray:
+    """World-to-camera rotation: optical axis toward ``look_at``, world +y up in the image."""
+    forward = look_at - position
+    forward /= np.linalg.norm(forward)
+    right = np.cross(np.array([0.0, -1.0, 0.0]), forward)
+    right /= np.linalg.norm(right)
+    down = np.cross(forward, right)
+    return np.stack([right, down, forward])
+
+
+def _densify(polygon: np.ndarray, spacing: float) -> np.ndarray:
+    """Points along a closed polygon's edges every ``spacing`` mm, so straight
+    edges bend under the lens as they would."""
+    out = []
+    for a, b in zip(polygon, np.roll(polygon, -1, axis=0)):
+        n = max(1, int(np.ceil(np.linalg.norm(b - a) / spacing)))
+        t = np.arange(n)[:, None] / n
+        out.append(a + t * (b - a))
+    return np.concatenate(out)
+
+
+_SHIFT = 4  # fixed-point bits for sub-pixel drawing
+_NOISE_MARGIN = 64  # [px] the noise pool is this much larger than the frame
+
+
+_CIRCLE = np.stack([np.cos(np.linspace(0, 2 * np.pi, 20, endpoint=False)), np.sin(np.linspace(0, 2 * np.pi, 20, endpoint=False))], axis=1)
+_DISC = np.stack([np.cos(np.linspace(0, 2 * np.pi, 96, endpoint=False)), np.sin(np.linspace(0, 2 * np.pi, 96, endpoint=False))], axis=1)  # the target: fine enough that its area is the circle's
+
+
+class Camera:
+    """Projects the bench into the image and renders frames of a scene."""
+
+    def __init__(self, params: CameraParams = CameraParams()):
+        self.params = params
+        position = np.asarray(params.position, dtype=np.float64)
+        look_at = np.array([params.look_at[0], params.look_at[1], 0.0])
+        rotation = _rotation(position, look_at)
+        self._rotation = rotation
+        self._rvec, _ = cv2.Rodrigues(rotation)
+        self._tvec = -rotation @ position
+        self._matrix = np.array([[params.focal, 0, params.width / 2], [0, params.focal, params.height / 2], [0, 0, 1.0]])
+        self._dist = np.asarray(params.distortion, dtype=np.float64)
+        self._vignette = self._vignette_field()
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self.params.height, self.params.width
+
+    def project(self, points: np.ndarray) -> np.ndarray:
+        """(..., 2) bench points [mm] to (..., 2) image points [px] (x right, y down).
+
+        OpenCV's pinhole and distortion model (``cv2.projectPoints``), written
+        out in numpy for the bench plane z = 0 because the renderer calls it for
+        every frame; a test holds the two equal.
+        """
+        points = np.asarray(points, dtype=np.float64)
+        r, t = self._rotation, self._tvec
+        x = points[..., 0, None] * r[:, 0] + points[..., 1, None] * r[:, 1] + t  # camera frame
+        a = x[..., 0] / x[..., 2]
+        b = x[..., 1] / x[..., 2]
+        k1, k2, p1, p2, k3 = self._dist
+        r2 = a * a + b * b
+        radial = 1 + r2 * (k1 + r2 * (k2 + r2 * k3))
+        ad = a * radial + 2 * p1 * a * b + p2 * (r2 + 2 * a * a)
+        bd = b * radial + p1 * (r2 + 2 * b * b) + 2 * p2 * a * b
+        m = self._matrix
+        return np.stack([m[0, 0] * ad + m[0, 2], m[1, 1] * bd + m[1, 2]], axis=-1)
+
+    def project_opencv(self, points: np.ndarray) -> np.ndarray:
+        """The same projection by ``cv2.projectPoints`` (the reference)."""
+        points = np.asarray(points, dtype=np.float64)
+        flat = points.reshape(-1, 2)
+        world = np.concatenate([flat, np.zeros((flat.shape[0], 1))], axis=1)
+        pixels, _ = cv2.projectPoints(world, self._rvec, self._tvec, self._matrix, self._dist)
+        return pixels.reshape(points.shape)
+
+    def in_view(self, pixels: np.ndarray, margin: float = 0.0) -> np.ndarray:
+        px = np.asarray(pixels)
+        return (
+            (px[..., 0] >= margin)
+            & (px[..., 0] <= self.params.width - 1 - margin)
+            & (px[..., 1] >= margin)
+            & (px[..., 1] <= self.params.height - 1 - margin)
+        )
+
+    # -- rendering ---------------------------------------------------------
+    def _vignette_field(self) -> np.ndarray:
+        h, w = self.shape
+        yy, xx = np.mgrid[0:h, 0:w]
+        r2 = ((xx - w / 2) / (w / 2)) ** 2 + ((yy - h / 2) / (h / 2)) ** 2
+        field = 1.0 - self.params.vignette * r2 / 2.0
+        return np.repeat(np.round(field * 255).astype(np.uint8)[:, :, None], 3, axis=2)
+
+    def _fill(self, image: np.ndarray, world_polygon: np.ndarray, colour) -> None:
+        _fill_coverage(image, self.project(world_polygon), colour)
+
+    def render_background(self, scene: Scene) -> np.ndarray:
+        """The bench with its obstacles and target, before lighting and noise."""
+        h, w = self.shape
+        image = np.empty((h, w, 3), dtype=np.uint8)
+        image[:] = BENCH
+        for polygon in scene.obstacle_arrays():
+            self._fill(image, _densify(polygon, 4.0), OBSTACLE)
+        center = np.asarray(scene.target.center)
+        self._fill(image, center + scene.target.radius * _DISC, TARGET)
+        return image
+
+    def _arm_template(self, arm: ArmParams):
+        """Outline templates, computed once per arm, densified so the lens bends
+        the straight edges: for the links, (along, across) coordinates; for the
+        markers and the tip, offsets in the finger's (u, v) frame."""
+        key = (arm.links, arm.link_width, arm.marker_radius, arm.tip_radius)
+        cached = getattr(self, "_template", None)
+        if cached is not None and cached[0] == key:
+            return cached[1]
+        along, across, owner = [], [], []
+        for k, length in enumerate(arm.links):
+            n = max(2, int(np.ceil(length / 6.0)) + 1)
+            t = np.linspace(0.0, 1.0, n)
+            along.append(np.concatenate([t, t[::-1]]))
+            across.append(np.concatenate([np.full(n, 1.0), np.full(n, -1.0)]) * arm.link_width / 2)
+            owner.append(np.full(2 * n, k))
+        r = arm.tip_radius
+        triangle = _densify(np.array([[r, 0.0], [-0.5 * r, 0.866 * r], [-0.5 * r, -0.866 * r]]), 4.0)
+        sizes = [len(a) for a in along] + [len(_CIRCLE)] * 3 + [len(triangle)]
+        template = (
+            np.concatenate(along)[:, None],
+            np.concatenate(across)[:, None],
+            np.concatenate(owner),
+            arm.marker_radius * _CIRCLE,
+            triangle,
+            np.cumsum(sizes)[:-1],
+        )
+        self._template = (key, template)
+        return template
+
+    def arm_polygons(self, joints: np.ndarray, arm: ArmParams) -> list[np.ndarray]:
+        """Image outlines (fixed point, ``_SHIFT`` bits) of the three links, the three markers and the tip."""
+        along, across, owner, circle, triangle, splits = self._arm_template(arm)
+        starts, ends = joints[:3], joints[1:]
+        d = ends - starts
+        unit = d / np.maximum(np.hypot(d[:, 0], d[:, 1]), 1e-9)[:, None]
+        normal = np.stack([-unit[:, 1], unit[:, 0]], axis=1)
+        links = starts[owner] + along * d[owner] + across * normal[owner]
+        markers = (joints[:3, None, :] + circle[None]).reshape(-1, 2)
+        u, v = unit[2], normal[2]
+        tip = joints[3] + triangle[:, :1] * u + triangle[:, 1:] * v
+        pixels = self.project(np.concatenate([links, markers, tip]))
+        return np.split(np.round(pixels * (1 << _SHIFT)).astype(np.int32), splits)
+
+    def draw_arm(self, image: np.ndarray, joints: np.ndarray, arm: ArmParams) -> None:
+        """Draw the arm in place: orange links, blue joint markers on top, a blue triangular tip."""
+        _fill_arm(image, self.arm_polygons(joints, arm))
+
+    def _add_noise(self, out: np.ndarray, backdrop: "Backdrop", rng: np.random.Generator) -> np.ndarray:
+        # Sensor noise is drawn once per robot into a pool larger than the frame
+        # and cut at a random offset each frame: the same Gaussian statistics at
+        # a fraction of the cost of fresh normals for every pixel. The frame's
+        # lighting offset rides on the noise, N(0, sd) quantised to sd / 2
+        # (9 levels from -2 sd to +2 sd), each level a pool of its own.
+        if not backdrop.noise:
+            return out
+        h, w = self.shape
+        positive, negative = backdrop.noise[_level(rng) + 4]
+        dy, dx = rng.integers(0, _NOISE_MARGIN, size=2)
+        cv2.add(out, positive[dy : dy + h, dx : dx + w], dst=out)
+        cv2.subtract(out, negative[dy : dy + h, dx : dx + w], dst=out)
+        return out
+
+    def backdrop(self, scene: Scene, rng: np.random.Generator | None = None) -> "Backdrop":
+        """What stays the same from frame to frame of a scene, computed once:
+        the bench lit at each gain level, and the sensor's noise pool (drawn
+        from ``rng``)."""
+        p = self.params
+        plain = self.render_background(scene)
+        lit = {}
+        for level in range(-4, 5) if p.gain_jitter else (0,):
+            gain = 1.0 + p.gain_jitter * level / 2.0
+            lit[level] = cv2.multiply(plain, self._vignette, scale=gain / 255)
+        noise = []
+        if p.noise or p.offset_jitter:
+            h, w = self.shape
+            rng = rng if rng is not None else np.random.default_rng(0)
+            field = rng.normal(0, p.noise, size=(h + _NOISE_MARGIN, w + _NOISE_MARGIN, 3)) if p.noise else np.zeros((h + _NOISE_MARGIN, w + _NOISE_MARGIN, 3))
+            for offset in p.offset_jitter * np.linspace(-2.0, 2.0, 9):
+                level = np.clip(np.round(field + offset), -127, 127)
+                noise.append((np.maximum(level, 0).astype(np.uint8), np.maximum(-level, 0).astype(np.uint8)))
+        return Backdrop(plain, lit, noise)
+
+    def render(self, scene: Scene, joints: np.ndarray, rng: np.random.Generator | None = None, backdrop: "Backdrop | None" = None) -> np.ndarray:
+        """A camera frame of ``scene`` with the arm at true joint positions ``joints`` (4, 2).
+
+        The arm is drawn over the bench, then lit: a fixed vignette (darker
+        toward the corners), a frame-to-frame gain and offset, and Gaussian
+        sensor noise. The bench's lit image is computed once per gain level;
+        each frame lights only the box around the arm, then adds noise.
+        """
+        rng = rng if rng is not None else np.random.default_rng(0)
+        backdrop = backdrop or self.backdrop(scene, rng)
+        level = _level(rng) if self.params.gain_jitter else 0
+        gain = 1.0 + self.params.gain_jitter * level / 2.0
+        frame = backdrop.lit[level].copy()
+        polygons = self.arm_polygons(np.asarray(joints, dtype=np.float64), scene.arm)
+        h, w = self.shape
+        points = np.concatenate(polygons) >> _SHIFT
+        x0, y0 = np.maximum(points.min(axis=0) - 2, 0)
+        x1, y1 = np.minimum(points.max(axis=0) + 3, (w, h))
+        if x1 > x0 and y1 > y0:
+            box = backdrop.plain[y0:y1, x0:x1].copy()
+            shift = np.array([x0, y0], dtype=np.int32) << _SHIFT
+            _fill_arm(box, [p - shift for p in polygons])
+            frame[y0:y1, x0:x1] = cv2.multiply(box, self._vignette[y0:y1, x0:x1], scale=gain / 255)
+        return self._add_noise(frame, backdrop, rng)
+
+
+@dataclass(frozen=True)
+class Backdrop:
+    """A scene's bench with obstacles and target, plain and lit at each gain
+    level, and the sensor noise pool: (positive, negative) parts per offset level."""
+
+    plain: np.ndarray
+    lit: dict
+    noise: list
+
+
+def _level(rng: np.random.Generator) -> int:
+    """A standard normal quantised to halves and clipped to +-2: an integer in [-4, 4]."""
+    return int(np.clip(np.round(rng.normal() * 2.0), -4, 4))
+
+
+_SUPERSAMPLE = 4  # sub-pixels per pixel side for the bench's shapes
+
+
+def _fill_coverage(image: np.ndarray, polygon: np.ndarray, colour) -> None:
+    """Fill a polygon [px] blending each pixel by the share of it the polygon
+    covers (4 x 4 sub-pixels), so that the imaged shape has the polygon's own
+    area. (OpenCV's anti-aliased fill also draws an anti-aliased outline,
+    which makes every shape about half a pixel larger all round: the target's
+    imaged radius came out 6% too large.) Pixel centres are at integer
+    coordinates, as in OpenCV."""
+    h, w = image.shape[:2]
+    x0, y0 = (max(int(np.floor(v)) - 1, 0) for v in polygon.min(axis=0))
+    x1, y1 = (min(int(np.ceil(v)) + 2, n) for v, n in zip(polygon.max(axis=0), (w, h)))
+    if x1 <= x0 or y1 <= y0:
+        return
+    k = _SUPERSAMPLE
+    fine = np.zeros(((y1 - y0) * k, (x1 - x0) * k), np.uint8)
+    local = ((polygon - [x0, y0]) + 0.5) * k - 0.5  # the fine grid's pixel centres at integers too
+    cv2.fillPoly(fine, [np.round(local * (1 << _SHIFT)).astype(np.int32)], 255, lineType=cv2.LINE_8, shift=_SHIFT)
+    alpha = fine.reshape(y1 - y0, k, x1 - x0, k).mean(axis=(1, 3), dtype=np.float32)[..., None] / 255.0
+    patch = image[y0:y1, x0:x1].astype(np.float32)
+    image[y0:y1, x0:x1] = np.round(patch * (1.0 - alpha) + np.asarray(colour, np.float32) * alpha).astype(np.uint8)
+
+
+def _fill_arm(image: np.ndarray, polygons: list[np.ndarray]) -> None:
+    for polygon in polygons[:3]:
+        cv2.fillPoly(image, [polygon], LINK, lineType=cv2.LINE_AA, shift=_SHIFT)
+    cv2.fillPoly(image, polygons[3:], MARKER, lineType=cv2.LINE_AA, shift=_SHIFT)
+
+
+def view_outline(camera: Camera, samples: int = 50) -> np.ndarray:
+    """Image points of the border of the region the camera must see."""
+    x0, x1 = VIEW_X
+    y0, y1 = VIEW_Y
+    t = np.linspace(0, 1, samples)
+    border = np.concatenate([
+        np.stack([x0 + (x1 - x0) * t, np.full_like(t, y0)], 1),
+        np.stack([np.full_like(t, x1), y0 + (y1 - y0) * t], 1),
+        np.stack([x1 - (x1 - x0) * t, np.full_like(t, y1)], 1),
+        np.stack([np.full_like(t, x0), y1 - (y1 - y0) * t], 1),
+    ])
+    return camera.project(border)
