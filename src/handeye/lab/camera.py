@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
+from numba import njit
 
 from handeye.lab.arm import ArmParams
 from handeye.lab.scene import VIEW_X, VIEW_Y, Scene
@@ -176,30 +177,39 @@ class Camera:
         r = arm.tip_radius
         triangle = _densify(np.array([[r, 0.0], [-0.5 * r, 0.866 * r], [-0.5 * r, -0.866 * r]]), 4.0)
         sizes = [len(a) for a in along] + [len(_CIRCLE)] * 3 + [len(triangle)]
+        ends = np.cumsum(sizes)
         template = (
-            np.concatenate(along)[:, None],
-            np.concatenate(across)[:, None],
+            np.concatenate(along),
+            np.concatenate(across),
             np.concatenate(owner),
             arm.marker_radius * _CIRCLE,
             triangle,
-            np.cumsum(sizes)[:-1],
+            [slice(int(a), int(b)) for a, b in zip(np.concatenate([[0], ends[:-1]]), ends)],  # each outline's rows
         )
         self._template = (key, template)
         return template
 
     def arm_polygons(self, joints: np.ndarray, arm: ArmParams) -> list[np.ndarray]:
         """Image outlines (fixed point, ``_SHIFT`` bits) of the three links, the three markers and the tip."""
-        along, across, owner, circle, triangle, splits = self._arm_template(arm)
-        starts, ends = joints[:3], joints[1:]
-        d = ends - starts
-        unit = d / np.maximum(np.hypot(d[:, 0], d[:, 1]), 1e-9)[:, None]
-        normal = np.stack([-unit[:, 1], unit[:, 0]], axis=1)
-        links = starts[owner] + along * d[owner] + across * normal[owner]
-        markers = (joints[:3, None, :] + circle[None]).reshape(-1, 2)
-        u, v = unit[2], normal[2]
-        tip = joints[3] + triangle[:, :1] * u + triangle[:, 1:] * v
-        pixels = self.project(np.concatenate([links, markers, tip]))
-        return np.split(np.round(pixels * (1 << _SHIFT)).astype(np.int32), splits)
+        pixels, _, _ = self._arm_outline(np.asarray(joints, dtype=np.float64), arm, to_box=False)
+        return [pixels[part] for part in self._arm_template(arm)[5]]
+
+    def _arm_outline(self, joints: np.ndarray, arm: ArmParams, to_box: bool) -> tuple[np.ndarray, tuple[int, int, int, int], np.ndarray]:
+        """The outlines of :meth:`arm_polygons` as one (N, 2) fixed-point array,
+        the frame's box around them with the renderer's margin (x0, y0, x1,
+        y1), and their (N, 2) image points before rounding; with ``to_box``
+        (and a box that is not empty) the outlines are relative to the box's
+        corner. One compiled pass in place of some twenty
+        numpy calls, each float computed as numpy computed it (the numpy is
+        kept in tests/lab_reference/camera.py; tests/lab/test_render_fast_path.py
+        holds the two equal to the bit)."""
+        along, across, owner, circle, triangle, parts = self._arm_template(arm)
+        count = parts[-1].stop
+        pixels = np.empty((count, 2))
+        out = np.empty((count, 2), dtype=np.int32)
+        h, w = self.shape
+        box = _outline_kernel(joints, along, across, owner, circle, triangle, self._rotation, self._tvec, self._dist, self._matrix, w, h, to_box, pixels, out)
+        return out, box, pixels
 
     def draw_arm(self, image: np.ndarray, joints: np.ndarray, arm: ArmParams) -> None:
         """Draw the arm in place: orange links, blue joint markers on top, a blue triangular tip."""
@@ -253,15 +263,10 @@ class Camera:
         level = _level(rng) if self.params.gain_jitter else 0
         gain = 1.0 + self.params.gain_jitter * level / 2.0
         frame = backdrop.lit[level].copy()
-        polygons = self.arm_polygons(np.asarray(joints, dtype=np.float64), scene.arm)
-        h, w = self.shape
-        points = np.concatenate(polygons) >> _SHIFT
-        x0, y0 = np.maximum(points.min(axis=0) - 2, 0)
-        x1, y1 = np.minimum(points.max(axis=0) + 3, (w, h))
+        pixels, (x0, y0, x1, y1), _ = self._arm_outline(np.asarray(joints, dtype=np.float64), scene.arm, to_box=True)
         if x1 > x0 and y1 > y0:
             box = backdrop.plain[y0:y1, x0:x1].copy()
-            shift = np.array([x0, y0], dtype=np.int32) << _SHIFT
-            _fill_arm(box, [p - shift for p in polygons])
+            _fill_arm(box, [pixels[part] for part in self._arm_template(scene.arm)[5]])
             frame[y0:y1, x0:x1] = cv2.multiply(box, self._vignette[y0:y1, x0:x1], scale=gain / 255)
         return self._add_noise(frame, backdrop, rng)
 
@@ -277,8 +282,9 @@ class Backdrop:
 
 
 def _level(rng: np.random.Generator) -> int:
-    """A standard normal quantised to halves and clipped to +-2: an integer in [-4, 4]."""
-    return int(np.clip(np.round(rng.normal() * 2.0), -4, 4))
+    """A standard normal quantised to halves and clipped to +-2: an integer in [-4, 4].
+    (Python's ``round`` of a float rounds half to even, as ``np.round`` does.)"""
+    return max(-4, min(4, round(rng.normal() * 2.0)))
 
 
 _SUPERSAMPLE = 4  # sub-pixels per pixel side for the bench's shapes
@@ -303,6 +309,74 @@ def _fill_coverage(image: np.ndarray, polygon: np.ndarray, colour) -> None:
     alpha = fine.reshape(y1 - y0, k, x1 - x0, k).mean(axis=(1, 3), dtype=np.float32)[..., None] / 255.0
     patch = image[y0:y1, x0:x1].astype(np.float32)
     image[y0:y1, x0:x1] = np.round(patch * (1.0 - alpha) + np.asarray(colour, np.float32) * alpha).astype(np.uint8)
+
+
+@njit(cache=True)
+def _outline_kernel(joints, along, across, owner, circle, triangle, rotation, tvec, dist, matrix, width, height, to_box, pixels, out):
+    """The arm's outlines' image points into ``pixels``, in fixed point into ``out``, and their box: the
+    numpy the renderer used (the link, marker and tip outlines, then
+    :meth:`Camera.project`) written out per point, each sum and product in
+    the same order and no fused multiply-adds (numba compiles without
+    fast-math), so every float is the same to the bit."""
+    d = np.empty((3, 2))
+    unit = np.empty((3, 2))
+    normal = np.empty((3, 2))
+    for k in range(3):
+        d[k, 0] = joints[k + 1, 0] - joints[k, 0]
+        d[k, 1] = joints[k + 1, 1] - joints[k, 1]
+        length = max(np.hypot(d[k, 0], d[k, 1]), 1e-9)
+        unit[k, 0] = d[k, 0] / length
+        unit[k, 1] = d[k, 1] / length
+        normal[k, 0] = -unit[k, 1]
+        normal[k, 1] = unit[k, 0]
+    n_links = along.shape[0]
+    n_circle = circle.shape[0]
+    k1, k2, p1, p2, k3 = dist[0], dist[1], dist[2], dist[3], dist[4]
+    scale = float(1 << _SHIFT)
+    low_x = low_y = np.iinfo(np.int32).max
+    high_x = high_y = np.iinfo(np.int32).min
+    for i in range(out.shape[0]):
+        if i < n_links:
+            o = owner[i]
+            px = joints[o, 0] + along[i] * d[o, 0] + across[i] * normal[o, 0]
+            py = joints[o, 1] + along[i] * d[o, 1] + across[i] * normal[o, 1]
+        elif i < n_links + 3 * n_circle:
+            k = (i - n_links) // n_circle
+            j = (i - n_links) % n_circle
+            px = joints[k, 0] + circle[j, 0]
+            py = joints[k, 1] + circle[j, 1]
+        else:
+            j = i - n_links - 3 * n_circle
+            px = joints[3, 0] + triangle[j, 0] * unit[2, 0] + triangle[j, 1] * normal[2, 0]
+            py = joints[3, 1] + triangle[j, 0] * unit[2, 1] + triangle[j, 1] * normal[2, 1]
+        x0 = px * rotation[0, 0] + py * rotation[0, 1] + tvec[0]
+        x1 = px * rotation[1, 0] + py * rotation[1, 1] + tvec[1]
+        x2 = px * rotation[2, 0] + py * rotation[2, 1] + tvec[2]
+        a = x0 / x2
+        b = x1 / x2
+        r2 = a * a + b * b
+        radial = 1 + r2 * (k1 + r2 * (k2 + r2 * k3))
+        ad = a * radial + 2 * p1 * a * b + p2 * (r2 + 2 * a * a)
+        bd = b * radial + p1 * (r2 + 2 * b * b) + 2 * p2 * a * b
+        pixels[i, 0] = matrix[0, 0] * ad + matrix[0, 2]
+        pixels[i, 1] = matrix[1, 1] * bd + matrix[1, 2]
+        u = np.int32(np.rint(pixels[i, 0] * scale))
+        v = np.int32(np.rint(pixels[i, 1] * scale))
+        out[i, 0] = u
+        out[i, 1] = v
+        low_x = min(low_x, u >> _SHIFT)
+        low_y = min(low_y, v >> _SHIFT)
+        high_x = max(high_x, u >> _SHIFT)
+        high_y = max(high_y, v >> _SHIFT)
+    bx0 = max(low_x - 2, 0)
+    by0 = max(low_y - 2, 0)
+    bx1 = min(high_x + 3, width)
+    by1 = min(high_y + 3, height)
+    if to_box and bx1 > bx0 and by1 > by0:
+        for i in range(out.shape[0]):
+            out[i, 0] -= np.int32(bx0 << _SHIFT)
+            out[i, 1] -= np.int32(by0 << _SHIFT)
+    return bx0, by0, bx1, by1
 
 
 def _fill_arm(image: np.ndarray, polygons: list[np.ndarray]) -> None:
