@@ -1,5 +1,5 @@
 # Reference copy of src/handeye/lab/world.py as of commit 12b42e5, before the speed work
-# (issue 15). Do not edit: tests/lab/test_render_fast_path.py holds the fast path
+# (issue 15). Do not edit: tests/lab/test_lab_fast_path.py holds the fast path
 # bit-equal to it. Only the imports of the other reference modules differ.
 """Ground-truth contact geometry of the lab: links as capsules against polygons.
 

@@ -201,7 +201,7 @@ class Camera:
         (and a box that is not empty) the outlines are relative to the box's
         corner. One compiled pass in place of some twenty
         numpy calls, each float computed as numpy computed it (the numpy is
-        kept in tests/lab_reference/camera.py; tests/lab/test_render_fast_path.py
+        kept in tests/lab_reference/camera.py; tests/lab/test_lab_fast_path.py
         holds the two equal to the bit)."""
         along, across, owner, circle, triangle, parts = self._arm_template(arm)
         count = parts[-1].stop

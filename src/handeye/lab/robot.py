@@ -44,6 +44,8 @@ class LabRobot:
         self._servo = ServoState(servo, np.random.default_rng(servo_seed))
         self._camera_rng = np.random.default_rng(camera_seed)
         self._obstacles = world.obstacle_geometries(scene.obstacle_arrays())
+        self._edges, self._edge_offsets = world.obstacle_edges(scene.obstacle_arrays())
+        self._links = np.asarray(scene.arm.links, dtype=np.float64)
         self._half_width = scene.arm.link_width / 2
         self._backdrop = self.camera.backdrop(scene, self._camera_rng)
         self._commanded = np.zeros(3)
@@ -91,14 +93,17 @@ class LabRobot:
         if len(self._obstacles):
             start = self._actual[joint]
             count = max(1, int(np.ceil(abs(reached - start) / SUBSTEP_DEGREES)))
-            path = np.repeat(self._actual[None, :], count, axis=0)
-            path[:, joint] = start + (reached - start) * np.arange(1, count + 1) / count
-            joints = self.scene.arm.joints(path)
-            touching = world.colliding(joints, self._obstacles, self._half_width)
-            if touching.any():
-                first = int(np.argmax(touching))
-                hits = world.contacts(joints[first], self._obstacles, self._half_width)
-                return StepResult(moved=False, commanded=self.commanded, contacts=hits)
+            # most motions pass far from every obstacle: a compiled test vouches for those, and
+            # shapely settles the rest exactly as before (tests/lab/test_lab_fast_path.py)
+            if not world.clear_along(self._actual, int(joint), start, reached - start, count, self._links, self._edges, self._edge_offsets, self._half_width + world.CLEAR_MARGIN):
+                path = np.repeat(self._actual[None, :], count, axis=0)
+                path[:, joint] = start + (reached - start) * np.arange(1, count + 1) / count
+                joints = self.scene.arm.joints(path)
+                touching = world.colliding(joints, self._obstacles, self._half_width)
+                if touching.any():
+                    first = int(np.argmax(touching))
+                    hits = world.contacts(joints[first], self._obstacles, self._half_width)
+                    return StepResult(moved=False, commanded=self.commanded, contacts=hits)
         self._servo.last_direction[joint] = direction
         self._commanded = target
         self._actual[joint] = reached

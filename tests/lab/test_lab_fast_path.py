@@ -15,6 +15,7 @@ import pytest
 
 from handeye.lab.arm import ArmParams, ServoParams
 from handeye.lab.camera import Camera, CameraParams
+from handeye.lab import world
 from handeye.lab.robot import LabRobot
 from handeye.lab.scene import BUILTIN, lattice_poses
 from handeye.robot import Joint
@@ -144,3 +145,81 @@ def test_backdrop_matches_the_reference(scenes, name):
         assert p.dtype == n.dtype == np.uint8
         np.testing.assert_array_equal(p, rp)
         np.testing.assert_array_equal(n, rn)
+
+
+def _random_polygon(rng: np.random.Generator) -> np.ndarray:
+    """A simple polygon, convex or not: points at sorted angles around a centre, at random radii."""
+    centre = rng.uniform([-50, -50], [300, 250])
+    angles = np.sort(rng.uniform(0, 2 * np.pi, int(rng.integers(3, 9))))
+    radii = rng.uniform(5, 60, len(angles))
+    return centre + np.stack([radii * np.cos(angles), radii * np.sin(angles)], axis=1)
+
+
+def test_segment_to_polygon_distance_matches_shapely():
+    """The compiled distance from a segment to a polygon (convex or not; the segment crossing it, inside it, or
+    clear of it) equals shapely's within 1e-9 mm, a thousandth of the margin by which the fast contact test
+    must clear an obstacle."""
+    import shapely
+
+    rng = np.random.default_rng(8)
+    kinds = {"zero": 0, "positive": 0}
+    for _ in range(3000):
+        polygon = _random_polygon(rng)
+        edges, offsets = world.obstacle_edges([polygon])
+        a, b = rng.uniform([-80, -80], [330, 280], size=(2, 2))
+        if rng.random() < 0.3:  # a short segment near the polygon's middle: often wholly inside, or just outside
+            a = polygon.mean(axis=0) + rng.normal(0, 10, 2)
+            b = a + rng.normal(0, 5, 2)
+        got = world._segment_polygon(a[0], a[1], b[0], b[1], edges, offsets[0], offsets[1])
+        expected = shapely.LineString([a, b]).distance(shapely.Polygon(polygon))
+        assert got == pytest.approx(expected, abs=1e-9)
+        kinds["zero" if expected == 0 else "positive"] += 1
+    assert min(kinds.values()) > 300
+
+
+@pytest.mark.parametrize("name", BUILTIN)
+def test_fast_contact_test_vouches_only_for_motions_shapely_finds_clear(scenes, name):
+    """Over random motions of each problem's arm (many grazing or entering the obstacles), whenever the compiled
+    test calls a motion clear, shapely finds no contact at any of its sub-steps; and it does call most clear
+    motions clear, so shapely is rarely needed."""
+    scene = scenes[name]
+    obstacles = world.obstacle_geometries(scene.obstacle_arrays())
+    edges, offsets = world.obstacle_edges(scene.obstacle_arrays())
+    links = np.asarray(scene.arm.links)
+    half = scene.arm.link_width / 2
+    rng = np.random.default_rng(BUILTIN.index(name))
+    vouched = clear = 0
+    for _ in range(600):
+        actual = np.array([rng.uniform(lo, hi) for lo, hi in scene.arm.ranges])
+        joint = int(rng.integers(3))
+        delta = float(rng.choice([-1, 1]) * rng.uniform(3.0, 6.0))
+        count = max(1, int(np.ceil(abs(delta) / 1.0)))
+        path = np.repeat(actual[None, :], count, axis=0)
+        path[:, joint] = actual[joint] + delta * np.arange(1, count + 1) / count
+        free = not world.colliding(scene.arm.joints(path), obstacles, half).any()
+        says = world.clear_along(actual, joint, actual[joint], delta, count, links, edges, offsets, half + world.CLEAR_MARGIN)
+        assert free or not says
+        clear += free
+        vouched += says
+    assert 100 < vouched and vouched >= 0.9 * clear
+
+
+@pytest.mark.parametrize("ideal", [False, True], ids=["servo-error", "ideal-servos"])
+def test_steps_match_the_reference_robot(scenes, ideal):
+    """Long random walks in each problem (steps that move, steps refused by contact with the links that touch,
+    steps refused at a limit) give the same step results and true angles on the fast robot as on the
+    reference one."""
+    servo = ServoParams.ideal() if ideal else ServoParams()
+    contacts = 0
+    for name in BUILTIN:
+        scene = scenes[name]
+        fast = LabRobot(scene, CameraParams().noiseless(), servo, seed=2)
+        reference = ReferenceRobot(scene, CameraParams().noiseless(), servo, seed=2)
+        rng = np.random.default_rng(BUILTIN.index(name))
+        for _ in range(400):
+            joint, direction = Joint(int(rng.integers(3))), int(rng.choice([-1, 1]))
+            result = fast.step(joint, direction)
+            assert result == reference.step(joint, direction)
+            np.testing.assert_array_equal(fast.true_angles, reference.true_angles)
+            contacts += bool(result.contacts)
+    assert contacts > 30
