@@ -133,10 +133,11 @@ def test_frames_at_any_angles_match_the_reference(scenes):
 @pytest.mark.parametrize("name", BUILTIN)
 def test_backdrop_matches_the_reference(scenes, name):
     """A robot's backdrop (the plain bench, the bench lit at each gain level, the sensor's noise pool) equals the
-    reference's for the same random stream."""
+    reference's for the same random stream; the bench, shared by the scene's robots, is read-only."""
     fast = Camera().backdrop(scenes[name], np.random.default_rng(4))
     reference = reference_camera.Camera().backdrop(scenes[name], np.random.default_rng(4))
     np.testing.assert_array_equal(fast.plain, reference.plain)
+    assert not fast.plain.flags.writeable and not any(image.flags.writeable for image in fast.lit.values())  # shared by robots
     assert sorted(fast.lit) == sorted(reference.lit)
     for level in reference.lit:
         np.testing.assert_array_equal(fast.lit[level], reference.lit[level])

@@ -13,6 +13,7 @@ pinhole model with radial and tangential distortion (``cv2.projectPoints``).
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import cv2
@@ -95,6 +96,7 @@ class Camera:
         self._matrix = np.array([[params.focal, 0, params.width / 2], [0, params.focal, params.height / 2], [0, 0, 1.0]])
         self._dist = np.asarray(params.distortion, dtype=np.float64)
         self._vignette = self._vignette_field()
+        self._benches: dict = {}  # scene -> its bench, plain and lit (see _lit_bench)
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -235,11 +237,7 @@ class Camera:
         the bench lit at each gain level, and the sensor's noise pool (drawn
         from ``rng``)."""
         p = self.params
-        plain = self.render_background(scene)
-        lit = {}
-        for level in range(-4, 5) if p.gain_jitter else (0,):
-            gain = 1.0 + p.gain_jitter * level / 2.0
-            lit[level] = cv2.multiply(plain, self._vignette, scale=gain / 255)
+        plain, lit = self._lit_bench(scene)
         noise = []
         if p.noise or p.offset_jitter:
             h, w = self.shape
@@ -251,6 +249,31 @@ class Camera:
             _noise_levels(field.reshape(-1), offsets, positive.reshape(len(offsets), -1), negative.reshape(len(offsets), -1))
             noise = [(positive[k], negative[k]) for k in range(len(offsets))]
         return Backdrop(plain, lit, noise)
+
+    def _lit_bench(self, scene: Scene) -> tuple[np.ndarray, dict]:
+        """The scene's bench, plain and lit at each gain level: computed once
+        per scene by this camera (the last few scenes are kept) and shared,
+        read-only, by the backdrops of all its robots; a trial starts a fresh
+        robot, and the bench is the same for every one."""
+        key = scene
+        try:
+            found = self._benches.get(key)
+        except TypeError:  # a scene that cannot be hashed: nothing to share
+            found, key = None, None
+        if found is None:
+            plain = self.render_background(scene)
+            lit = {}
+            for level in range(-4, 5) if self.params.gain_jitter else (0,):
+                gain = 1.0 + self.params.gain_jitter * level / 2.0
+                lit[level] = cv2.multiply(plain, self._vignette, scale=gain / 255)
+            for image in (plain, *lit.values()):
+                image.flags.writeable = False
+            found = (plain, lit)
+            if key is not None:
+                if len(self._benches) >= 8:
+                    self._benches.pop(next(iter(self._benches)))
+                self._benches[key] = found
+        return found
 
     def render(self, scene: Scene, joints: np.ndarray, rng: np.random.Generator | None = None, backdrop: "Backdrop | None" = None) -> np.ndarray:
         """A camera frame of ``scene`` with the arm at true joint positions ``joints`` (4, 2).
@@ -271,6 +294,15 @@ class Camera:
             _fill_arm(box, [pixels[part] for part in self._arm_template(scene.arm)[5]])
             frame[y0:y1, x0:x1] = cv2.multiply(box, self._vignette[y0:y1, x0:x1], scale=gain / 255)
         return self._add_noise(frame, backdrop, rng)
+
+
+@functools.lru_cache(maxsize=8)
+def shared_camera(params: CameraParams) -> Camera:
+    """One camera per set of parameters in a process, shared by the lab
+    robots made with them: a camera's set-up (its pose, its vignette, the
+    benches it has lit) costs milliseconds, and every trial starts a fresh
+    robot. A camera holds nothing a robot changes."""
+    return Camera(params)
 
 
 @dataclass(frozen=True)

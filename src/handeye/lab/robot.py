@@ -14,7 +14,7 @@ import numpy as np
 
 from handeye.lab import world
 from handeye.lab.arm import ServoParams, ServoState
-from handeye.lab.camera import Camera, CameraParams
+from handeye.lab.camera import Camera, CameraParams, shared_camera
 from handeye.lab.scene import Scene
 from handeye.robot import STEP_DEGREES, Joint, RobotError, StepResult
 
@@ -38,7 +38,7 @@ class LabRobot:
         seed: int | np.random.SeedSequence | None = 0,
     ):
         self.scene = scene
-        self.camera = camera if isinstance(camera, Camera) else Camera(camera)
+        self.camera = camera if isinstance(camera, Camera) else shared_camera(camera)
         sequence = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
         servo_seed, camera_seed = sequence.spawn(2)
         self._servo = ServoState(servo, np.random.default_rng(servo_seed))
