@@ -221,11 +221,11 @@ def locate_joints(image: np.ndarray) -> np.ndarray:
     fingertip = centres[order[0]]
     discs = [centres[i] for i in order[1:]]
     corner = np.array([0.0, height - 1.0])
-    shoulder = min(discs, key=lambda c: float(np.hypot(*(c - corner))))
+    shoulder = min(discs, key=lambda c: float(np.hypot(c[0] - corner[0], c[1] - corner[1])))
     rest = [c for c in discs if c is not shoulder]
-    wrist = min(rest, key=lambda c: float(np.hypot(*(c - fingertip))))
+    wrist = min(rest, key=lambda c: float(np.hypot(c[0] - fingertip[0], c[1] - fingertip[1])))
     elbow = rest[0] if rest[1] is wrist else rest[1]
-    return np.stack([shoulder, elbow, wrist, fingertip])
+    return np.array([shoulder, elbow, wrist, fingertip])
 
 
 def _target_disc(image: np.ndarray, region: np.ndarray) -> tuple[np.ndarray, float]:
