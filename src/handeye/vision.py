@@ -114,7 +114,10 @@ def marker_binary(image: np.ndarray) -> np.ndarray:
 
     What ``cv2.inRange(image, MARKER_LOW, MARKER_HIGH)`` gives, by a compiled
     loop that the compiler vectorises: a sixth of inRange's time on a 320 x
-    240 frame (tests/vision/test_vision_fast_path.py holds the two equal)."""
+    240 frame (tests/vision/test_vision_fast_path.py holds the two equal).
+    Anything but an (H, W, 3) uint8 frame goes to inRange itself."""
+    if not (isinstance(image, np.ndarray) and image.ndim == 3 and image.shape[2] == 3 and image.dtype == np.uint8):
+        return cv2.inRange(image, MARKER_LOW, MARKER_HIGH)
     height, width = image.shape[:2]
     out = np.empty((height, width), dtype=np.uint8)
     _in_box(np.ascontiguousarray(image).reshape(-1), MARKER_LOW, MARKER_HIGH, out.reshape(-1))

@@ -53,6 +53,11 @@ def test_marker_mask_matches_inrange():
         assert got.dtype == np.uint8 and got.shape == expected.shape
         np.testing.assert_array_equal(got, expected)
     assert cv2.inRange(frames[5], vision.MARKER_LOW, vision.MARKER_HIGH).any()
+    grey = rng.integers(0, 256, (24, 32), dtype=np.uint8)  # not a colour frame: OpenCV's own answer, or its error
+    with pytest.raises(cv2.error):
+        cv2.inRange(grey, vision.MARKER_LOW, vision.MARKER_HIGH)
+    with pytest.raises(cv2.error):
+        vision.marker_binary(grey)
 
 
 def test_blueness_moments_match_cv2_moments():
