@@ -32,7 +32,7 @@ def _tables(monkeypatch, ranges, repeats=2):
     scene = Scene(scene.name, scene.description, tuple(r[0] for r in ranges), scene.target, (), ArmParams(ranges=ranges))
     fast = calibrate(functools.partial(LabRobot, scene, CameraParams(), ServoParams()), ranges, repeats=repeats, seed=3)
     with monkeypatch.context() as patch:
-        patch.setattr(table_module, "locate_joints", reference_vision.locate_joints)
+        patch.setattr(table_module, "locate_joints", lambda image, params=None: reference_vision.locate_joints(image))  # the lab's default thresholds
         patch.setattr(table_module, "VisionError", reference_vision.VisionError)
         reference = calibrate(functools.partial(ReferenceRobot, scene, CameraParams(), ServoParams()), ranges, repeats=repeats, seed=3)
     return fast, reference

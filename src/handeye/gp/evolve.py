@@ -166,6 +166,35 @@ def ranking(costs: np.ndarray, sizes: np.ndarray, semantics: Semantics) -> np.nd
     return np.argsort(costs, kind="stable")
 
 
+def record_generation(result: RunResult, generation: int, codes, offsets, costs, solved, order, elite: int, on_generation=None) -> Generation:
+    """A generation's (or random search's block's) record, appended to ``result``,
+    and the run's first and best solutions updated from it."""
+    sizes = np.diff(offsets)
+    top = order[:elite]
+    best = int(order[0])
+    record = Generation(
+        generation=generation,
+        best_cost=float(costs[best]),
+        mean_cost_top=float(costs[top].mean()),
+        best_size=int(sizes[best]),
+        mean_size_top=float(sizes[top].mean()),
+        solved=bool(solved.any()),
+        solutions=int(solved.sum()),
+        best_program=to_sexpr(codes[offsets[best] : offsets[best + 1]]),
+    )
+    result.generations.append(record)
+    if on_generation:
+        on_generation(record)
+    if record.solved:
+        k = int(order[np.argmax(solved[order])])  # the best-ranked solution
+        program = codes[offsets[k] : offsets[k + 1]].copy()
+        if result.solved_generation is None:
+            result.solved_generation = generation
+            result.first_solution = program
+        result.best_solution = program
+    return record
+
+
 def evolve(
     simulator: Simulator,
     config: GPConfig = GPConfig(),
@@ -208,27 +237,7 @@ def evolve(
             reached = np.concatenate([known_reached, simulator.solved(fresh)])
         order = ranking(costs, sizes, semantics)
         top = order[: config.elite]
-        best = int(order[0])
-        record = Generation(
-            generation=generation,
-            best_cost=float(costs[best]),
-            mean_cost_top=float(costs[top].mean()),
-            best_size=int(sizes[best]),
-            mean_size_top=float(sizes[top].mean()),
-            solved=bool(reached.any()),
-            solutions=int(reached.sum()),
-            best_program=to_sexpr(codes[offsets[best] : offsets[best + 1]]),
-        )
-        result.generations.append(record)
-        if on_generation:
-            on_generation(record)
-        if record.solved:
-            k = int(order[np.argmax(reached[order])])  # the best-ranked solution
-            best_reaching = codes[offsets[k] : offsets[k + 1]].copy()
-            if result.solved_generation is None:
-                result.solved_generation = generation
-                result.first_solution = best_reaching
-            result.best_solution = best_reaching
+        record_generation(result, generation, codes, offsets, costs, reached, order, config.elite, on_generation)
         elite_codes, elite_offsets = operators.gather(codes, offsets, top)
         known_costs = costs[top]
         known_reached = reached[top]

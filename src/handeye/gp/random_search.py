@@ -21,9 +21,8 @@ from __future__ import annotations
 import numpy as np
 
 from handeye.gp import operators
-from handeye.gp.evolve import Generation, GPConfig, RunResult, ranking
+from handeye.gp.evolve import GPConfig, RunResult, ranking, record_generation
 from handeye.gp.fitness import cost
-from handeye.program import to_sexpr
 from handeye.simulator.execute import Simulator, flatten
 
 
@@ -48,26 +47,7 @@ def random_search(simulator: Simulator, config: GPConfig = GPConfig(), seed: int
         order = ranking(costs, sizes, semantics)
         top = order[: config.elite]
         best = int(order[0])
-        record = Generation(
-            generation=block,
-            best_cost=float(costs[best]),
-            mean_cost_top=float(costs[top].mean()),
-            best_size=int(sizes[best]),
-            mean_size_top=float(sizes[top].mean()),
-            solved=bool(solved.any()),
-            solutions=int(solved.sum()),
-            best_program=to_sexpr(codes[offsets[best] : offsets[best + 1]]),
-        )
-        result.generations.append(record)
-        if on_generation:
-            on_generation(record)
-        if record.solved:
-            k = int(order[np.argmax(solved[order])])
-            program = codes[offsets[k] : offsets[k + 1]].copy()
-            if result.solved_generation is None:
-                result.solved_generation = block
-                result.first_solution = program
-            result.best_solution = program
+        record_generation(result, block, codes, offsets, costs, solved, order, config.elite, on_generation)
         if costs[best] < result.best_cost:
             result.best_cost = float(costs[best])
             result.best_program = codes[offsets[best] : offsets[best + 1]].copy()

@@ -185,6 +185,15 @@ def _workspace(size, max_evals):
 
 
 @njit(cache=True)
+def _largest(offsets):
+    """The size of the largest program of a flat batch (at least 1)."""
+    largest = 1
+    for k in range(offsets.shape[0] - 1):
+        largest = max(largest, offsets[k + 1] - offsets[k])
+    return largest
+
+
+@njit(cache=True)
 def _run(prog, ends, flags, tip, distance, start, limits, trace, slips, noise):
     """One run with a workspace of its own; see :func:`_run_into`."""
     result = np.empty(OUTCOME_SIZE)
@@ -421,9 +430,7 @@ def _run_many(codes, offsets, flags, tip, distance, start, limits):
     no_trace = np.zeros((1, 3), np.int32)
     no_slips = np.zeros(0, np.bool_)
     no_noise = np.zeros(0)
-    largest = 1
-    for k in range(count):
-        largest = max(largest, offsets[k + 1] - offsets[k])
+    largest = _largest(offsets)
     ws = _workspace(largest, limits[0])
     local = np.empty(largest, np.int64)
     for k in range(count):
@@ -442,9 +449,7 @@ def _run_episodes(codes, ends, offsets, flags, tip, distance, starts, limits, sl
     episodes = starts.shape[0]
     results = np.empty((count, episodes, OUTCOME_SIZE))
     no_trace = np.zeros((1, 3), np.int32)
-    largest = 1
-    for k in range(count):
-        largest = max(largest, offsets[k + 1] - offsets[k])
+    largest = _largest(offsets)
     ws = _workspace(largest, limits[0])
     for k in range(count):
         a, b = offsets[k], offsets[k + 1]

@@ -236,6 +236,8 @@ def _reproduce(out_dir, results_db, rig, table, built, config, problems, prepare
     clock.lap("figures 5 to 8")
     ablation = _load_ablation(ablation_path or out_dir / "ablation.json")
     findings = verdicts.findings(problems_out, prepared_worlds, semantics, seed)
+    for p in problems_out.values():  # the programs behind the Fig. 7 verdict live in the database, not in results.json
+        p["scale"].pop("best_solutions", None)
     if not rig.ground_truth:
         findings.insert(0, {"claim": "", "ours": "", "verdict": "inconclusive", "test": "no ground truth", "text": NO_GROUND_TRUTH})
     clock.lap("verdicts")
