@@ -39,7 +39,7 @@ def test_port_vanishes_mid_run(emulate, bench, rig_cache, tmp_path, monkeypatch,
     emulator = emulate(bench, faults=Faults(vanish_after=13))  # start-up takes 3 commands: VER, the first move, Q
     path, _ = _rig(emulator, tmp_path, name="bench")
     out = tmp_path / "report"
-    result = run_cli("reproduce", "--rig", path, "--out", out, "--runs-scale", "0.1", "--workers", "1", "--paper-only")
+    result = run_cli("reproduce", "--rig", path, "--out", out, "--runs-scale", "0.1", "--scale-runs", "2", "--workers", "1", "--paper-only")
     assert result.exit_code == 1, (result.stdout, result.stderr)
     assert_no_traceback(result)
     errors = [line for line in result.stderr.splitlines() if line.startswith("error:")]
@@ -50,7 +50,7 @@ def test_port_vanishes_mid_run(emulate, bench, rig_cache, tmp_path, monkeypatch,
     assert len(emulator.moves) == moves  # stopped: nothing more reaches the arm
     with sqlite3.connect(out / "results.sqlite") as db:
         runs = db.execute("SELECT name, count(*) FROM runs JOIN experiments ON id = experiment GROUP BY name ORDER BY name").fetchall()
-    assert runs == [("bench/model", 2), ("bench/table", 2)]
+    assert runs == [("bench/model", 2), ("bench/random", 2), ("bench/table", 2)]
 
 
 def test_controller_does_not_answer(emulate, tmp_path, run_cli):

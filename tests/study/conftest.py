@@ -26,7 +26,7 @@ def lab_table(tmp_path_factory):
 
 @pytest.fixture(scope="session")
 def small_report(lab_table, tmp_path_factory):
-    """`handeye reproduce --runs-scale 0.1` (and the studies beyond the paper, small) on the session's table: (the output folder, the command's result)."""
+    """`handeye reproduce --runs-scale 0.5 --scale-runs 24` (and the studies beyond the paper, small) on the session's table: (the output folder, the command's result)."""
     import os
     import subprocess
     import sys
@@ -34,6 +34,6 @@ def small_report(lab_table, tmp_path_factory):
     _, table_path = lab_table
     env = {**os.environ, "HANDEYE_CACHE": str(table_path.parent.parent)}
     out = tmp_path_factory.mktemp("small-report") / "report"
-    done = subprocess.run([sys.executable, "-m", "handeye.cli", "reproduce", "--out", str(out), "--runs-scale", "0.1", "--scale-runs", "6",
+    done = subprocess.run([sys.executable, "-m", "handeye.cli", "reproduce", "--out", str(out), "--runs-scale", "0.5", "--scale-runs", "24",
                            "--trials", "5", "--robust-programs", "2", "--online-seeds", "1"], capture_output=True, text=True, env=env)
     return out, done

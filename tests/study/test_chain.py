@@ -143,7 +143,7 @@ def test_model_is_clearly_worse_than_the_table_where_the_camera_distorts(lab_tab
 
 
 def test_reproduce_end_to_end_small(lab_table, small_report):
-    """`handeye reproduce --runs-scale 0.1` on the cached table writes report.html with Figs. 5-8 and the viewer embedded, results.json with Tables 1
+    """`handeye reproduce --runs-scale 0.5 --scale-runs 24` on the cached table writes report.html with Figs. 5-8 and the viewer embedded, results.json with Tables 1
     and 2 and the findings, and the results database; a second call on the same folder redoes no run."""
     import os
     import sqlite3
@@ -161,16 +161,16 @@ def test_reproduce_end_to_end_small(lab_table, small_report):
     with sqlite3.connect(out / "results.sqlite") as db:
         runs = db.execute("SELECT count(*) FROM runs").fetchone()[0]
         per = dict(db.execute("SELECT name, count(*) FROM runs JOIN experiments ON id = experiment GROUP BY name").fetchall())
-    # 10% of the paper's 20, 20, 40 on the model and robust; the table's and random search's at scale (6, the first 2 or 4 the paper's)
-    assert per == {f"problem{k}/{kind}": n for k, paper in ((1, 2), (2, 2), (3, 4)) for kind, n in (("table", 6), ("model", paper), ("robust", paper), ("random", 6))}
+    # half the paper's 20, 20, 40 on the model and robust; the table's and random search's at scale (24, the first 10 or 20 the paper's)
+    assert per == {f"problem{k}/{kind}": n for k, paper in ((1, 10), (2, 10), (3, 20)) for kind, n in (("table", 24), ("model", paper), ("robust", paper), ("random", 24))}
     assert runs == sum(per.values())
-    assert [row["scale_runs"] for row in data["table1"]] == [6, 6, 6] and all("random_effort" in row for row in data["table1"])
+    assert [row["scale_runs"] for row in data["table1"]] == [24, 24, 24] and all("random_effort" in row for row in data["table1"])
     assert data["semantics_name"] == "default" and data["timings"] and all(v["verdict"] in ("holds", "does not hold", "inconclusive") for v in data["verdicts"])
     assert {"robust", "online", "planners"} <= set(data["beyond_tables"]) and len(data["beyond_tables"]["robust"]) == 6
     assert "Beyond the paper" in page
     # again, the paper's part alone (the studies beyond it keep no state between calls but their GP runs, which the
     # same experiment code resumes): no GP run is redone and Table 1 is the same
-    again = subprocess.run([sys.executable, "-m", "handeye.cli", "reproduce", "--out", str(out), "--runs-scale", "0.1", "--scale-runs", "6", "--paper-only"],
+    again = subprocess.run([sys.executable, "-m", "handeye.cli", "reproduce", "--out", str(out), "--runs-scale", "0.5", "--scale-runs", "24", "--paper-only"],
                            capture_output=True, text=True, env=env)
     assert again.returncode == 0, again.stderr
     assert json.loads((out / "results.json").read_text())["table1"] == data["table1"]

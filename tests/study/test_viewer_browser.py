@@ -78,7 +78,7 @@ def test_the_page_loads_offline_with_no_console_error_and_a_screenshot(page, tmp
     assert page.problems == []
     assert all(url.startswith(("file:", "data:")) for url in page.requests), page.requests
     assert page.locator("#v-problem option").all_text_contents() == ["problem1", "problem2", "problem3"]
-    assert page.locator("#v-run option").count() == 2  # 10% of problem1's 20 runs
+    assert page.locator("#v-run option").count() == 10  # half of problem1's 20 runs (the paper's protocol; the runs at scale are not in the viewer)
     shot = Path(os.environ.get("HANDEYE_SCREENSHOTS", tmp_path)) / "viewer.png"
     shot.parent.mkdir(parents=True, exist_ok=True)
     page.locator("#viewer").screenshot(path=str(shot))
@@ -141,7 +141,7 @@ def test_choosing_another_run_changes_the_animation(page, small_report):
 def test_the_robot_side_plays_the_run_on_the_robot(page, small_report):
     """The program sent to the robot is shown on both sides; the robot's caption is its ground-truth verdict."""
     data = _data(small_report)
-    run = next(r for r in data["problems"][0]["runs"] if r["robot"])
+    run = next(r for r in data["problems"][0]["runs"] if r["robot"])  # the viewer opens on the first problem's first run sent to the robot
     caption = page.text_content("#v-robot-caption")
     assert ("succeeds" if run["robot"]["success"] else "fails") in caption
     blank = page.evaluate("(() => { const c = document.createElement('canvas'); c.width = 480; c.height = 360; return c.toDataURL(); })()")
