@@ -247,3 +247,28 @@ def test_cost_as_the_text_reads_it_and_as_printed():
     assert cost(nearer, 100.0, "printed") > cost(outcome, 100.0, "printed")  # the printed formula punishes getting closer
     with pytest.raises(ValueError):
         cost(outcome, 100.0, "nonsense")
+
+
+def test_lexicographic_size_pressure_breaks_ties_of_cost_by_size():
+    """size_pressure="lexicographic": equal costs rank the smaller program first; "none" keeps the population's order."""
+    from handeye.gp.evolve import ranking
+
+    costs = np.array([5.0, 3.0, 3.0, 3.0, 1.0])
+    sizes = np.array([10, 90, 40, 60, 70])
+    assert ranking(costs, sizes, DEFAULT).tolist() == [4, 1, 2, 3, 0]
+    assert ranking(costs, sizes, Semantics(size_pressure="lexicographic")).tolist() == [4, 2, 3, 1, 0]
+    assert ranking(costs, np.array([10, 40, 40, 60, 70]), Semantics(size_pressure="lexicographic")).tolist() == [4, 1, 2, 3, 0]  # then position
+
+
+def test_initial_sizes_bound_the_initial_population():
+    """initial_sizes=(40, 60): every program of generation 0 has 40 to 60 symbols (GP and random search alike)."""
+    from handeye.gp.evolve import GPConfig, evolve
+    from handeye.gp.random_search import random_search
+
+    small = Semantics(initial_sizes=(40, 60))
+    sim = Simulator(world(), semantics=small)
+    seen = []
+    evolve(sim, GPConfig.scaled(50, generations=1), seed=2, on_generation=lambda g: seen.append(g))
+    run = random_search(sim, GPConfig.scaled(50, generations=2), seed=2)
+    assert 40 <= seen[0].best_size <= 60 and 40 <= seen[0].mean_size_top <= 60
+    assert all(40 <= g.best_size <= 60 for g in run.generations) and all(40 <= s <= 60 for s in run.elite_sizes)
