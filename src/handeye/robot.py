@@ -44,6 +44,22 @@ class RobotError(RuntimeError):
     error: it is a :class:`StepResult` with ``moved`` False.)"""
 
 
+def lattice_pose(pose, joint_ranges) -> np.ndarray:
+    """``pose`` (three joint angles [deg]) as an array, if every angle lies in
+    its joint's range and a whole number of steps from its low end; else
+    :class:`RobotError` naming the joint (what ``reset`` accepts)."""
+    pose = np.asarray(pose, dtype=np.float64)
+    if pose.shape != (3,):
+        raise RobotError(f"a pose has 3 joint angles, got {pose.shape}")
+    for j, (angle, (low, high)) in enumerate(zip(pose, joint_ranges)):
+        if not low <= angle <= high:
+            raise RobotError(f"joint {Joint(j).name.lower()} angle {angle:g} is outside its range [{low:g}, {high:g}]")
+        steps = (angle - low) / STEP_DEGREES
+        if abs(steps - round(steps)) > 1e-9:
+            raise RobotError(f"joint {Joint(j).name.lower()} angle {angle:g} is not a whole number of {STEP_DEGREES:g}-degree steps from {low:g}")
+    return pose
+
+
 @dataclass(frozen=True)
 class Contact:
     """One link of the arm touching one obstacle."""

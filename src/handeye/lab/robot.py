@@ -16,7 +16,7 @@ from handeye.lab import world
 from handeye.lab.arm import ServoParams, ServoState
 from handeye.lab.camera import Camera, CameraParams, shared_camera
 from handeye.lab.scene import Scene
-from handeye.robot import STEP_DEGREES, Joint, RobotError, StepResult
+from handeye.robot import STEP_DEGREES, Joint, RobotError, StepResult, lattice_pose
 
 LAB_VERSION = 4  # bumped whenever the lab's physics or rendering change, so cached tables are rebuilt
 SUBSTEP_DEGREES = 1.0  # [deg] contact is checked along the motion, not only at its end
@@ -63,15 +63,7 @@ class LabRobot:
         return tuple(float(a) for a in self._commanded)  # type: ignore[return-value]
 
     def reset(self, pose) -> None:
-        pose = np.asarray(pose, dtype=np.float64)
-        if pose.shape != (3,):
-            raise RobotError(f"a pose has 3 joint angles, got {pose.shape}")
-        for j, (angle, (low, high)) in enumerate(zip(pose, self.joint_ranges)):
-            if not low <= angle <= high:
-                raise RobotError(f"joint {Joint(j).name.lower()} angle {angle:g} is outside its range [{low:g}, {high:g}]")
-            steps = (angle - low) / STEP_DEGREES
-            if abs(steps - round(steps)) > 1e-9:
-                raise RobotError(f"joint {Joint(j).name.lower()} angle {angle:g} is not a whole number of {STEP_DEGREES:g}-degree steps from {low:g}")
+        pose = lattice_pose(pose, self.joint_ranges)
         actual = self._servo.settle_all(pose)
         hits = world.contacts(self.scene.arm.joints(actual), self._obstacles, self._half_width)
         if hits:

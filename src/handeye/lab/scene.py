@@ -22,6 +22,7 @@ from handeye.geometry import lattice_axes
 from handeye.lab import world
 from handeye.lab.arm import ArmParams, ServoParams, servo_envelope
 from handeye.robot import STEP_DEGREES
+from handeye.tomlkeys import checked_table, required
 
 #: The region every camera of the lab must see (issue 2), [mm]; ``tests/lab/test_camera.py``
 #: holds the lab's camera to it, so a target disc inside it is wholly imaged.
@@ -148,19 +149,11 @@ def _vector(source: str, key: str, value: Any, length: int) -> tuple[float, ...]
 
 
 def _table(source: str, key: str, value: Any, allowed: set[str]) -> dict:
-    if not isinstance(value, dict):
-        raise SceneError(source, key, f"must be a table, got {type(value).__name__}")
-    unknown = sorted(set(value) - allowed)
-    if unknown:
-        prefix = f"{key}." if key else ""
-        raise SceneError(source, prefix + unknown[0], f"unknown key (allowed: {', '.join(sorted(allowed))})")
-    return value
+    return checked_table(SceneError, source, key, value, allowed)
 
 
 def _required(source: str, table: dict, key: str, full: str):
-    if key not in table:
-        raise SceneError(source, full, "is missing")
-    return table[key]
+    return required(SceneError, source, table, key, full)
 
 
 def parse_scene(text: str, source: str = "<string>") -> Scene:

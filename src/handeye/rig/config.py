@@ -55,6 +55,7 @@ import numpy as np
 from handeye.rig.errors import RigFileError
 from handeye.robot import STEP_DEGREES
 from handeye.vision import VisionParams
+from handeye.tomlkeys import checked_table, required
 
 JOINT_KEYS = ("shoulder", "elbow", "wrist")
 PROTOCOLS = ("ssc32",)  # handeye.rig.servo.PROTOCOLS implements each; room for others (e.g. the Pololu Maestro's compact protocol)
@@ -177,19 +178,11 @@ def _integer(source: str, key: str, value: Any, low: int | None = None, high: in
 
 
 def _table(source: str, key: str, value: Any, allowed: set[str]) -> dict:
-    if not isinstance(value, dict):
-        raise RigFileError(source, key, f"must be a table, got {type(value).__name__}")
-    unknown = sorted(set(value) - allowed)
-    if unknown:
-        prefix = f"{key}." if key else ""
-        raise RigFileError(source, prefix + unknown[0], f"unknown key (allowed: {', '.join(sorted(allowed))})")
-    return value
+    return checked_table(RigFileError, source, key, value, allowed)
 
 
 def _required(source: str, table: dict, key: str, full: str):
-    if key not in table:
-        raise RigFileError(source, full, "is missing")
-    return table[key]
+    return required(RigFileError, source, table, key, full)
 
 
 def _pair(source: str, key: str, value: Any) -> tuple[float, float]:

@@ -51,7 +51,7 @@ from handeye.rig.camera import VideoSource, Webcam
 from handeye.rig.config import RigFile
 from handeye.rig.errors import RigError
 from handeye.rig.servo import PROTOCOLS, SerialLink, wait_until_done
-from handeye.robot import LINK_NAMES, STEP_DEGREES, Contact, Joint, RobotError, StepResult
+from handeye.robot import LINK_NAMES, STEP_DEGREES, Contact, Joint, RobotError, StepResult, lattice_pose
 from handeye.vision import VisionError, locate_joints, obstacle_mask
 
 JOINT_WORDS = ("shoulder", "elbow", "wrist")
@@ -181,15 +181,7 @@ class RigRobot:
         return self._guarded(self._step, joint, direction, tuple(target))
 
     def reset(self, pose) -> None:
-        pose = np.asarray(pose, dtype=np.float64)
-        if pose.shape != (3,):
-            raise RobotError(f"a pose has 3 joint angles, got {pose.shape}")
-        for j, (angle, (low, high)) in enumerate(zip(pose, self.joint_ranges)):
-            if not low <= angle <= high:
-                raise RobotError(f"joint {Joint(j).name.lower()} angle {angle:g} is outside its range [{low:g}, {high:g}]")
-            steps = (angle - low) / STEP_DEGREES
-            if abs(steps - round(steps)) > 1e-9:
-                raise RobotError(f"joint {Joint(j).name.lower()} angle {angle:g} is not a whole number of {STEP_DEGREES:g}-degree steps from {low:g}")
+        pose = lattice_pose(pose, self.joint_ranges)
         self._check_running()
         self._guarded(self._reset, tuple(float(a) for a in pose))
 

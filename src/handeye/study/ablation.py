@@ -56,6 +56,7 @@ def effort_summary(records: list[dict], config: GPConfig, seed: int = 0) -> dict
         "p_final": report.p_success[-1],
         "effort": None if math.isinf(koza.effort) else koza.effort,
         "effort_generation": koza.generation,
+        "p_star": koza.p_success,
         "effort_ci": {
             "wilson": None if koza.wilson is None else [_finite(koza.wilson.effort_lower), _finite(koza.wilson.effort_upper)],
             "bootstrap": [_finite(boot.lower), _finite(boot.upper)],

@@ -12,8 +12,7 @@ from __future__ import annotations
 
 import re
 
-PAPER_TABLE1 = {"problem1": {"size": 42, "effort": 16000}, "problem2": {"size": 36, "effort": 2800}, "problem3": {"size": 66, "effort": 72000}}
-PAPER_TABLE2 = {"problem1": {"ref15": 0.80, "paper": 0.90}, "problem2": {"ref15": 0.70, "paper": 0.90}, "problem3": {"ref15": 0.83, "paper": 0.80}}
+from handeye.study.report import PAPER_TABLE1, PAPER_TABLE2
 
 
 def _n(v) -> str:

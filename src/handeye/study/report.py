@@ -17,6 +17,7 @@ import numpy as np  # noqa: E402
 
 from handeye.files import write_atomic  # noqa: E402
 from handeye.study import viewer as viewer_section  # noqa: E402
+from handeye.study.statistics import wilson_interval  # noqa: E402
 
 PAPER_TABLE1 = {"problem1": {"size": 42, "effort": 16000}, "problem2": {"size": 36, "effort": 2800}, "problem3": {"size": 66, "effort": 72000}}
 PAPER_TABLE2 = {"problem1": {"ref15": 0.80, "paper": 0.90}, "problem2": {"ref15": 0.70, "paper": 0.90}, "problem3": {"ref15": 0.83, "paper": 0.80}}
@@ -111,8 +112,6 @@ def tables(results: dict) -> tuple[list[dict], list[dict]]:
                                "ratio_protocol": _ratio(effort, rs["effort"]["koza"]["effort"])})
         t = r["transfer"]
         paper2 = PAPER_TABLE2.get(name, {})
-        from handeye.study.statistics import wilson_interval
-
         ci = lambda k: list(wilson_interval(t[k]["successes"], t[k]["programs"])) if t[k]["programs"] else [None, None]
         table2.append({"problem": name, "table": t["table"]["rate"], "table_n": t["table"]["programs"], "model": t["model"]["rate"], "model_n": t["model"]["programs"],
                        "table_ci": ci("table"), "model_ci": ci("model"),

@@ -126,8 +126,6 @@ def reproduce(
     table, _, built = table_for(rig.scene(problems[0]), rig, workers=workers, progress=bar, log=status)
     clock.lap("look-up table" + (" (swept)" if built else " (from the cache)"))
     config = GPConfig()
-    problems_out = {}
-    viewer = []
     prepared_worlds = {(name, k): prepare(name, kinematics=k, rig=rig, log=lambda m: None) for name in problems for k in ("table", "model")}
     clock.lap("simulated worlds")
     pool = RunPool([p.world for p in prepared_worlds.values()], workers) if workers > 1 and dask is None else None
@@ -271,12 +269,8 @@ def _scale_table(records: list[dict], random_records: list[dict], config: GPConf
     """Table 1 at scale: GP's effort over all the runs with its intervals and
     the half-width target, random search's beside it, and their ratio."""
     gp, rs = effort_summary(records, config, seed), effort_summary(random_records, config, seed)
-    report_ = summarise(records, config)["statistics"]["effort"]["koza"]
-    p_star = report_.get("p_success")
-    wilson = report_.get("wilson")
-    half = None
-    if gp["effort"] and wilson and wilson.get("effort_lower") is not None and wilson.get("effort_upper") is not None:
-        half = (wilson["effort_upper"] - wilson["effort_lower"]) / 2 / gp["effort"]
+    p_star, wilson = gp["p_star"], gp["effort_ci"]["wilson"]
+    half = None if not gp["effort"] or not wilson or None in wilson else (wilson[1] - wilson[0]) / 2 / gp["effort"]
     target_applies = p_star is not None and p_star >= 0.2
     return {
         "runs": gp["runs"], "paper_protocol_runs": paper_runs, "solved": gp["solved"], "p0": gp["p0"], "p_final": gp["p_final"],

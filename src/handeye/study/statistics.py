@@ -636,14 +636,7 @@ def bootstrap_effort_interval(
     else:
         raise ValueError(f"seed must be a non-negative int or a numpy.random.Generator, got {seed!r}")
     solved = _first_solved_array(first_solved, generations)
-    runs = solved.size
-    width = generations + 2  # generations 0..G plus the "never" bin
-
-    sample = solved[rng.integers(0, runs, size=(resamples, runs))]
-    offsets = (np.arange(resamples) * width)[:, np.newaxis]
-    counts = np.bincount((sample + offsets).ravel(), minlength=resamples * width).reshape(resamples, width)
-    p = np.cumsum(counts, axis=1)[:, : generations + 1] / runs
-    efforts = _individuals(_runs_required_array(p, z), population, convention).min(axis=1)
+    efforts, _ = _bootstrap_efforts(solved, population, generations, rng, resamples, convention, z)
 
     original = _p_curve(solved, generations)[np.newaxis, :]
     point = _individuals(_runs_required_array(original, z), population, convention).min()
