@@ -17,7 +17,9 @@ from __future__ import annotations
 
 import math
 import signal
+import threading
 import time
+from contextlib import contextmanager
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import asdict
 from multiprocessing import get_context
@@ -110,14 +112,20 @@ class RunPool:
         return self._pool.submit(_run_chunk, world.source_hash, *args)
 
     def stop(self) -> None:
-        """Stop at once: pending chunks are dropped, running workers killed."""
+        """Stop at once: pending chunks are dropped, running workers killed.
+
+        The workers are killed first, so that the pool's manager thread sees
+        them gone, fails what is pending and ends; only then is the pool shut
+        down and waited for. (Shutting down first and killing after leaves the
+        manager waiting on workers that will never answer, and the process
+        then hangs at exit in concurrent.futures' exit handler.)"""
         processes = list(getattr(self._pool, "_processes", {}).values())
-        self._pool.shutdown(wait=False, cancel_futures=True)
         for process in processes:
             if process.is_alive():
                 process.terminate()
         for process in processes:
             process.join(5)
+        self._pool.shutdown(wait=True, cancel_futures=True)
 
     def close(self) -> None:
         self._pool.shutdown(wait=True)
@@ -130,6 +138,25 @@ class RunPool:
             self.close()
         else:
             self.stop()
+
+
+@contextmanager
+def _deferred_interrupt():
+    """While waiting on worker processes, Ctrl-C only raises a flag, read at a
+    safe point of the loop: a KeyboardInterrupt raised inside
+    concurrent.futures' own locking (``wait`` takes every future's lock) can
+    leave a lock held, and stopping the pool then deadlocks. Yields a
+    function telling whether Ctrl-C came. Where SIGINT is not Python's to
+    handle (ignored, another thread), nothing changes."""
+    seen = []
+    if threading.current_thread() is not threading.main_thread() or signal.getsignal(signal.SIGINT) is not signal.default_int_handler:
+        yield lambda: False
+        return
+    previous = signal.signal(signal.SIGINT, lambda signum, frame: seen.append(signum))
+    try:
+        yield lambda: bool(seen)
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 def chunk_size(todo: int, workers: int) -> int:
@@ -210,14 +237,17 @@ def run_experiment(
             try:
                 size = chunk_size(len(todo), active.workers)
                 pending = {active.submit(world, semantics, config, seed, todo[i : i + size], perturbation, method) for i in range(0, len(todo), size)}
-                while pending:
-                    finished_now, pending = wait(pending, return_when=FIRST_COMPLETED)
-                    for future in finished_now:
-                        batch = future.result()
-                        results.add_runs(experiment, batch)
-                        done += len(batch)
-                        if progress:
-                            progress(done, runs)
+                with _deferred_interrupt() as interrupted:
+                    while pending:
+                        finished_now, pending = wait(pending, timeout=0.2, return_when=FIRST_COMPLETED)
+                        for future in finished_now:
+                            batch = future.result()
+                            results.add_runs(experiment, batch)
+                            done += len(batch)
+                            if progress:
+                                progress(done, runs)
+                        if interrupted():
+                            raise KeyboardInterrupt
             except BaseException:
                 if own:
                     active.stop()
