@@ -46,6 +46,23 @@ def blocks(results: dict) -> dict[str, str]:
     names = list(problems)
     t1 = {r["problem"]: r for r in results.get("table1", [])}
     t2 = {r["problem"]: r for r in results.get("table2", [])}
+    accuracy = results.get("accuracy")
+    if accuracy:
+        vision = accuracy["vision"]
+        cols = list(vision)
+        poses = {vision[c]["poses"] for c in cols}
+        out["vision"] = _table([f"measure ({_n(poses.pop()) if len(poses) == 1 else 'random'} random collision-free poses, camera noise on)", *cols, "target"], [
+            ["median joint error", *(f"{vision[c]['median_error_px']:.3f} px" for c in cols), "<= 1 px"],
+            ["99th percentile", *(f"{vision[c]['p99_error_px']:.3f} px" for c in cols), "<= 3 px"],
+            ["misnamed joints", *(str(vision[c]["misnamed"]) for c in cols), "0"],
+            ["unreadable frames (markers overlapping: refused, not guessed)", *(str(vision[c]["unreadable"]) for c in cols), ""],
+        ])
+        k = accuracy["kinematics"]
+        out["lookup-table"] = _table(["look-up table", "poses", "sweeps", "robot moves", "poses known"], [
+            [" x ".join(str(n) for n in k["shape"]), _n(k["poses"]), str(k["repeats"]), _n(k["moves"]), _n(k["known"])]])
+        out["kinematics"] = _table(["fingertip error", "mean", "99th percentile", "max", "top-left ninth of the image (mean)"], [
+            [name, f"{e['mean_px']:.2f} px", f"{e['p99_px']:.2f} px", f"{e['max_px']:.3g} px", "-" if e["grid_mean_px"][0][0] is None else f"{e['grid_mean_px'][0][0]:.2f} px"]
+            for name, e in (("look-up table", k["table"]), ("fitted model", k["model"]))])
     rows = []
     for n in names:
         r, paper = t1.get(n, {}), PAPER_TABLE1.get(n, {})

@@ -29,6 +29,7 @@ from handeye.study.baselines import compare as compare_planners
 from handeye.semantics import DEFAULT, Semantics
 from handeye.study import verdicts
 from handeye.study.ablation import effort_summary, random_semantics
+from handeye.study.accuracy import accuracy
 from handeye.study.experiment import RunPool, run_experiment, summarise
 from handeye.study.online import online_study
 from handeye.study.robust import trial_programs
@@ -232,6 +233,8 @@ def _reproduce(out_dir, results_db, rig, table, built, config, problems, prepare
     distortion = distortion_figure(table, bench.capture(), figures["fig8"])
 
     clock.lap("figures 5 to 8")
+    accuracy_figures = accuracy(problems, table, rig) if rig.ground_truth else None  # the README's vision and table figures (ground truth: the lab's only)
+    clock.lap("vision and table accuracy")
     ablation = _load_ablation(ablation_path or out_dir / "ablation.json")
     findings = verdicts.findings(problems_out, prepared_worlds, semantics, seed)
     for p in problems_out.values():  # the programs behind the Fig. 7 verdict live in the database, not in results.json
@@ -249,6 +252,7 @@ def _reproduce(out_dir, results_db, rig, table, built, config, problems, prepare
         "seconds": time.perf_counter() - started,
         "table": {"known": int(table.known.sum()), "poses": int(np.prod(table.shape)), "moves": table.moves, "built_now": built},
         "distortion": distortion,
+        "accuracy": accuracy_figures,
         "problems": problems_out,
         "typical_run": {"problem": first, "run": typical["run"], "first_solution_generation": typical["solved_generation"],
                         "first_solution_path_px": report.path_length(paths[0]), "final_best_path_px": report.path_length(paths[1])},

@@ -1,0 +1,58 @@
+"""The README's vision and look-up-table figures, measured inside ``handeye reproduce``.
+
+What ``handeye eye-test problemN`` and ``handeye calibrate --json`` print,
+gathered into one JSON block of results.json (``accuracy``) so that the
+README's tables of both are printed from the release's results snapshot
+(:mod:`handeye.study.markdown`) and cannot drift from the code:
+
+- ``vision[problem]``: the eye test (:func:`handeye.study.groundtruth.eye_test`),
+  ``poses`` random collision-free in-view poses of the scene on the lab's robot
+  of seed ``seed``, camera noise on;
+- ``kinematics``: the fingertip error of the look-up table and of the fitted
+  model against ground truth (:func:`handeye.study.groundtruth.kinematics_error`),
+  with the table's size and cost.
+
+Ground truth is the lab's: a real rig has none, and this is skipped there.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from handeye.kinematics.model import fit_model
+from handeye.kinematics.table import LookupTable
+from handeye.lab.camera import Camera
+from handeye.study.groundtruth import eye_test, kinematics_error, lattice_truth
+from handeye.study.rig import Rig
+
+EYE_TEST_POSES = 2000  # what the README's table has always used
+
+
+def accuracy(problems, table: LookupTable, rig: Rig = Rig(), *, poses: int = EYE_TEST_POSES, seed: int = 0) -> dict:
+    """{"vision": {problem: eye test}, "kinematics": {...}} for the scenes ``problems`` and the table swept on the first one's arm."""
+    vision = {}
+    for name in problems:
+        scene = rig.scene(name)
+        vision[name] = eye_test(scene, rig.robot(scene, seed=seed), poses=poses, seed=seed).to_json()
+    scene = rig.scene(problems[0])
+    truth = lattice_truth(scene, Camera(rig.camera), rig.servo)
+    known = table.known
+    width, height = rig.camera.width, rig.camera.height
+    model = fit_model(table)
+
+    def rounded(error: dict) -> dict:
+        return {k: (round(v, 4) if isinstance(v, float) else v) for k, v in error.items() if k != "grid_mean_px"} | {
+            "grid_mean_px": [[None if v is None else round(v, 4) for v in row] for row in error["grid_mean_px"]]}
+
+    return {
+        "vision": vision,
+        "kinematics": {
+            "shape": [int(n) for n in table.shape],
+            "poses": int(np.prod(table.shape)),
+            "known": int(known.sum()),
+            "repeats": int(table.repeats),
+            "moves": int(table.moves),
+            "table": rounded(kinematics_error(table.all_joints(), known, truth, width, height)),
+            "model": rounded(kinematics_error(model.all_joints(), known, truth, width, height)),
+        },
+    }
