@@ -40,7 +40,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from handeye.program import ARITY, FIRST_FUNCTION, IF_AND, IF_NOT, IF_OR, _ends_into, subtree_ends
+from handeye.program import FIRST_FUNCTION, IF_AND, IF_NOT, IF_OR
 from handeye.semantics import DEFAULT, Semantics
 from handeye.simulator.perturb import Episodes, flags_for_margin
 from handeye.simulator.world import SimWorld
@@ -81,7 +81,7 @@ def pack_flags(world: SimWorld) -> np.ndarray:
 
 
 @njit(cache=True)
-def _compile(prog, ends, eager, code_op, code_arg, node, phase, patch1, patch2):
+def _compile(prog, eager, code_op, code_arg, node, phase, patch1, patch2):
     """The prefix tree ``prog`` as linear code with jumps; returns its length.
 
     ``(if-not a b c)``: a, JT L, b, JMP E, L: c, E. Short-circuit
@@ -89,44 +89,44 @@ def _compile(prog, ends, eager, code_op, code_arg, node, phase, patch1, patch2):
     c d)``: a, JT C, b, JF L, C: c, JMP E, L: d, E. Eager: a, PUSH, b, AND
     (or OR), JF L, c, JMP E, L: d, E. The value register after the code of
     an expression is the expression's value, as in the tree walk.
+
+    One pass over the prefix symbols: an argument's code follows its
+    predecessor's, so the next argument is always the next unread symbol
+    (``node`` holds the open nodes' opcodes).
     """
     length = 0
     sp = 0
-    node[0] = 0
+    node[0] = prog[0]
     phase[0] = 0
+    unread = 1
     while sp >= 0:
-        i = node[sp]
-        op = prog[i]
+        op = node[sp]
         if op < FIRST_FUNCTION:
             code_op[length] = op
             length += 1
             sp -= 1
             continue
-        a = i + 1
-        b = ends[a]
-        c = ends[b]
         ph = phase[sp]
-        nxt = -1
+        nxt = False
         if op == IF_NOT:
             if ph == 0:
-                nxt = a
+                nxt = True
             elif ph == 1:
                 code_op[length] = _JT
                 patch1[sp] = length
                 length += 1
-                nxt = b
+                nxt = True
             elif ph == 2:
                 code_op[length] = _JMP
                 patch2[sp] = length
                 length += 1
                 code_arg[patch1[sp]] = length
-                nxt = c
+                nxt = True
             else:
                 code_arg[patch2[sp]] = length
         else:
-            d = ends[c]
             if ph == 0:
-                nxt = a
+                nxt = True
             elif ph == 1:
                 if eager:
                     code_op[length] = _PUSH
@@ -134,7 +134,7 @@ def _compile(prog, ends, eager, code_op, code_arg, node, phase, patch1, patch2):
                     code_op[length] = _JF if op == IF_AND else _JT
                     patch1[sp] = length
                 length += 1
-                nxt = b
+                nxt = True
             elif ph == 2:
                 if eager:
                     code_op[length] = _AND if op == IF_AND else _OR
@@ -148,7 +148,7 @@ def _compile(prog, ends, eager, code_op, code_arg, node, phase, patch1, patch2):
                     length += 1
                     if op == IF_OR:
                         code_arg[patch1[sp]] = length  # a was true: on to c
-                nxt = c
+                nxt = True
             elif ph == 3:
                 code_op[length] = _JMP
                 jump = length
@@ -160,17 +160,29 @@ def _compile(prog, ends, eager, code_op, code_arg, node, phase, patch1, patch2):
                         code_arg[patch1[sp]] = length
                     code_arg[patch2[sp]] = length
                 patch1[sp] = jump
-                nxt = d
+                nxt = True
             else:
                 code_arg[patch1[sp]] = length
-        if nxt < 0:
+        if not nxt:
             sp -= 1
         else:
             phase[sp] = ph + 1
             sp += 1
-            node[sp] = nxt
+            node[sp] = prog[unread]
+            unread += 1
             phase[sp] = 0
     return length
+
+
+_SEEN_SLOTS = 512  # the hash table of states seen after each evaluation (a power of two, over twice max_evaluations + 1)
+_SEEN_SHIFT = np.uint64(64 - 9)
+_GOLDEN = np.uint64(0x9E3779B97F4A7C15)
+
+
+@njit(cache=True)
+def _slot(key):
+    """The first slot to probe for a packed state (Fibonacci hashing)."""
+    return np.int64((np.uint64(key) * _GOLDEN) >> _SEEN_SHIFT)
 
 
 @njit(cache=True)
@@ -181,6 +193,7 @@ def _workspace(size, max_evals):
         np.empty((max_evals + 1, 7), np.int64), np.empty(max_evals + 1, np.int64), np.empty(max_evals + 1, np.bool_),
         np.empty(max_evals + 1), np.empty(max_evals + 1, np.int64), np.empty(max_evals + 1, np.int64),
         np.empty(4 * size + 4, np.int8), np.empty(4 * size + 4, np.int32), np.empty(size + 1, np.bool_),
+        np.empty(_SEEN_SLOTS, np.int64),
     )
 
 
@@ -194,15 +207,15 @@ def _largest(offsets):
 
 
 @njit(cache=True)
-def _run(prog, ends, flags, tip, distance, start, limits, trace, slips, noise):
+def _run(prog, flags, tip, distance, start, limits, trace, slips, noise):
     """One run with a workspace of its own; see :func:`_run_into`."""
     result = np.empty(OUTCOME_SIZE)
-    _run_into(prog, ends, flags, tip, distance, start, limits, trace, slips, noise, _workspace(prog.shape[0], limits[0]), result)
+    _run_into(prog, flags, tip, distance, start, limits, trace, slips, noise, _workspace(prog.shape[0], limits[0]), result)
     return result
 
 
 @njit(cache=True)
-def _run_into(prog, ends, flags, tip, distance, start, limits, trace, slips, noise, ws, result):
+def _run_into(prog, flags, tip, distance, start, limits, trace, slips, noise, ws, result):
     """Run one program from lattice pose ``start``; returns the outcome vector.
 
     ``flags`` packs each pose's facts (see :func:`pack_flags`); ``trace``
@@ -241,15 +254,19 @@ def _run_into(prog, ends, flags, tip, distance, start, limits, trace, slips, noi
     if recording:
         trace[0, 0], trace[0, 1], trace[0, 2] = s, e, w
     n = prog.shape[0]
-    node, phase, patch1, patch2, history, packed, step_moved, step_distance, step_moves, step_contacts, code_op, code_arg, value_stack = ws
+    node, phase, patch1, patch2, history, packed, step_moved, step_distance, step_moves, step_contacts, code_op, code_arg, value_stack, seen = ws
+    hashing = max_evals < _SEEN_SLOTS // 2  # else the table could fill: the linear scan instead
     # history: the state after each evaluation (row 0: the start)
     history[0, 0], history[0, 1], history[0, 2], history[0, 3] = s, e, w, 0
     history[0, 4], history[0, 5], history[0, 6] = 0, 0, 0
     packed[0] = ((s * shape1 + e) * shape2 + w) * 4096 * 8
+    if hashing:
+        seen[:] = -1  # seen[slot]: the evaluation after which packed[seen[slot]] was the state
+        seen[_slot(packed[0])] = 0
     distance_before = 0.0
     moves_before = 0
     contacts_before = 0
-    length = _compile(prog, ends, eager, code_op, code_arg, node, phase, patch1, patch2)  # value_stack: eager conditions' first values
+    length = _compile(prog, eager, code_op, code_arg, node, phase, patch1, patch2)  # value_stack: eager conditions' first values
     while not done and not dead and evaluations < max_evals:
         evaluations += 1
         before_s, before_e, before_w = s, e, w
@@ -385,10 +402,20 @@ def _run_into(prog, ends, flags, tip, distance, start, limits, trace, slips, noi
         # evaluations j+1..k for ever: play the rest out from the record.
         j = -1
         key = packed[k]
-        for past in range(k - 1, -1, -1):
-            if packed[past] == key:
-                j = past
-                break
+        if hashing:  # each state is stored once: the first repeat ends the loop
+            slot = _slot(key)
+            while seen[slot] >= 0:
+                if packed[seen[slot]] == key:
+                    j = seen[slot]
+                    break
+                slot = (slot + 1) & (_SEEN_SLOTS - 1)
+            if j < 0:
+                seen[slot] = k
+        else:
+            for past in range(k - 1, -1, -1):
+                if packed[past] == key:
+                    j = past
+                    break
         if j < 0:
             continue
         period = k - j
@@ -426,36 +453,27 @@ def _run_many(codes, offsets, flags, tip, distance, start, limits):
     """(N, OUTCOME_SIZE): the N programs ``codes[offsets[k]:offsets[k + 1]]``, one after another."""
     count = offsets.shape[0] - 1
     results = np.empty((count, OUTCOME_SIZE))
-    ends = np.empty(codes.shape[0], np.int64)
     no_trace = np.zeros((1, 3), np.int32)
     no_slips = np.zeros(0, np.bool_)
     no_noise = np.zeros(0)
-    largest = _largest(offsets)
-    ws = _workspace(largest, limits[0])
-    local = np.empty(largest, np.int64)
+    ws = _workspace(_largest(offsets), limits[0])
     for k in range(count):
-        a, b = offsets[k], offsets[k + 1]
-        _ends_into(codes, a, b, ends)
-        for i in range(b - a):
-            local[i] = ends[a + i] - a
-        _run_into(codes[a:b], local[: b - a], flags, tip, distance, start, limits, no_trace, no_slips, no_noise, ws, results[k])
+        _run_into(codes[offsets[k] : offsets[k + 1]], flags, tip, distance, start, limits, no_trace, no_slips, no_noise, ws, results[k])
     return results
 
 
 @njit(cache=True)
-def _run_episodes(codes, ends, offsets, flags, tip, distance, starts, limits, slips, noise):
+def _run_episodes(codes, offsets, flags, tip, distance, starts, limits, slips, noise):
     """(N, K, OUTCOME_SIZE): every program on every episode; ``flags`` (K, S, E, W)."""
     count = offsets.shape[0] - 1
     episodes = starts.shape[0]
     results = np.empty((count, episodes, OUTCOME_SIZE))
     no_trace = np.zeros((1, 3), np.int32)
-    largest = _largest(offsets)
-    ws = _workspace(largest, limits[0])
+    ws = _workspace(_largest(offsets), limits[0])
     for k in range(count):
         a, b = offsets[k], offsets[k + 1]
-        local_ends = ends[a:b] - a
         for j in range(episodes):
-            _run_into(codes[a:b], local_ends, flags[j], tip, distance, starts[j], limits, no_trace, slips[j], noise[j], ws, results[k, j])
+            _run_into(codes[a:b], flags[j], tip, distance, starts[j], limits, no_trace, slips[j], noise[j], ws, results[k, j])
     return results
 
 
@@ -511,12 +529,11 @@ class Simulator:
         run on instead (its start, margin, slips and noise); not both.
         """
         program = np.asarray(program, dtype=np.int8)
-        ends = subtree_ends(program)
         capacity = self.limits.max_evaluations * max(1, int(np.sum(program < 6))) + 1 if trace else 1
         buffer = np.zeros((capacity, 3), np.int32)
         if episode is None:
             start_index = self._start if start is None else np.array(start, dtype=np.int64)
-            vector = _run(program, ends, *self._arrays, start_index, self._limits, buffer, _NO_SLIPS, _NO_NOISE)
+            vector = _run(program, *self._arrays, start_index, self._limits, buffer, _NO_SLIPS, _NO_NOISE)
         else:
             if start is not None:
                 raise ValueError("give a start or an episode (which has its own start), not both")
@@ -524,7 +541,7 @@ class Simulator:
                 raise ValueError(f"run traces one episode; got {len(episode)} (pass episodes[k])")
             self._check_streams([program], episode)
             flags = self.flags_for_margin(float(episode.margins[0]), episode.reach_margin)
-            vector = _run(program, ends, flags, self._arrays[1], self._arrays[2], episode.starts[0], self._limits, buffer, episode.slips[0], episode.noise[0])
+            vector = _run(program, flags, self._arrays[1], self._arrays[2], episode.starts[0], self._limits, buffer, episode.slips[0], episode.noise[0])
         trajectory = ()
         if trace:
             moves = int(vector[MOVES])
@@ -572,9 +589,8 @@ class Simulator:
         codes = np.concatenate(programs).astype(np.int8)
         lengths = np.array([len(p) for p in programs])
         offsets = np.concatenate([[0], np.cumsum(lengths)]).astype(np.int64)
-        ends = np.concatenate([subtree_ends(p) + o for p, o in zip(programs, offsets[:-1])]).astype(np.int32)
         flags = np.stack([self.flags_for_margin(float(m), episodes.reach_margin) for m in episodes.margins])
-        return _run_episodes(codes, ends, offsets, flags, self._arrays[1], self._arrays[2], episodes.starts, self._limits, episodes.slips, episodes.noise)
+        return _run_episodes(codes, offsets, flags, self._arrays[1], self._arrays[2], episodes.starts, self._limits, episodes.slips, episodes.noise)
 
 
 def flatten(programs: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
