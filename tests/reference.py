@@ -56,21 +56,23 @@ def reference_run(world: SimWorld, program: np.ndarray, semantics: Semantics = D
         there = tuple(there)
         state["inc"] = state["dec"] = False
         hit = False
-        if not all(0 <= there[k] < shape[k] for k in range(3)) or world.out[there]:
+        low = here if direction > 0 else there  # the edge is kept at its lower end
+        if not all(0 <= there[k] < shape[k] for k in range(3)):
+            state["out"] = True
+        elif world.collide[there] or world.blocked_edge[(axis,) + low]:  # contact first, even into a pose out of view
+            state["out"] = False
+            hit = True
+            state["contacts"] += 1
+        elif world.out[there]:
             state["out"] = True
         else:
             state["out"] = False
-            low = here if direction > 0 else there  # the edge is kept at its lower end
-            if world.collide[there] or world.blocked_edge[(axis,) + low]:
-                hit = True
-                state["contacts"] += 1
-            else:
-                a, b = world.tip[here], world.tip[there]
-                state["sum"] += math.sqrt((b[0] - a[0]) ** 2 + (b[1] - a[1]) ** 2)
-                d0, d1 = world.distance[here], world.distance[there]
-                state["inc"], state["dec"] = d1 > d0, d1 < d0
-                state["pose"] = there
-                state["moves"] += 1
+            a, b = world.tip[here], world.tip[there]
+            state["sum"] += math.sqrt((b[0] - a[0]) ** 2 + (b[1] - a[1]) ** 2)
+            d0, d1 = world.distance[here], world.distance[there]
+            state["inc"], state["dec"] = d1 > d0, d1 < d0
+            state["pose"] = there
+            state["moves"] += 1
         state["pain"] = state["pain"] + limits.pain_hit if hit else max(0, state["pain"] - limits.pain_relief)
         if semantics.every_move:
             check()

@@ -41,7 +41,7 @@ from handeye.program import ARITY, FIRST_FUNCTION, IF_NOT, IF_OR, SYMBOLS, subtr
 from handeye.robot import MOTIONS, Robot
 from handeye.semantics import DEFAULT, Semantics
 from handeye.simulator.execute import RunLimits
-from handeye.simulator.world import VIEW_MARGIN
+from handeye.simulator.world import VIEW_MARGIN, clearance_map, sight_clear
 from handeye.vision import VisionError, locate_joints, observe, vision_of
 
 
@@ -57,6 +57,11 @@ class RobotRun:
     contacts: int  # steps refused by contact
     final_distance: float  # [px] in the last frame
     trajectory: list[tuple[float, float, float]] = field(default_factory=list)  # commanded poses
+    pain: int = 0  # PAIN when the run stopped
+    not_see: bool = False  # see? false in the last frame
+    # the controller's state after each evaluation (row 0: the start; the last row: where the run stopped,
+    # mid-evaluation under termination=move): (commanded pose, PAIN, inc?, dec?, out?)
+    states: list[tuple[tuple[float, float, float], int, bool, bool, bool]] = field(default_factory=list)
 
 
 class _Stop(Exception):
@@ -79,6 +84,7 @@ class RobotController:
         self.target_radius = first.target_radius
         self.reach_radius = first.target_radius - float(reach_margin)  # [px] the fingertip must be seen this near the centre
         self.obstacles = first.obstacle_mask  # obstacles do not move; the arm in later frames would hide some
+        self.clearance = clearance_map(first)  # what see? reads, as the simulator's world does
         self.fingertip = first.fingertip
         self.distance = float(np.hypot(*(self.fingertip - self.target)))
         self.pain = 0
@@ -148,15 +154,10 @@ class RobotController:
             raise _Stop
 
     def see(self) -> bool:
-        blocked = self.obstacles
+        """No obstacle pixel (of the first frame) on the segment from the fingertip to the target's
+        centre: the simulator's own test (:func:`handeye.simulator.world.sight_clear`)."""
         a, b = self.fingertip, self.target
-        n = int(np.hypot(*(b - a)) * 2) + 2
-        t = np.linspace(0.0, 1.0, n)[:, None]
-        points = np.round(a + t * (b - a)).astype(int)
-        h, w = blocked.shape
-        inside = (points[:, 0] >= 0) & (points[:, 0] < w) & (points[:, 1] >= 0) & (points[:, 1] < h)
-        points = points[inside]
-        return not blocked[points[:, 1], points[:, 0]].any()
+        return bool(sight_clear(self.clearance, float(a[0]), float(a[1]), float(b[0]), float(b[1])))
 
 
 def run_on_robot(robot: Robot, program: np.ndarray, limits: RunLimits = RunLimits(), on_pose: Callable[[tuple, np.ndarray | None], None] | None = None, reach_margin: float = 0.0, semantics: Semantics = DEFAULT) -> RobotRun:
@@ -218,9 +219,13 @@ def run_on_robot(robot: Robot, program: np.ndarray, limits: RunLimits = RunLimit
                 stack.append((c2 if value else int(ends[c2]), 0, False))
         return value
 
+    def state() -> tuple:
+        return (tuple(robot.commanded), controller.pain, controller.inc, controller.dec, controller.last_out)
+
     evaluations = 0
     stuck = 0
     dead = False
+    states = [state()]
     if not controller.reached:
         try:
             while evaluations < limits.max_evaluations:
@@ -236,6 +241,10 @@ def run_on_robot(robot: Robot, program: np.ndarray, limits: RunLimits = RunLimit
                         break
                 else:
                     stuck = 0
+                states.append(state())
         except _Stop:
             dead = not controller.reached
-    return RobotRun(controller.reached, dead, evaluations, controller.moves, controller.commands, controller.contacts, controller.distance, controller.trajectory)
+        if len(states) <= evaluations:  # the run stopped during or right after its last evaluation
+            states.append(state())
+    return RobotRun(controller.reached, dead, evaluations, controller.moves, controller.commands, controller.contacts, controller.distance, controller.trajectory,
+                    controller.pain, not controller.see(), states)

@@ -47,12 +47,12 @@ def step_refusal(world: SimWorld, here, there) -> str | None:
         return "not a step"
     if not all(0 <= i < n for i, n in zip(there, world.shape)):
         return "range"
-    if world.out[there]:
-        return "out"
     axis = next(k for k, d in enumerate(diff) if d)
     low = tuple(min(a, b) for a, b in zip(here, there))
     if world.collide[there] or world.blocked_edge[(axis,) + low]:
-        return "contact"
+        return "contact"  # before the view, as the simulator tests them
+    if world.out[there]:
+        return "out"
     return None
 
 

@@ -4,9 +4,11 @@ The semantics, each choice beside the paper's words in docs/semantics.md:
 
 - a motion terminal (``s+ s- e+ e- w+ w-``) asks its joint to move one step
   (``s+`` clockwise: the angle decreases) and returns true. The step is
-  refused, and the arm stays, when it would leave the joint's range or the
-  camera's view (or a pose the kinematics does not know), or when a link would
-  touch obstacle pixels at the new pose or half way to it;
+  refused, and the arm stays, when it would leave the joint's range; else
+  when a link would touch obstacle pixels at the new pose or half way to it
+  (a contact, even if the new pose is also out of view: the obstacle stops
+  the arm before a camera can see it leave the view); else when it would
+  leave the camera's view (or reach a pose the kinematics does not know);
 - PAIN: each motion command that is refused by contact adds 5, every other
   motion command subtracts 1 (never below 0); ``hit?`` is PAIN != 0;
 - ``out?``: the last motion command was refused at a bound (range or view);
@@ -277,15 +279,18 @@ def _run_into(prog, ends, flags, tip, distance, start, limits, trace, slips, noi
                     last_out = True
                 else:
                     there = flags[ns, ne, nw]
-                    if there & OUT_BIT:
+                    # the edge between the two poses, kept at its lower end
+                    low = here if direction > 0 else there
+                    if (there & COLLIDE_BIT) or (low >> (EDGE_SHIFT + axis)) & 1:
+                        # contact before the view: the arm is stopped by the obstacle before any
+                        # camera could see it leave the view (docs/semantics.md)
+                        hit = True
+                        last_out = False
+                    elif there & OUT_BIT:
                         last_out = True
                     else:
                         last_out = False
-                        # the edge between the two poses, kept at its lower end
-                        low = here if direction > 0 else there
-                        if (there & COLLIDE_BIT) or (low >> (EDGE_SHIFT + axis)) & 1:
-                            hit = True
-                        elif n_slips > 0 and slips[command % n_slips]:
+                        if n_slips > 0 and slips[command % n_slips]:
                             pass  # a slip: the servo does not move; no contact, so no PAIN
                         else:
                             nx, ny = tip[ns, ne, nw, 0], tip[ns, ne, nw, 1]
@@ -410,6 +415,10 @@ def _run_into(prog, ends, flags, tip, distance, start, limits, trace, slips, noi
         s, e, w, pain = history[last, 0], history[last, 1], history[last, 2], history[last, 3]
         evaluations = t
         break
+    if recording:  # the state the run ended in (the cycle shortcut is off when recording, so every row is filled)
+        k = evaluations
+        history[k, 0], history[k, 1], history[k, 2], history[k, 3] = s, e, w, pain
+        history[k, 4], history[k, 5], history[k, 6] = inc, dec, last_out
     result[REACHED] = 1.0 if done else 0.0
     result[DEAD] = 1.0 if dead else 0.0
     result[EVALUATIONS] = evaluations
@@ -530,6 +539,23 @@ class Simulator:
             moves = int(vector[MOVES])
             trajectory = tuple(self.world.pose(row) for row in buffer[: moves + 1])
         return Outcome.from_vector(vector, trajectory, self.semantics)
+
+    def run_states(self, program: np.ndarray, start=None) -> tuple[Outcome, np.ndarray]:
+        """:meth:`run` (traced) and the state after each evaluation: an (evaluations + 1, 7)
+        int64 array of rows (s, e, w lattice index, PAIN, inc?, dec?, out?), row 0 the start,
+        the last row the state the run stopped in (mid-evaluation under ``termination=move``).
+        What a differential test compares with the robot's controller (:mod:`handeye.study.differential`)."""
+        program = np.asarray(program, dtype=np.int8)
+        ends = subtree_ends(program)
+        capacity = self.limits.max_evaluations * max(1, int(np.sum(program < 6))) + 1
+        buffer = np.zeros((capacity, 3), np.int32)
+        start_index = self._start if start is None else np.array(start, dtype=np.int64)
+        ws = _workspace(program.shape[0], self._limits[0])
+        vector = np.empty(OUTCOME_SIZE)
+        _run_into(program, ends, *self._arrays, start_index, self._limits, buffer, _NO_SLIPS, _NO_NOISE, ws, vector)
+        moves = int(vector[MOVES])
+        trajectory = tuple(self.world.pose(row) for row in buffer[: moves + 1])
+        return Outcome.from_vector(vector, trajectory, self.semantics), ws[4][: int(vector[EVALUATIONS]) + 1].copy()
 
     def run_many(self, programs: list[np.ndarray]) -> np.ndarray:
         """(N, OUTCOME_SIZE) outcome vectors of many programs, in one compiled loop."""

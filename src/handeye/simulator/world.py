@@ -173,6 +173,17 @@ def _segment_clearance(clearance: np.ndarray, ax: float, ay: float, bx: float, b
 
 
 @njit(cache=True)
+def sight_clear(clearance: np.ndarray, ax: float, ay: float, bx: float, by: float) -> bool:
+    """``see?``: the segment from the fingertip (ax, ay) to the target's centre
+    (bx, by) crosses no obstacle pixel, sampled as :func:`_segment_clearance`
+    samples (every half pixel, ``int(x + 0.5)``). ``clearance`` is
+    :func:`clearance_map` of the scene's first frame (0 exactly on obstacle
+    pixels). The one definition the simulator's world and the robot's
+    controller (:mod:`handeye.act`) both use."""
+    return _segment_clearance(clearance, ax, ay, bx, by) > 0.0
+
+
+@njit(cache=True)
 def _sense_all(joints, known, clearance, target_x, target_y, target_r, half_width, margin, width, height, collide, out, see, distance, reached, least):
     n = joints.shape[0]
     for i in range(n):
@@ -198,7 +209,7 @@ def _sense_all(joints, known, clearance, target_x, target_y, target_r, half_widt
         d = np.hypot(tx - target_x, ty - target_y)
         distance[i] = d
         reached[i] = d <= target_r
-        see[i] = _segment_clearance(clearance, tx, ty, target_x, target_y) > 0.0
+        see[i] = sight_clear(clearance, tx, ty, target_x, target_y)
 
 
 @njit(cache=True)
