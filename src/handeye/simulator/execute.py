@@ -563,13 +563,12 @@ class Simulator:
         the last row the state the run stopped in (mid-evaluation under ``termination=move``).
         What a differential test compares with the robot's controller (:mod:`handeye.study.differential`)."""
         program = np.asarray(program, dtype=np.int8)
-        ends = subtree_ends(program)
         capacity = self.limits.max_evaluations * max(1, int(np.sum(program < 6))) + 1
         buffer = np.zeros((capacity, 3), np.int32)
         start_index = self._start if start is None else np.array(start, dtype=np.int64)
         ws = _workspace(program.shape[0], self._limits[0])
         vector = np.empty(OUTCOME_SIZE)
-        _run_into(program, ends, *self._arrays, start_index, self._limits, buffer, _NO_SLIPS, _NO_NOISE, ws, vector)
+        _run_into(program, *self._arrays, start_index, self._limits, buffer, _NO_SLIPS, _NO_NOISE, ws, vector)
         moves = int(vector[MOVES])
         trajectory = tuple(self.world.pose(row) for row in buffer[: moves + 1])
         return Outcome.from_vector(vector, trajectory, self.semantics), ws[4][: int(vector[EVALUATIONS]) + 1].copy()
