@@ -58,18 +58,34 @@ or the study code. The choices, where the issue is silent:
   edges are added. It is rebuilt every cycle (about 0.5 to 2 s, the sensors
   of all 110,593 lattice poses), never cached.
 - **Each cycle**: one GP run (:func:`handeye.gp.evolve.evolve`, the default
-  :class:`GPConfig`, seed ``SeedSequence([seed, cycle])``); the program sent
-  to the robot is the run's best solution (the lowest-cost program that
+  :class:`GPConfig`, seed ``SeedSequence([seed, cycle])``, the simulator under
+  ``semantics``, :data:`handeye.semantics.DEFAULT` unless given); the program
+  sent to the robot is the run's best solution (the lowest-cost program that
   reached the target in the last generation that had one) or, if the
   simulator found none, its best program. It runs on the robot from the
-  initial pose with :func:`handeye.act.run_on_robot` (vision in the loop),
-  every pose it visits and what vision saw there going into the table
-  through the ``on_pose`` hook. The learner stops when the robot's own vision
-  reports the target reached (and, if given, ``accept(program)`` agrees: the
-  study uses it to continue until a program passes a ground-truth check), or
-  after ``max_cycles`` cycles.
+  initial pose with :func:`handeye.act.run_on_robot` (vision in the loop,
+  the same ``semantics``), every pose it visits and what vision saw there
+  going into the table through the ``on_pose`` hook.
+- **The stopping rule** uses only what the robot itself reports: its camera
+  frames, read by the learner's vision, and its contact reports. A run is a
+  *seen reach* when the controller's vision saw the fingertip on the target
+  and, under the strict reading (``semantics.solution == "strict"``, the
+  default), no step of the run was refused by contact. After a seen reach
+  the learner *checks* the program ``checks`` times (2 by default): the arm
+  goes home (a reset, below), the same program runs again from the initial
+  pose, and that run must be a seen reach too. The program is *accepted*,
+  and the learning stops, when its first run and every check are seen
+  reaches; a check that is not ends the checks, the program is dropped and
+  the cycle ends as one without a reach (reset, next cycle). Check runs and
+  their resets are learning moves like any other (counted in ``run_moves``
+  and ``reset_moves``, and ``check_moves`` says how many) and feed the table
+  too. Nothing else stops the learning but ``max_cycles`` cycles. The
+  learner is given only the robot (the Robot interface: joint ranges, the
+  commanded pose, steps, resets, frames, and the optional ``vision``
+  thresholds); it never reads a scene, a target position or a lab robot's
+  true pose, and takes no judge of its programs from outside.
 - **Reset**: a real arm must be moved back. After a run that did not end the
-  learning, the arm goes home by steps along the cheapest lattice route
+  learning (and before each check), the arm goes home by steps along the cheapest lattice route
   (Dijkstra) over the edges it has already moved along, in babbling, runs or
   earlier resets, either way (known free by experience), leaving out edges
   learned blocked; the run's own path is such a route unless the run also
@@ -87,7 +103,11 @@ or the study code. The choices, where the issue is silent:
   the same fallback.
 - **Moves** are every step command the robot received (refused ones too),
   by phase: babbling, program runs (including the controller's steps back
-  from out of view) and resets, plus the counted fallback moves.
+  from out of view; the checks' runs too) and resets (the checks' too), plus
+  the counted fallback moves. ``first_seen_moves`` is the moves when the
+  first seen reach's run stopped; ``accepted_moves`` the moves when the
+  accepted program's last check stopped, which is the whole learning's (no
+  reset follows it).
 - **Determinism**: GP seeds come from (seed, cycle), the fit is
   deterministic and the robot is the only other source of chance, so the
   same seed on the same robot (same robot seed) gives the same result.
@@ -103,13 +123,14 @@ from typing import Callable
 import cv2
 import numpy as np
 
-from handeye.act import run_on_robot
+from handeye.act import RobotRun, run_on_robot
 from handeye.geometry import lattice_axes
 from handeye.gp.evolve import GPConfig, evolve
 from handeye.kinematics.model import fit_model
 from handeye.kinematics.table import LookupTable
 from handeye.program import to_sexpr
 from handeye.robot import STEP_DEGREES, Joint, Robot, RobotProxy, StepResult
+from handeye.semantics import DEFAULT, Semantics
 from handeye.simulator.execute import RunLimits, Simulator
 from handeye.simulator.world import VIEW_MARGIN, SimWorld, build_world
 from handeye.vision import Observation, VisionError, locate_joints, obstacle_mask, observe, vision_of
@@ -122,23 +143,42 @@ class OnlineError(RuntimeError):
     """The learner cannot go on (for example babbling found too few readable poses to fit a model)."""
 
 
+DEFAULT_CHECKS = 2  # re-runs of a seen reach before it is accepted (docs/semantics.md, "Learning on the robot")
+
+
+@dataclass(frozen=True)
+class CheckRecord:
+    """One check of a seen reach: the program run again from the initial pose."""
+
+    moves: int  # robot step commands so far, when the check's run stopped
+    robot_reached: bool  # the robot's vision saw the fingertip on the target
+    contacts: int  # steps the robot refused by contact in the run
+    seen_reach: bool  # robot_reached and (under the strict reading) no contact
+    robot_moves: int  # steps that moved in the run
+
+
 @dataclass(frozen=True)
 class CycleRecord:
     """One cycle of the online learner."""
 
     cycle: int
-    moves: int  # robot step commands so far, when this cycle's program stopped on the robot (before its reset)
-    reset_moves: int  # this cycle's reset moves (0 when the learning stopped here)
-    poses_known: int  # table poses known after this cycle's run
+    moves: int  # robot step commands so far, when this cycle's (first) run stopped on the robot
+    reset_moves: int  # this cycle's reset moves after its last run (0 when the learning stopped here)
+    poses_known: int  # table poses known after this cycle's runs
     sim_solved: bool  # GP found a program that reaches the target in the simulator
-    robot_reached: bool  # the robot's vision saw the fingertip on the target
-    accepted: bool  # the learning stopped with this program
+    robot_reached: bool  # the robot's vision saw the fingertip on the target in the first run
+    seen_reach: bool  # robot_reached and, under the strict reading, no step refused by contact: what the stopping rule asks
+    accepted: bool  # the seen reach passed every check: the learning stopped with this program
     program: str
-    robot_moves: int  # steps that moved in the run
-    contacts: int  # steps the robot refused by contact in the run
+    robot_moves: int  # steps that moved in the first run
+    contacts: int  # steps the robot refused by contact in the first run
+    check_moves: int = 0  # moves the checks took (their resets and runs)
+    checks: tuple[CheckRecord, ...] = ()
 
     def to_json(self) -> dict:
-        return dataclasses.asdict(self)
+        data = dataclasses.asdict(self)
+        data["checks"] = [dataclasses.asdict(c) for c in self.checks]
+        return data
 
 
 @dataclass
@@ -146,13 +186,16 @@ class OnlineResult:
     seed: int
     cycles: int
     babble_moves: int
-    run_moves: int
-    reset_moves: int
+    run_moves: int  # program runs, the checks' included
+    reset_moves: int  # resets, the checks' included
     fallback_resets: int  # resets that needed Robot.reset
     fallback_moves: int  # the moves counted for them (in babble_moves or reset_moves; not step commands)
     poses_known: int
-    program: str | None  # the last program run on the robot (the accepted one if reached)
-    reached: bool  # the robot's vision saw the last program reach the target (and accept agreed)
+    program: str | None  # the last program run on the robot (the accepted one if accepted)
+    reached: bool  # a program was accepted: its run and every check were seen reaches (the learner's own verdict)
+    checks: int = DEFAULT_CHECKS  # the checks asked of a seen reach
+    solution: str = "strict"  # the reading a seen reach was judged under (handeye.semantics)
+    check_moves: int = 0  # moves the checks took, in run_moves and reset_moves
     history: list[CycleRecord] = field(default_factory=list)
     table: LookupTable | None = None  # the table at the end (not in to_json)
 
@@ -160,7 +203,34 @@ class OnlineResult:
     def moves(self) -> int:
         return self.babble_moves + self.run_moves + self.reset_moves
 
+    @property
+    def accepted(self) -> bool:
+        return self.reached
+
+    def _first(self, key: str) -> CycleRecord | None:
+        return next((r for r in self.history if getattr(r, key)), None)
+
+    @property
+    def first_seen(self) -> CycleRecord | None:
+        """The cycle of the first seen reach, None if there was none."""
+        return self._first("seen_reach")
+
+    @property
+    def first_seen_moves(self) -> int | None:
+        first = self.first_seen
+        return None if first is None else first.moves
+
+    @property
+    def accepted_cycle(self) -> CycleRecord | None:
+        return self._first("accepted")
+
+    @property
+    def accepted_moves(self) -> int | None:
+        """Robot moves until the program was accepted (its last check's stop), None if none was."""
+        return self.moves if self.reached else None
+
     def to_json(self) -> dict:
+        first, accepted = self.first_seen, self.accepted_cycle
         return {
             "seed": self.seed,
             "cycles": self.cycles,
@@ -168,11 +238,18 @@ class OnlineResult:
             "babble_moves": self.babble_moves,
             "run_moves": self.run_moves,
             "reset_moves": self.reset_moves,
+            "check_moves": self.check_moves,
             "fallback_resets": self.fallback_resets,
             "fallback_moves": self.fallback_moves,
             "poses_known": self.poses_known,
+            "checks": self.checks,
+            "solution": self.solution,
             "program": self.program,
             "reached": self.reached,
+            "first_seen_cycle": None if first is None else first.cycle,
+            "first_seen_moves": self.first_seen_moves,
+            "accepted_cycle": None if accepted is None else accepted.cycle,
+            "accepted_moves": self.accepted_moves,
             "history": [record.to_json() for record in self.history],
         }
 
@@ -213,9 +290,13 @@ class OnlineLearner:
         babble_steps: int = 4,
         config: GPConfig = GPConfig(),
         limits: RunLimits = RunLimits(),
+        semantics: Semantics = DEFAULT,
         log: Callable[[str], None] = lambda message: None,
     ):
+        if not isinstance(semantics, Semantics):
+            raise TypeError(f"semantics must be a Semantics, got {type(semantics).__name__}")
         self.seed = seed
+        self.semantics = semantics
         self.babble_steps = babble_steps
         self.config = config
         self.limits = limits
@@ -445,24 +526,53 @@ class OnlineLearner:
         return self.moves - start
 
     # -- the loop --------------------------------------------------------------
-    def learn(self, max_cycles: int = 20, accept: Callable[[np.ndarray], bool] | None = None) -> OnlineResult:
-        """Babble, then cycle until the robot's vision sees a program reach the target
-        (and ``accept(program)``, if given, agrees) or ``max_cycles`` cycles are done."""
+    def seen_reach(self, outcome: RobotRun) -> bool:
+        """The stopping rule's test of one run, from the robot's own reports only: its vision saw the
+        fingertip on the target and, under the strict reading, it refused no step by contact."""
+        return bool(outcome.reached) and (not self.semantics.strict or outcome.contacts == 0)
+
+    def run(self, program: np.ndarray) -> RobotRun:
+        """The program once on the robot from where the arm stands (the initial pose), every pose into the table."""
+        return run_on_robot(self.robot, program, self.limits, on_pose=self.record, semantics=self.semantics)
+
+    def learn(self, max_cycles: int = 20, checks: int = DEFAULT_CHECKS) -> OnlineResult:
+        """Babble, then cycle until a program is accepted (its run and ``checks`` re-runs from the initial
+        pose all seen reaches, :meth:`seen_reach`) or ``max_cycles`` cycles are done."""
+        if not (isinstance(checks, int) and not isinstance(checks, bool) and checks >= 0):
+            raise ValueError(f"checks must be a whole number >= 0, got {checks!r}")
         babble_moves = self.babble()
-        run_moves = reset_moves = 0
+        run_moves = reset_moves = check_moves = 0
         history: list[CycleRecord] = []
         program_text = None
         done = False
         for cycle in range(max_cycles):
             world = self.world()
-            run = evolve(Simulator(world, self.limits), self.config, seed=np.random.SeedSequence([self.seed, cycle]))
+            run = evolve(Simulator(world, self.limits, self.semantics), self.config, seed=np.random.SeedSequence([self.seed, cycle]))
             program = run.best_solution if run.best_solution is not None else run.best_program
             program_text = to_sexpr(program)
             before = self.robot.steps
-            outcome = run_on_robot(self.robot, program, self.limits, on_pose=self.record)
+            outcome = self.run(program)
             run_moves += self.robot.steps - before
-            done = outcome.reached and (accept is None or bool(accept(program)))
             moves_now = babble_moves + run_moves + reset_moves
+            seen = self.seen_reach(outcome)
+            done = seen
+            records: list[CheckRecord] = []
+            spent_checks = 0
+            if seen:
+                for _ in range(checks):
+                    spent = self.return_home()
+                    before = self.robot.steps
+                    again = self.run(program)
+                    ran = self.robot.steps - before
+                    reset_moves += spent
+                    run_moves += ran
+                    spent_checks += spent + ran
+                    ok = self.seen_reach(again)
+                    records.append(CheckRecord(moves=babble_moves + run_moves + reset_moves, robot_reached=again.reached, contacts=again.contacts, seen_reach=ok, robot_moves=again.moves))
+                    if not ok:
+                        done = False
+                        break
+            check_moves += spent_checks
             known = int(self.known.sum())
             spent = 0 if done else self.return_home()
             reset_moves += spent
@@ -474,13 +584,17 @@ class OnlineLearner:
                     poses_known=known,
                     sim_solved=run.solved,
                     robot_reached=outcome.reached,
+                    seen_reach=seen,
                     accepted=done,
                     program=program_text,
                     robot_moves=outcome.moves,
                     contacts=outcome.contacts,
+                    check_moves=spent_checks,
+                    checks=tuple(records),
                 )
             )
-            self.log(f"cycle {cycle}: {moves_now} moves, {known} poses known, sim {'solved' if run.solved else 'unsolved'}, robot {'reached' if outcome.reached else 'missed'}")
+            verdict = "accepted" if done else ("seen reach, a check failed" if seen else ("reached with contact" if outcome.reached else "missed"))
+            self.log(f"cycle {cycle}: {moves_now} moves, {known} poses known, sim {'solved' if run.solved else 'unsolved'}, robot {verdict}")
             if done:
                 break
         return OnlineResult(
@@ -494,6 +608,9 @@ class OnlineLearner:
             poses_known=int(self.known.sum()),
             program=program_text,
             reached=done,
+            checks=checks,
+            solution=self.semantics.solution,
+            check_moves=check_moves,
             history=history,
             table=self.table(),
         )
@@ -504,11 +621,13 @@ def learn_online(
     *,
     seed: int = 0,
     max_cycles: int = 20,
+    checks: int = DEFAULT_CHECKS,
     babble_steps: int = 4,
     config: GPConfig = GPConfig(),
-    accept: Callable[[np.ndarray], bool] | None = None,
+    semantics: Semantics = DEFAULT,
     log: Callable[[str], None] = lambda message: None,
 ) -> OnlineResult:
-    """Learn on ``robot`` (standing at its initial pose) from an empty table; see the module docstring."""
-    learner = OnlineLearner(robot, seed=seed, babble_steps=babble_steps, config=config, log=log)
-    return learner.learn(max_cycles=max_cycles, accept=accept)
+    """Learn on ``robot`` (standing at its initial pose) from an empty table, stopping on the robot's own
+    reports (vision and contacts; see the module docstring's stopping rule). The robot is all it is given."""
+    learner = OnlineLearner(robot, seed=seed, babble_steps=babble_steps, config=config, semantics=semantics, log=log)
+    return learner.learn(max_cycles=max_cycles, checks=checks)

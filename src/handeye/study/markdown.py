@@ -92,14 +92,33 @@ def blocks(results: dict) -> dict[str, str]:
                 for t in bt["robust"]]
         out["robust"] = _table(["robust transfer", "style", "runs solved", "effort, Koza", "programs", "robot successes", "rate", "95% Wilson"], rows)
     if bt.get("online"):
-        rows = [[t["problem"], f"{t['transferred']} / {t['seeds']}", f"{_n(t['moves_median'])} ({_n(t['moves_min'])} to {_n(t['moves_max'])})", _n(t["first_reach_moves_median"]),
-                 f"{t['first_reach_transfers']} / {t['first_reaches']}", _n(t["sweep_moves"])] for t in bt["online"]]
-        out["online"] = _table(["learning on the robot", "seeds with a transferring program", "robot moves until it (median, range)", "moves to the first reach seen", "first reaches that transfer", "full sweep"], rows)
+        out["online"] = _online(bt["online"])
     if bt.get("planners"):
         rows = [[t["problem"], f"{_n(t['bfs_steps'])}; {t['bfs_seconds']:.3f} s", f"{t['gp_solutions']} / {t['gp_runs']}; {_n(t['gp_moves_median'])} ({_n(t['gp_moves_min'])})",
                  f"{t['rrtconnect_found']} / {t['rrtconnect_runs']}; {_n(t['rrtconnect_path_steps_median'])}", f"{t['prm_found']} / {t['prm_runs']}; {_n(t['prm_path_steps_median'])}"] for t in bt["planners"]]
         out["planners"] = _table(["planners", "BFS optimum (moves; time)", "GP solutions; moves median (best)", "RRT-Connect found; joint steps", "PRM found; joint steps"], rows)
     return out
+
+
+def _online(rows: list[dict]) -> str:
+    """The online study's table: moves to the first reach the robot saw and to the learner's acceptance, the shares
+    ground truth confirms afterwards (95% Wilson), the learning's time at the paper's second a move against the sweep's."""
+    if rows and "accepted_moves_median" not in rows[0]:  # a results.json from before issue 13 (the learner stopped on a ground-truth check)
+        rows = [[t["problem"], f"{t['transferred']} / {t['seeds']}", f"{_n(t['moves_median'])} ({_n(t['moves_min'])} to {_n(t['moves_max'])})", _n(t["first_reach_moves_median"]),
+                 f"{t['first_reach_transfers']} / {t['first_reaches']}", _n(t["sweep_moves"])] for t in rows]
+        return _table(["learning on the robot", "seeds with a transferring program", "robot moves until it (median, range)", "moves to the first reach seen", "first reaches that transfer", "full sweep"], rows)
+    minutes = lambda h: "-" if h is None else f"{60 * h:,.0f} min"
+    hours = lambda h: "-" if h is None else f"{h:,.0f} h"
+    out = []
+    for t in rows:
+        out.append([t["problem"] if t["problem"] != "all" else "**all**", f"{t['accepted']} / {t['seeds']}",
+                    f"{_n(t['first_seen_moves_median'])} ({_n(t['first_seen_moves_min'])} to {_n(t['first_seen_moves_max'])})",
+                    f"{t['first_seen_confirmed']} / {t['first_seen_graded']} ({_ci(t['first_seen_ci'], True)})",
+                    f"{_n(t['accepted_moves_median'])} ({_n(t['accepted_moves_min'])} to {_n(t['accepted_moves_max'])})",
+                    f"{t['accepted_confirmed']} / {t['accepted_graded']} ({_ci(t['accepted_ci'], True)})",
+                    minutes(t["accepted_hours_median"]), f"{_n(t['sweep_moves'])} ({hours(t['sweep_hours'])})"])
+    return _table(["learning on the robot", "accepted", "moves to the first reach seen (median, range)", "confirmed by ground truth (95% Wilson)",
+                   "moves to acceptance (median, range)", "accepted, confirmed (95% Wilson)", "at 1 s a move (median)", "full sweep (at 1 s a move)"], out)
 
 
 def render(results: dict) -> str:

@@ -132,19 +132,29 @@ def beyond_tables(results: dict) -> dict:
             robust.append({"problem": name, "style": style, "solved": st["solved"], "runs": st["runs"], "effort_koza": st["effort"]["koza"]["effort"],
                            "programs": t["programs"], "starts": t["starts"], "trials": t["trials"], "successes": t["successes"], "rate": t["rate"],
                            "interval": t.get("interval"), "rim_misses": t.get("rim_misses")})
-        rows = b["online"]
-        moves = [o["moves_until_transfer"] for o in rows if o["moves_until_transfer"] is not None]
-        first = [o["first_reached"] for o in rows if o["first_reached"]]
-        online.append({"problem": name, "seeds": len(rows), "transferred": len(moves), "moves_median": float(np.median(moves)) if moves else None,
-                       "moves_min": min(moves) if moves else None, "moves_max": max(moves) if moves else None,
-                       "first_reach_moves_median": float(np.median([f["moves"] for f in first])) if first else None,
-                       "first_reach_transfers": sum(bool(f["transfers"]) for f in first), "first_reaches": len(first),
-                       "seconds_median": float(np.median([o["seconds"] for o in rows])), "sweep_moves": rows[0]["sweep_moves"] if rows else None,
-                       "sweep_moves_one_repeat": rows[0].get("sweep_moves_one_repeat") if rows else None})
+        online.append(_online_row(name, b["online"]))
         pl = b["planners"]
         planners.append({"problem": name, "bfs_steps": pl["bfs"]["path_steps"], "bfs_seconds": pl["bfs"]["seconds"], **{f"gp_{k}": v for k, v in pl["gp"].items()},
                          **{f"{m}_{k}": v for m in ("rrtconnect", "prm") for k, v in pl[m].items()}})
+    if len(online) > 1:
+        online.append(_online_row("all", [row for r in results["problems"].values() if r.get("beyond") for row in r["beyond"]["online"]]))
     return {"robust": robust, "online": online, "planners": planners}
+
+
+def _online_row(name: str, rows: list[dict]) -> dict:
+    """The online study's rows of one problem (or of all, ``name`` "all") as one table row: the learner's own
+    stopping rule (vision), ground truth only grading afterwards (handeye.study.online.summary)."""
+    from handeye.study.online import SECONDS_PER_MOVE, summary
+
+    s = summary(rows)
+    first, accepted = s["first_seen_confirmed"], s["accepted_confirmed"]
+    return {"problem": name, "seeds": len(rows), "checks": rows[0]["checks"] if rows else None, "accepted": s["accepted"], "first_seen": s["first_seen"],
+            "first_seen_moves_median": s["first_seen_moves_median"], "first_seen_moves_min": s["first_seen_moves_min"], "first_seen_moves_max": s["first_seen_moves_max"],
+            "first_seen_confirmed": first["confirmed"], "first_seen_graded": first["of"], "first_seen_ci": first["wilson"],
+            "accepted_moves_median": s["accepted_moves_median"], "accepted_moves_min": s["accepted_moves_min"], "accepted_moves_max": s["accepted_moves_max"],
+            "accepted_confirmed": accepted["confirmed"], "accepted_graded": accepted["of"], "accepted_ci": accepted["wilson"],
+            "seconds_per_move": SECONDS_PER_MOVE, "accepted_hours_median": s["accepted_hours_median"], "sweep_moves": s["sweep_moves"], "sweep_hours": s["sweep_hours"],
+            "sweep_moves_one_repeat": rows[0].get("sweep_moves_one_repeat") if rows else None, "seconds_median": s["seconds_median"]}
 
 
 def _beyond_html(tables: dict, results: dict) -> str:
@@ -157,11 +167,17 @@ def _beyond_html(tables: dict, results: dict) -> str:
         f"<td>{t['starts']}</td><td>{t['successes']} / {t['trials']}</td><td>{pct(t['rate'])}</td>"
         f"<td>{'-' if not t['interval'] or t['interval'][0] is None else pct(t['interval'][0]) + ' to ' + pct(t['interval'][1])}</td><td>{_fmt(t['rim_misses'])}</td></tr>"
         for t in tables["robust"])
+    minutes = lambda h: "-" if h is None else f"{60 * h:.0f} min"
     rows_o = "".join(
-        f"<tr><td>{t['problem']}</td><td>{t['transferred']} / {t['seeds']}</td><td>{_fmt(t['moves_median'], 0)} ({_fmt(t['moves_min'])} to {_fmt(t['moves_max'])})</td>"
-        f"<td>{_fmt(t['first_reach_moves_median'], 0)}</td><td>{t['first_reach_transfers']} / {t['first_reaches']}</td><td>{_fmt(t['sweep_moves'])}</td>"
+        f"<tr><td>{t['problem']}</td><td>{t['accepted']} / {t['seeds']}</td>"
+        f"<td>{_fmt(t['first_seen_moves_median'], 0)} ({_fmt(t['first_seen_moves_min'])} to {_fmt(t['first_seen_moves_max'])})</td>"
+        f"<td>{t['first_seen_confirmed']} / {t['first_seen_graded']}</td><td>{_interval(t['first_seen_ci'])}</td>"
+        f"<td>{_fmt(t['accepted_moves_median'], 0)} ({_fmt(t['accepted_moves_min'])} to {_fmt(t['accepted_moves_max'])})</td>"
+        f"<td>{t['accepted_confirmed']} / {t['accepted_graded']}</td><td>{_interval(t['accepted_ci'])}</td>"
+        f"<td>{minutes(t['accepted_hours_median'])}</td><td>{_fmt(t['sweep_moves'])} ({_fmt(t['sweep_hours'], 0)} h)</td>"
         f"<td>{_fmt(t['sweep_moves_one_repeat'])}</td><td>{_fmt(t['seconds_median'], 1)}</td></tr>"
         for t in tables["online"])
+    online_checks = next((t["checks"] for t in tables["online"] if t.get("checks") is not None), "-")
     rows_p = "".join(
         f"<tr><td>{t['problem']}</td><td>{_fmt(t['bfs_steps'])}</td><td>{_fmt(t['bfs_seconds'], 3)}</td>"
         f"<td>{t['gp_solutions']} / {t['gp_runs']}</td><td>{_fmt(t['gp_moves_median'], 0)} ({_fmt(t['gp_moves_min'])})</td><td>{_fmt(t['gp_over_optimum_median'])}</td><td>{_fmt(t['gp_seconds_per_run_median'], 2)}</td>"
@@ -181,11 +197,15 @@ Effort: Koza's, as in Table 1, with "solved" meaning all episodes reached for th
 (runs stop as soon as the fingertip enters the target, so they end near its rim, where the camera's fraction of a pixel of error decides; the robust programs' reach margin is there to leave that error room).</p>
 <h3>Learning on the robot (the paper's future work)</h3>
 <p>An online learner that starts with an empty table and map, babbles a few steps, then each cycle evolves in a simulator built from what it has seen (the table where
-visited, a model fitted to those poses elsewhere), runs the best program on the robot, and records every pose the robot visits. Robot moves (every step command:
-babbling, program runs, returns to the start) until a program that transfers (ground truth, checked after each run the robot's own vision called a reach), against the full sweep
-the paper's table needs (a move takes about a second on a real arm). The learner is not told by ground truth except through that check.</p>
-<table><tr><th>problem</th><th>transferring program found</th><th>robot moves until it (median, range)</th><th>moves to the first reach the robot saw (median)</th><th>first reaches that transfer</th>
-<th>full sweep, 3 repeats</th><th>full sweep, 1 repeat</th><th>seconds (median)</th></tr>{rows_o}</table>
+visited, a model fitted to those poses elsewhere), runs the best program on the robot, and records every pose the robot visits. It decides by itself when it is done:
+a program is accepted when the robot's own vision sees it reach the target with no step refused by contact (the strict reading), and then sees it do so again in each of
+{online_checks} re-runs from the start (checks). Ground truth is never consulted while it learns; afterwards the program of the first reach the robot saw and the accepted
+one are each run on a fresh robot and graded by ground truth (the real fingertip on the target, no contact). Robot moves: every step command (babbling, program runs,
+checks, returns to the start), against the full sweep the paper's table needs, in time at the paper's one second a move. Shares over seeds (the last row over seeds and
+problems) with 95% Wilson intervals.</p>
+<table><tr><th>problem</th><th>accepted</th><th>moves to the first reach the robot saw (median, range)</th><th>confirmed by ground truth</th><th>95% Wilson</th>
+<th>moves to acceptance (median, range)</th><th>accepted programs confirmed</th><th>95% Wilson</th><th>at 1 s a move (median)</th>
+<th>full sweep, 3 repeats (at 1 s a move)</th><th>full sweep, 1 repeat</th><th>seconds (median)</th></tr>{rows_o}</table>
 <h3>GP against the planners</h3>
 <p>In the same simulated world: breadth-first search over the 5-degree lattice (the optimum: no program reaches the target in fewer moves), GP's best solutions
 replayed (moves; a program also loops, senses and stops on its own), and OMPL's RRT-Connect and PRM in the continuous joint space with the same collision check
