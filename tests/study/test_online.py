@@ -1,5 +1,7 @@
 """The online learner (issue 7, part 2): an empty table filled only where the
-robot goes, the simulator rebuilt from it, GP in the loop, on the lab's robot.
+robot goes, the simulator rebuilt from it, GP in the loop, on the lab's robot;
+it stops on what the robot itself sees (issue 13, section 4), ground truth
+grading afterwards.
 
 No full table is swept here: the learner's whole point is not to need one."""
 
@@ -101,8 +103,9 @@ def test_online_table_entries_are_the_mean_of_what_vision_saw(learned):
     for pose, reads in seen.items():
         index = table.index(pose)
         if pose == initial:
-            # the controller's own first frame of each run is not passed to the learner
-            assert table.readable[index] == len(reads) - result.cycles
+            # the controller's own first frame of each run (the checks' too) is not passed to the learner
+            runs = result.cycles + sum(len(r.checks) for r in result.history)
+            assert table.readable[index] == len(reads) - runs
             continue
         assert table.readable[index] == min(len(reads), 255)
         np.testing.assert_allclose(table.points[index], np.mean(reads, axis=0)[1:], atol=1e-4)
@@ -133,17 +136,23 @@ def test_online_moves_count_every_step_command(learned):
     assert result.moves == recorder.steps == lab.moves
     assert result.babble_moves + result.run_moves + result.reset_moves == result.moves
     assert result.babble_moves <= 48 and result.reset_moves > 0
-    assert result.history[-1].moves == result.moves  # it stopped on a reach: no reset after the last run
+    last = result.history[-1]
+    assert last.accepted and len(last.checks) == result.checks == 2
+    assert result.accepted_moves == result.moves == last.checks[-1].moves  # accepted on its last check: no reset after it
+    assert last.moves + last.check_moves == result.moves and result.check_moves == sum(r.check_moves for r in result.history)
     assert [r.moves for r in result.history] == sorted(r.moves for r in result.history)
 
 
 def test_online_learner_reaches_problem1(learned):
-    """On problem1 the learner finds, within 6 cycles, a program the robot's own vision sees reach the target, for several seeds."""
+    """On problem1 the learner accepts, within 6 cycles, a program the robot's own vision sees reach the target
+    without contact, and again in each of its checks, for several seeds."""
     _, _, _, _, result = learned
-    assert result.reached and result.history[-1].robot_reached and result.cycles <= 6
-    assert not any(r.robot_reached for r in result.history[:-1])
+    assert result.reached and result.accepted and result.history[-1].seen_reach and result.cycles <= 6
+    assert all(c.seen_reach and c.robot_reached and c.contacts == 0 for c in result.history[-1].checks)
+    assert not any(r.accepted for r in result.history[:-1])
+    assert result.first_seen is not None and result.first_seen_moves <= result.history[-1].moves
     for seed in (0, 1):
-        other = learn_online(Rig().robot(load_scene("problem1"), seed=seed), seed=seed, max_cycles=6)
+        other = learn_online(Rig().robot(load_scene("problem1"), seed=seed), seed=seed, max_cycles=6, checks=0)
         assert other.reached, f"seed {seed}: not reached in 6 cycles"
 
 
@@ -196,12 +205,202 @@ def test_on_pose_hook_does_not_change_run_on_robot():
     assert all(j is None or j.shape == (4, 2) for _, j in calls)
 
 
-def test_online_study_problem1():
-    """The study: robot moves until a program transfers by ground truth, against the full sweep's 331,778."""
-    row = online_study("problem1", seed=1, max_cycles=6)
-    assert row["transferred"] and row["grades"][-1]["success"]
-    assert row["moves_until_transfer"] == row["moves"] < 5000  # problem 1 of version 2 took 2,018 on this seed; the sweep takes 331,778
+class _ScriptedRuns:
+    """Stands in for GP and for run_on_robot: every program is ``s+``; each run on the robot really steps the
+    shoulder twice anticlockwise (so its moves and the way home are the robot's), then reports what the script says."""
+
+    def __init__(self, script):
+        self.script = list(script)
+        self.runs = 0
+
+    def evolve(self, simulator, config, seed):
+        from types import SimpleNamespace
+
+        return SimpleNamespace(best_solution=parse("s+"), best_program=parse("s+"), solved=True)
+
+    def run_on_robot(self, robot, program, limits, on_pose=None, semantics=None):
+        from handeye.act import RobotRun
+        from handeye.robot import Joint
+
+        for _ in range(2):
+            assert robot.step(Joint.SHOULDER, +1).moved
+        reached, contacts = self.script[self.runs]
+        self.runs += 1
+        return RobotRun(reached=reached, dead=False, evaluations=1, moves=2, commands=2, contacts=contacts, final_distance=0.0)
+
+
+def _scripted_learner(monkeypatch, script, semantics=None):
+    import handeye.online as online
+
+    fake = _ScriptedRuns(script)
+    monkeypatch.setattr(online, "evolve", fake.evolve)
+    monkeypatch.setattr(online, "run_on_robot", fake.run_on_robot)
+    monkeypatch.setattr(online, "Simulator", lambda *args, **kwargs: None)
+    extra = {} if semantics is None else {"semantics": semantics}
+    learner = OnlineLearner(Rig().robot(load_scene("problem1"), seed=0), seed=0, **extra)
+    monkeypatch.setattr(learner, "world", lambda: None)
+    return learner, fake
+
+
+# (reached as vision saw it, contacts) of each run in turn: a reach with contact, a miss, a seen reach whose
+# second check misses, a seen reach that passes both checks
+SCRIPT = [(True, 1), (False, 0), (True, 0), (True, 0), (False, 0), (True, 0), (True, 0), (True, 0)]
+
+
+def test_online_stopping_rule_hand_worked(monkeypatch):
+    """The stopping rule on a scripted robot, by hand. Every run is 2 moves and every way home 2 (back along the run's
+    own steps). B babbling moves, then: cycle 0 reached with a contact, not a seen reach under the strict reading
+    (run, B+2; home, B+4); cycle 1 missed (B+6; B+8); cycle 2 a seen reach (B+10, the first) checked: home and run
+    (B+14) seen, home and run (B+18) missed, so dropped (home, B+20); cycle 3 a seen reach (B+22), both checks seen
+    (B+26, B+30): accepted at B+30, with 16 check moves, 8 runs (16 moves) and 7 ways home (14 moves)."""
+    learner, fake = _scripted_learner(monkeypatch, SCRIPT)
+    result = learner.learn(max_cycles=10, checks=2)
+    b = result.babble_moves
+    assert fake.runs == 8 and result.cycles == 4 and result.reached
+    assert [(r.robot_reached, r.seen_reach, r.accepted) for r in result.history] == [(True, False, False), (False, False, False), (True, True, False), (True, True, True)]
+    assert [r.moves - b for r in result.history] == [2, 6, 10, 22]
+    assert [r.reset_moves for r in result.history] == [2, 2, 2, 0]
+    assert [[(c.seen_reach, c.moves - b) for c in r.checks] for r in result.history] == [[], [], [(True, 14), (False, 18)], [(True, 26), (True, 30)]]
+    assert [r.check_moves for r in result.history] == [0, 0, 8, 8] and result.check_moves == 16
+    assert result.first_seen.cycle == 2 and result.first_seen_moves == b + 10
+    assert result.accepted_cycle.cycle == 3 and result.accepted_moves == result.moves == b + 30
+    assert result.run_moves == 16 and result.reset_moves == 14 and result.fallback_resets == 0
+    assert tuple(learner.robot.commanded) != learner.initial  # accepted: the arm stays where the program left it
+    data = result.to_json()
+    assert (data["first_seen_cycle"], data["first_seen_moves"], data["accepted_cycle"], data["accepted_moves"], data["checks"], data["solution"]) == (2, b + 10, 3, b + 30, 2, "strict")
+
+
+def test_online_stopping_rule_without_checks_and_lenient(monkeypatch):
+    """The same script without checks stops at the first seen reach (cycle 2, B+10); under the lenient reading a reach
+    with contact is seen too, so it stops at cycle 0 (B+2)."""
+    from handeye.semantics import Semantics
+
+    learner, _ = _scripted_learner(monkeypatch, SCRIPT)
+    result = learner.learn(max_cycles=10, checks=0)
+    assert result.cycles == 3 and result.accepted_moves == result.first_seen_moves == result.babble_moves + 10
+    lenient, _ = _scripted_learner(monkeypatch, SCRIPT, Semantics(solution="lenient"))
+    result = lenient.learn(max_cycles=10, checks=0)
+    assert result.cycles == 1 and result.accepted_moves == result.babble_moves + 2 and result.solution == "lenient"
+    with pytest.raises(ValueError, match="checks"):
+        lenient.learn(checks=-1)
+
+
+def test_online_learner_takes_no_judge():
+    """The learner is given the robot and its own settings, nothing that knows the scene: no accept callback, no scene."""
+    import inspect
+
+    assert set(inspect.signature(learn_online).parameters) == {"robot", "seed", "max_cycles", "checks", "babble_steps", "config", "semantics", "log"}
+    assert set(inspect.signature(OnlineLearner.learn).parameters) == {"self", "max_cycles", "checks"}
+
+
+def _study(**kwargs):
+    row = online_study("problem2", seed=2, max_cycles=4, checks=1, **kwargs)
+    return {k: v for k, v in row.items() if k != "seconds"}
+
+
+def test_online_study_never_reads_ground_truth_while_learning(monkeypatch):
+    """While the learner runs, every lab robot's ground truth (true angles, joints, pixels) raises unless the robot's
+    own camera is rendering a frame with it, and grading may not start: the study still completes, the same as
+    without the guard (deterministic by seed), and grades only after the learning."""
+    import handeye.study.online as study
+    from handeye.lab.robot import LabRobot
+
+    plain = _study()
+    state = {"learning": False, "rendering": False, "graded_during": 0, "grades": 0}
+
+    def guard(name, original):
+        def read(self, *args):
+            if state["learning"] and not state["rendering"]:
+                raise AssertionError(f"ground truth ({name}) read while learning")
+            return original(self, *args)
+
+        return read
+
+    def capture(original):
+        def shoot(self):
+            state["rendering"] = True  # the camera images the real arm: the one reader of ground truth allowed
+            try:
+                return original(self)
+            finally:
+                state["rendering"] = False
+
+        return shoot
+
+    for name in ("true_joints", "true_pixels"):
+        monkeypatch.setattr(LabRobot, name, guard(name, getattr(LabRobot, name)))
+    monkeypatch.setattr(LabRobot, "true_angles", property(guard("true_angles", LabRobot.true_angles.fget)))
+    monkeypatch.setattr(LabRobot, "capture", capture(LabRobot.capture))
+    real_learn, real_grade = study.learn_online, study.grade
+
+    def learn(robot, **kwargs):
+        state["learning"] = True
+        try:
+            return real_learn(robot, **kwargs)
+        finally:
+            state["learning"] = False
+
+    def grade(*args, **kwargs):
+        state["graded_during"] += state["learning"]
+        state["grades"] += 1
+        return real_grade(*args, **kwargs)
+
+    monkeypatch.setattr(study, "learn_online", learn)
+    monkeypatch.setattr(study, "grade", grade)
+    guarded = _study()
+    assert (state["graded_during"], state["grades"]) == (0, 1)
+    assert guarded == plain
+    with pytest.raises(AssertionError, match="ground truth"):  # the guard bites
+        state["learning"] = True
+        Rig().robot(load_scene("problem2"), seed=0).true_joints()
+    state["learning"] = False
+
+
+def test_online_study_problem2():
+    """The study's row: the learner's moves to its first seen reach and to acceptance (its check included), ground
+    truth's verdict on each afterwards, and the headline in hours at a second a move against the sweep's 92 hours."""
+    row = _study()
+    assert row["stopping"] == "vision" and row["checks"] == 1 and row["solution"] == "strict" and row["accepted"]
+    assert row["first_seen_moves"] < row["accepted_moves"] == row["moves"] < 1000  # 141 and 229 when written
+    assert row["check_moves"] == row["accepted_moves"] - row["first_seen_moves"] > 0  # accepted at its first seen reach
+    assert row["first_seen_cycle"] == row["accepted_cycle"] and row["first_seen_confirmed"] is row["accepted_confirmed"] is True
+    assert len(row["grades"]) == 1 and row["grades"][0]["cycle"] == row["accepted_cycle"] and row["grades"][0]["contacts"] == 0
     assert row["sweep_moves"] == 331_778 and row["sweep_moves_one_repeat"] == 110_592
-    assert row["sweep_over_online"] > 100
-    assert row["seconds"] > 0
+    assert row["seconds_per_move"] == 1.0 and row["accepted_hours"] == row["accepted_moves"] / 3600
+    assert round(row["sweep_hours"]) == 92 and row["sweep_over_online"] == 331_778 / row["accepted_moves"]
     assert planned_sweep_moves((37, 61, 49), 3) == 331_778
+
+
+def _row(scene, first, first_ok, accepted, accepted_ok, sweep=331_778):
+    return {"scene": scene, "checks": 2, "first_seen_moves": first, "first_seen_confirmed": first_ok, "accepted_moves": accepted,
+            "accepted_confirmed": accepted_ok, "sweep_moves": sweep, "sweep_moves_one_repeat": 110_592, "seconds": 2.0}
+
+
+def test_online_summary_and_report_rows(tmp_path):
+    """The summary over rows by hand, and `handeye report --markdown` printing the online table from a new-format results.json."""
+    import json
+    import subprocess
+    import sys
+
+    from handeye.study.markdown import blocks
+    from handeye.study.online import summary
+    from handeye.study.report import _online_row
+    from handeye.study.statistics import wilson_interval
+
+    rows = [_row("p", 100, True, 300, True), _row("p", 200, False, 3900, True), _row("p", None, None, None, None)]
+    s = summary(rows)
+    assert (s["rows"], s["accepted"], s["first_seen"]) == (3, 2, 2)
+    assert (s["first_seen_moves_median"], s["accepted_moves_median"], s["accepted_moves_min"], s["accepted_moves_max"]) == (150.0, 2100.0, 300, 3900)
+    assert s["first_seen_confirmed"] == {"confirmed": 1, "of": 2, "rate": 0.5, "wilson": list(wilson_interval(1, 2))}
+    assert s["accepted_confirmed"]["confirmed"] == 2 and s["accepted_confirmed"]["of"] == 2
+    assert s["accepted_hours_median"] == 2100 / 3600 and s["sweep_hours"] == 331_778 / 3600
+    table = [_online_row("problem1", rows[:2]), _online_row("all", rows)]
+    results = {"problems": {}, "beyond_tables": {"online": table}}
+    expected = ["| problem1 | 2 / 2 | 150 (100 to 200) | 1 / 2 (9% to 91%) | 2,100 (300 to 3,900) | 2 / 2 (34% to 100%) | 35 min | 331,778 (92 h) |",
+                "| **all** | 2 / 3 | 150 (100 to 200) | 1 / 2 (9% to 91%) | 2,100 (300 to 3,900) | 2 / 2 (34% to 100%) | 35 min | 331,778 (92 h) |"]
+    assert blocks(results)["online"].splitlines()[2:] == expected
+    path = tmp_path / "results.json"
+    path.write_text(json.dumps(results))
+    done = subprocess.run([sys.executable, "-m", "handeye.cli", "report", str(path), "--markdown"], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    assert "<!-- figures:online -->\n| learning on the robot | accepted | moves to the first reach seen" in done.stdout
+    assert all(line in done.stdout for line in expected)
