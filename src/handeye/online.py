@@ -85,22 +85,21 @@ or the study code. The choices, where the issue is silent:
   thresholds); it never reads a scene, a target position or a lab robot's
   true pose, and takes no judge of its programs from outside.
 - **Reset**: a real arm must be moved back. After a run that did not end the
-  learning (and before each check), the arm goes home by steps along the cheapest lattice route
-  (Dijkstra) over the edges it has already moved along, in babbling, runs or
-  earlier resets, either way (known free by experience), leaving out edges
-  learned blocked; the run's own path is such a route unless the run also
-  bumped into one of its edges. If there is none, edges learned blocked but
-  moved along at least once are allowed (cost 3 instead of 1); if still
-  none, edges never tried are allowed too (cost 2; 6 into a pose vision
-  failed to read). A frame is captured and recorded after each step. A
-  refused step (the servos' backlash approaches a pose from the other side
-  on the way back and can graze an obstacle) is tried once more; refused
-  again, its edge is left out and the route planned anew from where the arm
-  stands (at most 20 plans). Only if that fails is the arm driven home with
-  ``Robot.reset``, the moves counted as the number of steps between the two
-  poses (as the sweep counts its moves around an obstacle); the result
-  counts those fallbacks. Babbling returns by retracing its own steps, with
-  the same fallback.
+  learning (and before each check), the arm goes home by steps along the
+  cheapest lattice route (Dijkstra) over the edges it has already moved along,
+  in babbling, runs or earlier resets, either way (known free by experience),
+  leaving out edges learned blocked; the run's own path is such a route unless
+  the run also bumped into one of its edges. If there is none, edges learned
+  blocked but moved along at least once are allowed (cost 3 instead of 1); if
+  still none, edges never tried are allowed too (cost 2; 6 into a pose vision
+  failed to read). A frame is captured and recorded after each step. A refused
+  step (the servos' backlash approaches a pose from the other side on the way
+  back and can graze an obstacle) is tried once more; refused again, its edge
+  is left out and the route planned anew from where the arm stands (at most 20
+  plans). Only if that fails is the arm driven home with ``Robot.reset``, the
+  moves counted as the number of steps between the two poses (as the sweep
+  counts its moves around an obstacle); the result counts those fallbacks.
+  Babbling returns by retracing its own steps, with the same fallback.
 - **Moves** are every step command the robot received (refused ones too),
   by phase: babbling, program runs (including the controller's steps back
   from out of view; the checks' runs too) and resets (the checks' too), plus
