@@ -799,6 +799,7 @@ def reproduce_command(
     paper_only: bool = typer.Option(False, "--paper-only", help="Only the paper: skip robust evolution, online learning and the planners."),
     episodes: int = typer.Option(16, "--episodes", min=1, help="Robust evolution: episodes per program and generation."),
     trials: int = typer.Option(50, "--trials", min=1, help="Robot trials from perturbed starts per program."),
+    table2_trials: int = typer.Option(20, "--table2-trials", min=1, help="Table 2: robot trials per program, each on a fresh robot from the scene's start."),
     robust_programs: int = typer.Option(5, "--robust-programs", min=1, help="Programs per problem and style taken to the robot from perturbed starts."),
     online_seeds: int = typer.Option(3, "--online-seeds", min=1, help="Seeds of the online learner per problem."),
     scale_runs: int = typer.Option(1000, "--scale-runs", min=1, help="Table 1 at scale: GP and random-search runs per problem under the default reading (the paper's runs are the first of them)."),
@@ -832,7 +833,7 @@ def reproduce_command(
 
         try:
             options = dict(seed=seed, runs_scale=runs_scale, workers=workers, dask=dask, status=lambda m: bar.console.print(m, highlight=False), progress_factory=factory, beyond=beyond,
-                           scale_runs=scale_runs, semantics=semantics, ablation_path=ablation_file)
+                           scale_runs=scale_runs, semantics=semantics, ablation_path=ablation_file, table2_trials=table2_trials)
             if rig_spec is not None:
                 with rig_session(rig_spec) as real:
                     results = reproduce(out_dir, rig=real, problems=(real.name,), **options)
@@ -850,12 +851,12 @@ def reproduce_command(
     from rich import box
 
     t = Table(title="ours (the paper's)", box=box.SIMPLE, padding=(0, 1))
-    for heading in ("problem", "solved", "effort", "size", "robot, table", "robot, model"):
+    for heading in ("problem", "solved", "effort", "size", "robot, table: reliable (trials)", "robot, model: reliable (trials)"):
         t.add_column(heading, no_wrap=True)
     for a, b in zip(table1, table2):
         pct = lambda v: "-" if v is None else f"{v:.0%}"
         t.add_row(a["problem"], f"{a['solved']}/{a['runs']}", f"{'-' if a['effort_koza'] is None else a['effort_koza']} ({a['paper_effort']})", f"{a['size']:.0f} ({a['paper_size']})" if a["size"] else "-",
-                  f"{pct(b['table'])} ({pct(b['paper'])})", f"{pct(b['model'])} ({pct(b['paper_ref15'])})")
+                  f"{pct(b['table'])} ({pct(b['table_trial_rate'])}; paper {pct(b['paper'])})", f"{pct(b['model'])} ({pct(b['model_trial_rate'])}; [15] {pct(b['paper_ref15'])})")
     out.print(t)
     for finding in results["findings"]:
         out.print("- " + finding, highlight=False)

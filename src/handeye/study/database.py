@@ -22,9 +22,13 @@ with the sqlite3 shell. Tables:
   last generation that had one);
 - ``generations(experiment, run, generation, best_cost, mean_cost_top,
   best_size, mean_size_top, solved, solutions, best_program)``;
-- ``trials(study, key, record)``: robot trials and other studies' records,
-  by a key that names everything they depend on (JSON), so that a
-  ``reproduce`` started again does not run them again.
+- ``trials(study, key, record)``: robot trials (``study`` ``table2``, one
+  row per trial, written a chunk at a time: :mod:`handeye.study.trials`) and
+  finished stages of ``reproduce`` (``study`` ``stage:NAME``: the robust
+  transfer, the online study, the planners, keyed by a digest of their
+  settings, the record their JSON), by a key that names everything they
+  depend on (JSON), so that a ``reproduce`` started again does not run them
+  again.
 
 Runs are written in one transaction each (or a chunk of whole runs in one),
 so a run is either all there or not at all; an experiment started again
@@ -79,6 +83,10 @@ class DatabaseError(ValueError):
 def settings_digest(scene: str, kinematics: str, method: str, config: dict, semantics: dict, perturbation: dict | None, seed: int) -> str:
     blob = json.dumps({"scene": scene, "kinematics": kinematics, "method": method, "config": config, "semantics": semantics, "perturbation": perturbation, "seed": seed}, sort_keys=True)
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
+
+
+def _digest(settings: dict) -> str:
+    return hashlib.sha256(json.dumps(settings, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
 
 class Results:
@@ -246,6 +254,22 @@ class Results:
     def add_trial(self, study: str, key: dict, record: dict) -> None:
         with self.db:
             self.db.execute("INSERT OR REPLACE INTO trials VALUES (?, ?, ?)", (study, json.dumps(key, sort_keys=True), json.dumps(record)))
+
+    def trials(self, study: str) -> dict[str, dict]:
+        """Every record of a study, by its key (the key's JSON text)."""
+        return {key: json.loads(record) for key, record in self.db.execute("SELECT key, record FROM trials WHERE study=?", (study,))}
+
+    def add_trials(self, study: str, items: list[tuple[str, dict]]) -> None:
+        """Records (key JSON text, record) of a study in one transaction: a chunk of robot trials is all there or not at all."""
+        with self.db:
+            self.db.executemany("INSERT OR REPLACE INTO trials VALUES (?, ?, ?)", [(study, key, json.dumps(record)) for key, record in items])
+
+    def stage(self, name: str, settings: dict) -> dict | list | None:
+        """A finished stage's stored result (JSON), by its name and a digest of its settings; ``None`` if not there."""
+        return self.trial(f"stage:{name}", {"digest": _digest(settings)})
+
+    def add_stage(self, name: str, settings: dict, value) -> None:
+        self.add_trial(f"stage:{name}", {"digest": _digest(settings)}, value)
 
     def close(self) -> None:
         self.db.close()

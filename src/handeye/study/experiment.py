@@ -111,6 +111,10 @@ class RunPool:
             raise ValueError("this pool was not started with that world")
         return self._pool.submit(_run_chunk, world.source_hash, *args)
 
+    def call(self, fn, *args):
+        """Any picklable function on the pool's processes (robot trials: :mod:`handeye.study.trials`)."""
+        return self._pool.submit(fn, *args)
+
     def stop(self) -> None:
         """Stop at once: pending chunks are dropped, running workers killed.
 

@@ -65,11 +65,16 @@ def blocks(results: dict) -> dict[str, str]:
     if rows:
         out["table1-scale"] = _table(["at scale", "runs solved", "P(M,0)", "effort, Koza", "95% Wilson", "half-width", "random search", "95% bootstrap", "GP / random", "size"], rows)
     rows = []
+    k_trials = next((r.get("trials_per_program") for r in t2.values() if r.get("trials_per_program")), None)
     for n in names:
         r, paper = t2.get(n, {}), PAPER_TABLE2.get(n, {})
-        rows.append([n, f"{_pct(r.get('table'))} of {r.get('table_n')} ({_ci(r.get('table_ci'), True)})", _pct(paper.get("paper")),
-                     f"{_pct(r.get('model'))} of {r.get('model_n')} ({_ci(r.get('model_ci'), True)})", _pct(paper.get("ref15"))])
-    out["table2"] = _table(["robot success (95% Wilson)", "programs evolved on the table", "paper", "on the fitted model", "paper's [15]"], rows)
+        cells = []
+        for k in ("table", "model"):
+            cells += [f"{r.get(f'{k}_reliable', '-')} / {r.get(f'{k}_n')}: {_pct(r.get(k))} ({_ci(r.get(f'{k}_ci'), True)})",
+                      f"{_pct(r.get(f'{k}_trial_rate'))} of {r.get(f'{k}_trials', '-')} ({_ci(r.get(f'{k}_trial_ci'), True)})"]
+        rows.append([n, cells[0], cells[1], _pct(paper.get("paper")), cells[2], cells[3], _pct(paper.get("ref15"))])
+    head = f"robot, {k_trials} trials a program (95% Wilson)" if k_trials else "robot (95% Wilson)"
+    out["table2"] = _table([head, "table: reliable programs", "table: trials that succeed", "paper", "model: reliable programs", "model: trials that succeed", "paper's [15]"], rows)
     verdicts = results.get("verdicts") or []
     if verdicts:
         out["verdicts"] = _table(["finding", "ours", "verdict", "test"], [[v["claim"], v["ours"], f"**{v['verdict']}**", v["test"]] for v in verdicts])

@@ -110,14 +110,21 @@ def tables(results: dict) -> tuple[list[dict], list[dict]]:
         if rs:
             table1[-1].update({"random_effort_protocol": rs["effort"]["koza"]["effort"], "random_solved_protocol": rs["solved"],
                                "ratio_protocol": _ratio(effort, rs["effort"]["koza"]["effort"])})
-        t = r["transfer"]
-        paper2 = PAPER_TABLE2.get(name, {})
-        ci = lambda k: list(wilson_interval(t[k]["successes"], t[k]["programs"])) if t[k]["programs"] else [None, None]
-        table2.append({"problem": name, "table": t["table"]["rate"], "table_n": t["table"]["programs"], "model": t["model"]["rate"], "model_n": t["model"]["programs"],
-                       "table_ci": ci("table"), "model_ci": ci("model"),
-                       "paper": paper2.get("paper"), "paper_ref15": paper2.get("ref15"), "table_ratio": _ratio(t["table"]["rate"], paper2.get("paper")),
-                       "model_ratio": _ratio(t["model"]["rate"], paper2.get("ref15"))})
+        table2.append(_table2_row(name, r["transfer"]))
     return table1, table2
+
+
+def _table2_row(name: str, t: dict) -> dict:
+    """Table 2's row of a problem: per kinematics (``table``, ``model``) the share of reliable programs (``table``: the
+    closest reading of the paper's "successfully run", with its Wilson interval ``table_ci``) and the share of trials
+    that succeed (``table_trial_rate``, ``table_trial_ci``)."""
+    paper2 = PAPER_TABLE2.get(name, {})
+    row = {"problem": name, "trials_per_program": t["table"].get("trials_per_program"), "reliable_threshold": t["table"].get("reliable_threshold")}
+    for k in ("table", "model"):
+        d = t[k]
+        row |= {k: d["reliable_rate"], f"{k}_n": d["programs"], f"{k}_reliable": d["reliable"], f"{k}_ci": d["reliable_interval"],
+                f"{k}_trial_rate": d["rate"], f"{k}_trials": d["trials"], f"{k}_trial_successes": d["successes"], f"{k}_trial_ci": d["interval"]}
+    return row | {"paper": paper2.get("paper"), "paper_ref15": paper2.get("ref15"), "table_ratio": _ratio(row["table"], paper2.get("paper")), "model_ratio": _ratio(row["model"], paper2.get("ref15"))}
 
 
 def beyond_tables(results: dict) -> dict:
@@ -254,9 +261,13 @@ def write_report(out_dir: Path, results: dict, figures: dict[str, Path], viewer:
         f"<td>{_fmt(t.get('random_effort_protocol'))}</td><td>{_fmt(t.get('ratio_protocol'))}</td></tr>"
         for t in table1)
     rows2 = "".join(
-        f"<tr><td>{t['problem']}</td><td>{_fmt(t['table'])} ({t['table_n']})</td><td>{_interval(t['table_ci'])}</td><td>{_fmt(t['paper'])}</td><td>{_fmt(t['table_ratio'])}</td>"
-        f"<td>{_fmt(t['model'])} ({t['model_n']})</td><td>{_interval(t['model_ci'])}</td><td>{_fmt(t['paper_ref15'])}</td><td>{_fmt(t['model_ratio'])}</td></tr>"
+        f"<tr><td>{t['problem']}</td>"
+        + "".join(f"<td>{t[f'{k}_reliable']} / {t[f'{k}_n']}</td><td>{_interval(t[f'{k}_ci'])}</td><td>{t[f'{k}_trial_successes']} / {t[f'{k}_trials']}</td><td>{_interval(t[f'{k}_trial_ci'])}</td>"
+                  f"<td>{_fmt(t[paper])}</td>" for k, paper in (("table", "paper"), ("model", "paper_ref15")))
+        + "</tr>"
         for t in table2)
+    trials_k = table2[0].get("trials_per_program") if table2 else None
+    need = table2[0].get("reliable_threshold") if table2 else None
     rows1s = "".join(
         f"<tr><td>{t['problem']}</td><td>{t['scale_solved']} / {t['scale_runs']}</td><td>{_fmt(t['scale_p0'], 3)}</td><td>{_fmt(t['scale_size'], 1)}</td><td>{_fmt(t['scale_effort'])}</td>"
         f"<td>{_interval(t['scale_ci']['wilson'])}</td><td>{_interval(t['scale_ci']['bootstrap'])}</td>"
@@ -296,8 +307,12 @@ so P(M,0) is the same for both and their ratio shows what breeding adds. Half-wi
 <h2>Table 2: programs that succeed on the robot</h2>
 <p>The best solution of each solved run (up to 20, 20, 5: the lowest-cost program that reached the target in the simulator, in the last generation that had one), run on the lab's robot with its servo errors, every sensor read from the live camera
 image or the robot's contact report; success when the real fingertip ends on the target. "model": programs evolved in the same simulator on the
-fitted mathematical model instead of the table (the paper's reference [15] used a model).</p>
-<table><tr><th>problem</th><th>table (programs)</th><th>95% Wilson</th><th>paper</th><th>ratio</th><th>model (programs)</th><th>95% Wilson</th><th>[15]</th><th>ratio</th></tr>{rows2}</table>
+fitted mathematical model instead of the table (the paper's reference [15] used a model).
+Each program runs {trials_k} times, each trial on a fresh robot (its own servo noise and lighting) from the scene's initial pose. "reliable": programs that succeed in at least
+{need} of their {trials_k} trials (at least 95%: the closest reading of the paper's "successfully run"), with a 95% Wilson interval over programs; "trials": the share of all trials that
+succeed, with a 95% Wilson interval over trials (too narrow as an interval on programs: the trials of one program are not independent; docs/semantics.md, "Table 2").</p>
+<table><tr><th>problem</th><th>table: reliable programs</th><th>95% Wilson</th><th>trials that succeed</th><th>95% Wilson</th><th>paper</th>
+<th>model: reliable programs</th><th>95% Wilson</th><th>trials that succeed</th><th>95% Wilson</th><th>[15]</th></tr>{rows2}</table>
 {fig('fig5', 'Fig. 5: performance curves, P(M,i) and I(M,i,z), per problem')}
 {fig('fig6', 'Fig. 6: learning curve of a typical run of problem 1 (best cost and mean cost of the best 40)')}
 {fig('fig7', "Fig. 7: the fingertip's path of the first solution against that of the final generation's best solution, on the camera image (problem 1, same run)")}

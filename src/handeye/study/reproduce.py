@@ -34,7 +34,7 @@ from handeye.study.online import online_study
 from handeye.study.robust import trial_programs
 from handeye.study.figures import distortion_figure
 from handeye.study.rig import Rig, table_for
-from handeye.study.transfer import PAPER_COUNTS, select_programs, transfer
+from handeye.study.transfer import PAPER_COUNTS, TRIALS, select_programs, transfer
 from handeye.study.viewer import problem_data
 from handeye.study.worlds import prepare
 
@@ -103,6 +103,7 @@ def reproduce(
     semantics: Semantics = DEFAULT,
     ablation_path: Path | None = None,
     rig=None,
+    table2_trials: int = TRIALS,
 ) -> dict:
     """The paper end to end into ``out_dir``; with ``beyond`` (the default) also
     the studies past the paper: robust evolution and its transfer from
@@ -114,7 +115,14 @@ def reproduce(
     runs. ``semantics``: the readings of the paper the runs use.
     ``rig``: the lab's (the default) or a real one (:class:`handeye.study.rig.RealRig`),
     which has no ground truth: Table 2 is then graded by the robot's own
-    vision and the studies beyond the paper, which grade by ground truth, are skipped."""
+    vision and the studies beyond the paper, which grade by ground truth, are skipped.
+    ``table2_trials``: robot trials per program of Table 2 (each on a fresh robot).
+
+    Every stage resumes from the results database: the GP runs, Table 2's robot trials (a chunk at a time), and the
+    studies beyond the paper (each stored whole when finished), so that ``reproduce`` started again on a finished
+    folder only redraws the figures and the report."""
+    if table2_trials < 1:
+        raise ReproduceError(f"table2_trials must be at least 1, got {table2_trials}")
     started = time.perf_counter()
     clock = _Clock(status)
     rig = Rig() if rig is None else rig
@@ -130,7 +138,7 @@ def reproduce(
     clock.lap("simulated worlds")
     pool = RunPool([p.world for p in prepared_worlds.values()], workers) if workers > 1 and dask is None else None
     try:
-        return _reproduce(out_dir, results_db, rig, table, built, config, problems, prepared_worlds, pool, seed, runs_scale, workers, dask, status, progress_factory, beyond, scale_runs, semantics, clock, started, ablation_path)
+        return _reproduce(out_dir, results_db, rig, table, built, config, problems, prepared_worlds, pool, seed, runs_scale, workers, dask, status, progress_factory, beyond, scale_runs, semantics, clock, started, ablation_path, table2_trials)
     except BaseException:
         if pool is not None:
             pool.stop()
@@ -154,7 +162,8 @@ class _Clock:
         self.status(f"{stage}: {self.timings[stage]:.1f} s")
 
 
-def _reproduce(out_dir, results_db, rig, table, built, config, problems, prepared_worlds, pool, seed, runs_scale, workers, dask, status, progress_factory, beyond, scale_runs, semantics, clock, started, ablation_path=None) -> dict:
+def _reproduce(out_dir, results_db, rig, table, built, config, problems, prepared_worlds, pool, seed, runs_scale, workers, dask, status, progress_factory, beyond, scale_runs, semantics, clock, started, ablation_path=None,
+               table2_trials=TRIALS) -> dict:
     problems_out = {}
     viewer = []
     for name in problems:
@@ -175,13 +184,12 @@ def _reproduce(out_dir, results_db, rig, table, built, config, problems, prepare
         summary = summarise(records, config)
         scale = _scale_table(all_records, random_records, config, seed, runs)
         scene = rig.scene(name)
-        status(f"{name}: running the best programs on the robot")
+        status(f"{name}: running the best programs on the robot, {table2_trials} trials each")
         transfers = {}
         for kinematics, (_, recs, _) in per.items():
             chosen = select_programs(recs, PAPER_COUNTS.get(name, 20))
-            rows = transfer(scene, chosen, rig, seed=seed, semantics=semantics)
-            successes = sum(r["success"] for r in rows)
-            transfers[kinematics] = {"programs": len(rows), "successes": successes, "rate": successes / len(rows) if rows else None, "trials": rows}
+            bar = progress_factory(f"{name} ({kinematics}): robot trials") if progress_factory else None
+            transfers[kinematics] = transfer(scene, chosen, rig, seed=seed, semantics=semantics, trials=table2_trials, results=results_db, workers=workers, pool=pool, progress=bar)
         solved_sizes = [float(np.mean(r["elite_sizes"])) for r in records if r["solved_generation"] is not None]
         problems_out[name] = {
             "runs": runs,
@@ -197,10 +205,12 @@ def _reproduce(out_dir, results_db, rig, table, built, config, problems, prepare
         clock.lap(f"{name}: Table 2 on the robot")
         if beyond is not None:
             problems_out[name]["beyond"] = _beyond(name, prepared, records, results_db, runs, seed, config, workers, dask, rig, beyond, status, progress_factory, semantics, pool, clock)
-        viewer.append(problem_data(name, prepared.world, prepared.image, prepared.table.all_joints(), records, transfers["table"]["trials"], summary["statistics"]))
+        filmed = [p["first"] | {"run": p["run"], "program": p["program"], "film": p["film"]} for p in transfers["table"]["per_program"]]  # trial 0 of each program
+        viewer.append(problem_data(name, prepared.world, prepared.image, prepared.table.all_joints(), records, filmed, summary["statistics"]))
         for t in transfers.values():  # the films live in the viewer, not in results.json
-            for row in t["trials"]:
-                row.pop("film", None)
+            for p in t["per_program"]:
+                p.pop("film", None)
+                p["first"].pop("trajectory", None)
     results_db.close()
 
     # figures
@@ -309,14 +319,61 @@ def _beyond(name, prepared, records, results_db, runs, seed, config, workers, da
     for style, recs in (("paper", records), ("robust", robust)):
         chosen = select_programs(recs, beyond.programs)
         margin = beyond.perturbation.reach_margin if style == "robust" else 0.0  # each style under the reach rule it was evolved for
-        styles[style] = {"statistics": summarise(recs, config)["statistics"], "transfer": trial_programs(scene, chosen, rig=rig, trials=beyond.trials, seed=seed, workers=workers, reach_margin=margin, semantics=semantics)}
+        styles[style] = {"statistics": summarise(recs, config)["statistics"], "transfer": _stage(results_db, "robust transfer", {"scene": scene.to_toml(), "programs": chosen, "trials": beyond.trials, "seed": seed, "margin": margin, "semantics": semantics.to_json()},
+                                                                                              lambda: trial_programs(scene, chosen, rig=rig, trials=beyond.trials, seed=seed, workers=workers, reach_margin=margin, semantics=semantics), rig)}
     clock.lap(f"{name}: robust transfer on the robot")
     status(f"{name}: learning online on the robot")
-    online = [online_study(name, seed=seed + k, rig=rig, max_cycles=beyond.online_cycles) for k in range(beyond.online_seeds)]
-    for row in online:
-        row.pop("history", None)
+    online = [_stage(results_db, "online", {"scene": name, "seed": seed + k, "max_cycles": beyond.online_cycles}, lambda k=k: _without_history(online_study(name, seed=seed + k, rig=rig, max_cycles=beyond.online_cycles)), rig)
+              for k in range(beyond.online_seeds)]
     clock.lap(f"{name}: online learning")
     status(f"{name}: the planners")
-    planners = compare_planners(prepared, records, repeats=beyond.plan_repeats, time_limit=beyond.plan_time_limit)
+    planners = _stage(results_db, "planners", {"scene": name, "world": prepared.world.source_hash, "solutions": [r.get("best_solution") for r in records], "repeats": beyond.plan_repeats, "time_limit": beyond.plan_time_limit},
+                      lambda: compare_planners(prepared, records, repeats=beyond.plan_repeats, time_limit=beyond.plan_time_limit), rig)
     clock.lap(f"{name}: planners")
     return {"robust": styles, "online": online, "planners": planners}
+
+
+def _without_history(row: dict) -> dict:
+    row.pop("history", None)
+    return row
+
+
+def _plain(value):
+    """numpy's scalars and arrays as JSON's."""
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    raise TypeError(f"not JSON: {type(value).__name__}")
+
+
+def _stage(results_db: Results, name: str, settings: dict, compute: Callable[[], object], rig=None):
+    """A stage of the studies beyond the paper, reloaded from the results database when it finished before (keyed by its
+    settings, the rig, the handeye version and a digest of the package's code), else computed and stored whole."""
+    key = settings | {"rig": repr(rig), "version": __version__, "code": _package_digest()}
+    stored = results_db.stage(name, key)
+    if stored is not None:
+        return stored["value"]
+    import json
+
+    value = json.loads(json.dumps(compute(), default=_plain))  # as results.json will hold it, so a reloaded stage equals a computed one
+    results_db.add_stage(name, key, {"value": value})
+    return value
+
+
+_DIGEST: list[str] = []
+
+
+def _package_digest() -> str:
+    """A digest of every source file of the handeye package (a stage stored by other code is run again)."""
+    if not _DIGEST:
+        import hashlib
+
+        import handeye
+
+        digest = hashlib.sha256()
+        root = Path(handeye.__file__).parent
+        for path in sorted(root.rglob("*.py")):
+            digest.update(str(path.relative_to(root)).encode() + b"\0" + path.read_bytes())
+        _DIGEST.append(digest.hexdigest()[:16])
+    return _DIGEST[0]

@@ -12,7 +12,8 @@ Every finding reads "holds", "does not hold" or "inconclusive":
   difference (final best solution's path minus first solution's) over the
   solved runs at scale;
 - Table 2's "the table transfers better than the model", by Newcombe's
-  interval for the difference of the two success rates;
+  interval for the difference of the two shares of reliable programs
+  (those that succeed in at least 95% of their robot trials);
 - issue 7's robust target (at least 95% of robot trials), by the Wilson
   interval's bounds.
 """
@@ -63,15 +64,7 @@ def findings(problems: dict, worlds: dict, semantics, seed: int = 0) -> list[dic
     first = names[0] if names else None
     if first is not None:
         out.append(_path_finding(first, scale[first], worlds[(first, "table")].world, semantics, seed))
-    table = sum(p["transfer"]["table"]["successes"] for p in problems.values())
-    table_n = sum(p["transfer"]["table"]["programs"] for p in problems.values())
-    model = sum(p["transfer"]["model"]["successes"] for p in problems.values())
-    model_n = sum(p["transfer"]["model"]["programs"] for p in problems.values())
-    if table_n and model_n:
-        d, lo, hi = newcombe_interval(table, table_n, model, model_n)
-        out.append(_finding("Paper (Table 2): programs evolved on the table transfer to the robot better than those evolved on a model.",
-                            f"{table} of {table_n} against {model} of {model_n}, difference {100 * d:+.0f} points, 95% interval {100 * lo:+.0f} to {100 * hi:+.0f}",
-                            decide(lo, hi), "Newcombe's hybrid score interval for the difference of two proportions, 95%"))
+    out += _table2_finding(problems)
     rates = {n: p["beyond"]["robust"] for n, p in problems.items() if p.get("beyond")}
     for n in ("problem1", "problem2"):
         if n not in rates:
@@ -113,3 +106,20 @@ def _path_finding(name: str, scale: dict, world, semantics, seed: int) -> dict:
     verdict = decide(-hi, -lo)  # holds when the whole interval of (final - first) lies below 0
     return _finding(claim, f"{name}, {len(diffs)} solved runs: mean change {diffs.mean():+.1f} px (95% interval {lo:+.1f} to {hi:+.1f}); {same} runs kept their first solution",
                     verdict, "bootstrap interval of the mean paired difference over runs, 5000 resamples")
+
+
+def _table2_finding(problems: dict) -> list[dict]:
+    """Table 2's "the table transfers better than the model" on the share of reliable programs (the programs are the
+    independent units; a program's trials share its code, so they are not), pooled over the problems, by Newcombe's
+    interval for the difference; the share of trials that succeed is reported beside it, untested."""
+    sums = {k: {f: sum(p["transfer"][k][f] for p in problems.values()) for f in ("reliable", "programs", "successes", "trials")} for k in ("table", "model")}
+    t, m = sums["table"], sums["model"]
+    if not t["programs"] or not m["programs"]:
+        return []
+    first = next(iter(problems.values()))["transfer"]["table"]
+    d, lo, hi = newcombe_interval(t["reliable"], t["programs"], m["reliable"], m["programs"])
+    share = lambda s: f"{s['successes']} of {s['trials']} trials ({100 * s['successes'] / s['trials']:.0f}%)"
+    return [_finding("Paper (Table 2): programs evolved on the table transfer to the robot better than those evolved on a model.",
+                     f"reliable programs (at least {first['reliable_threshold']} of {first['trials_per_program']} trials succeed) {t['reliable']} of {t['programs']} against {m['reliable']} of {m['programs']}, "
+                     f"difference {100 * d:+.0f} points, 95% interval {100 * lo:+.0f} to {100 * hi:+.0f}; {share(t)} against {share(m)}",
+                     decide(lo, hi), "Newcombe's hybrid score interval for the difference of two proportions of programs, 95%; inconclusive where it spans 0")]

@@ -1,0 +1,227 @@
+"""Robot trials: programs run on fresh lab robots, over worker processes, kept
+in the results database.
+
+A trial is one program run once on a fresh robot of the rig, seeded by its
+own ``seed`` (the robot's servo noise and lighting), from the scene's initial
+pose or a given start, under a reach margin and the simulator's semantics,
+graded by ground truth (the real fingertip within the target's radius when
+the program stops and, under strict semantics, no step refused by contact).
+
+A trial's result depends on its job alone (scene, rig, semantics, program,
+start, seed, reach margin), never on which worker ran it, how the trials were
+chunked or in which order they finished: :func:`run_trials` gives the same
+rows on 1 worker as on 2 (tested). Trials go to the workers in chunks of
+:data:`CHUNK` (a :class:`handeye.study.experiment.RunPool`'s processes when
+given one, else a pool of their own); each finished chunk is written to the
+database's ``trials`` table in one transaction, under a key naming all that
+the trial depends on (and a digest of the code that runs it), so a run
+started again reloads the trials it finished instead of running them again.
+Ctrl-C stops the workers, keeps the finished chunks, and raises
+:class:`TrialsInterrupted`.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import sys
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from dataclasses import dataclass
+from multiprocessing import get_context
+from typing import Callable
+
+import numpy as np
+
+from handeye.lab.scene import Scene
+from handeye.program import parse
+from handeye.robot import RobotError
+from handeye.semantics import DEFAULT, Semantics
+from handeye.study.database import Results
+from handeye.study.experiment import Interrupted, _deferred_interrupt, _init_worker
+from handeye.study.rig import Rig
+from handeye.vision import VisionError
+
+CHUNK = 10  # trials per task
+
+
+class TrialsInterrupted(Interrupted):
+    """Ctrl-C during robot trials: the workers are stopped; ``saved`` of ``total`` trials are in the database."""
+
+    def __init__(self, saved: int, total: int):
+        super().__init__(saved, total)
+        self.args = (f"interrupted: {saved} of {total} robot trials saved; run the same command again to go on",)
+
+
+@dataclass(frozen=True)
+class TrialJob:
+    """One trial: ``program`` (its text) on a fresh robot seeded by ``SeedSequence(seed)``.
+
+    ``run``: the run the program came from (a label); ``index``: the trial's
+    index among the program's trials; ``start``: the pose the robot is reset
+    to first (``None``: it stays at the scene's initial pose); ``film``: keep
+    where the real arm went after every step (for the viewer)."""
+
+    run: int
+    index: int
+    program: str
+    seed: tuple[int, ...]
+    start: tuple[float, float, float] | None = None
+    reach_margin: float = 0.0
+    film: bool = False
+
+    def key(self, context: str) -> str:
+        return json.dumps({"context": context, "run": self.run, "index": self.index, "program": self.program, "seed": list(self.seed),
+                           "start": None if self.start is None else [float(a) for a in self.start], "reach_margin": float(self.reach_margin), "film": self.film}, sort_keys=True)
+
+
+def context_digest(scene: Scene, rig: Rig, semantics: Semantics) -> str:
+    """A digest of what every trial of a batch shares: the scene, the rig (its arm, camera and the code that models them),
+    the semantics, and the code that runs and grades a program on the robot."""
+    from handeye import act, program, robot
+    from handeye.files import code_digest
+    from handeye.study import playback
+
+    blob = {"scene": scene.to_toml(), "rig": _rig_description(rig, scene), "semantics": semantics.to_json(), "code": code_digest(act, program, robot, playback)}
+    blob["trials"] = code_digest(sys.modules[__name__])
+    return hashlib.sha256(json.dumps(blob, sort_keys=True, default=str).encode()).hexdigest()[:16]
+
+
+def _rig_description(rig: Rig, scene: Scene) -> dict:
+    try:
+        return rig.description(scene)
+    except Exception:  # a rig that cannot describe itself: its type
+        return {"rig": type(rig).__name__}
+
+
+def run_trial(scene: Scene, rig: Rig, semantics: Semantics, job: TrialJob) -> dict:
+    """One trial as a plain record (what the database stores)."""
+    from handeye.act import run_on_robot
+    from handeye.study.playback import robot_film
+
+    robot = rig.robot(scene, seed=np.random.SeedSequence(list(job.seed)))
+    if job.start is not None:
+        try:
+            robot.reset(job.start)
+        except RobotError:  # a start that grazes an obstacle with this robot's servo error: no trial of the program
+            return {"run": job.run, "index": job.index, "start": list(job.start), "skipped": True}
+    program = parse(job.program)
+    row: dict = {"run": job.run, "index": job.index}
+    if job.start is not None:
+        row["start"] = list(job.start)
+    try:
+        if job.film:
+            outcome, film = robot_film(robot, program, reach_margin=job.reach_margin, semantics=semantics)
+            row["film"] = film.to_json()
+        else:
+            outcome = run_on_robot(robot, program, reach_margin=job.reach_margin, semantics=semantics)
+    except VisionError as exc:
+        return row | {"success": False, "robot_reached": False, "error": str(exc)}
+    clean = not semantics.strict or outcome.contacts == 0
+    row |= {"robot_reached": outcome.reached, "dead": outcome.dead, "evaluations": outcome.evaluations, "moves": outcome.moves, "contacts": outcome.contacts}
+    if not rig.ground_truth:  # a real rig: no tape measure, only what its own vision saw
+        row |= {"success": bool(outcome.reached and clean), "graded": "vision (no ground truth on a real rig)", "final_distance_px": outcome.final_distance}
+    else:
+        miss = float(np.hypot(*(robot.true_joints()[3] - np.asarray(scene.target.center))))
+        row |= {"success": bool(miss <= scene.target.radius and clean), "reached_mm": miss <= scene.target.radius, "miss_mm": miss}
+    if job.film:
+        row["trajectory"] = [list(p) for p in outcome.trajectory]
+    return row
+
+
+def _run_chunk(scene: Scene, rig: Rig, semantics: Semantics, jobs: list[TrialJob]) -> list[dict]:
+    return [run_trial(scene, rig, semantics, job) for job in jobs]
+
+
+def run_trials(
+    results: Results | None,
+    study: str,
+    scene: Scene,
+    rig: Rig,
+    jobs: list[TrialJob],
+    *,
+    semantics: Semantics = DEFAULT,
+    workers: int = 1,
+    pool=None,
+    progress: Callable[[int, int], None] | None = None,
+    chunk: int = CHUNK,
+) -> list[dict]:
+    """The rows of ``jobs``, in their order: the trials stored in ``results`` under ``study`` reloaded, the others run
+    (on ``pool``'s processes, else on ``workers`` processes of its own, else here when 1) and stored chunk by chunk."""
+    if rig.max_workers is not None:  # a real rig is one arm, held by this process
+        pool, workers = None, 1
+    context = context_digest(scene, rig, semantics)
+    keys = [job.key(context) for job in jobs]
+    stored = results.trials(study) if results is not None else {}
+    rows: list[dict | None] = [stored.get(k) for k in keys]
+    todo = [i for i, row in enumerate(rows) if row is None]
+    total, done = len(jobs), len(jobs) - len(todo)
+    if progress:
+        progress(done, total)
+    chunks = [todo[i : i + chunk] for i in range(0, len(todo), chunk)]
+
+    def keep(indices: list[int], batch: list[dict]) -> None:
+        nonlocal done
+        batch = json.loads(json.dumps(batch))  # as the database gives it back: a resumed run's rows equal an uninterrupted one's
+        for i, row in zip(indices, batch):
+            rows[i] = row
+        if results is not None:
+            results.add_trials(study, [(keys[i], row) for i, row in zip(indices, batch)])
+        done += len(batch)
+        if progress:
+            progress(done, total)
+
+    try:
+        if chunks and pool is None and workers <= 1:
+            for indices in chunks:
+                keep(indices, _run_chunk(scene, rig, semantics, [jobs[i] for i in indices]))
+        elif chunks:
+            own = pool is None
+            active = _TrialPool(workers) if own else pool
+            pending: dict = {}
+            try:
+                pending = {active.call(_run_chunk, scene, rig, semantics, [jobs[i] for i in indices]): indices for indices in chunks}
+                with _deferred_interrupt() as interrupted:
+                    while pending:
+                        finished, _ = wait(set(pending), timeout=0.2, return_when=FIRST_COMPLETED)
+                        for future in finished:
+                            keep(pending.pop(future), future.result())
+                        if interrupted():
+                            raise KeyboardInterrupt
+            except BaseException:
+                if own:
+                    active.stop()
+                else:
+                    for future in pending:
+                        future.cancel()
+                raise
+            else:
+                if own:
+                    active.close()
+    except KeyboardInterrupt:
+        raise TrialsInterrupted(sum(r is not None for r in rows), total) from None
+    return rows  # type: ignore[return-value]
+
+
+class _TrialPool:
+    """Spawned worker processes for trials alone (when no :class:`RunPool` is at hand); stopped as a RunPool is."""
+
+    def __init__(self, workers: int):
+        self.workers = workers
+        self._pool = ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn"), initializer=_init_worker, initargs=([],))
+
+    def call(self, fn, *args):
+        return self._pool.submit(fn, *args)
+
+    def stop(self) -> None:
+        from handeye.study.experiment import RunPool
+
+        RunPool.stop(self)  # type: ignore[arg-type]
+
+    def close(self) -> None:
+        self._pool.shutdown(wait=True)
+
+
+def reliable_threshold(trials: int) -> int:
+    """Successes a program needs in ``trials`` trials to count as one that runs successfully: at least 95% of them,
+    ceil(0.95 K) (19 of 20, the closest reading of the paper's "successfully run" that still allows a rare slip)."""
+    return -(-95 * trials // 100)
