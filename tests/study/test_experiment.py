@@ -33,6 +33,25 @@ def test_results_do_not_depend_on_the_number_of_workers(tmp_path):
     assert [r["run"] for r in one] == list(range(6))
 
 
+def test_robot_trials_do_not_depend_on_the_number_of_workers_or_chunks(tmp_path):
+    """Trial k of run r is seeded by (seed, r, k) alone: 1 worker, 2 workers in chunks of 2 and 2 workers in chunks of 5 give
+    the same rows, trial for trial, and store the same records."""
+    from handeye.lab.scene import load_scene
+    from handeye.study.rig import Rig
+    from handeye.study.transfer import table2_jobs
+    from handeye.study.trials import run_trials
+
+    programs = [(3, "(if-not hit? (if-and see? e+ s- w-) (if-or inc? s+ w+ e-))"), (6, "(if-and see? (if-not dec? s- e+) w- (if-not out? w+ e-))"), (7, "(if-or see? s- w+ e-)")]
+    jobs = table2_jobs(programs, trials=4, seed=3)
+    scene = load_scene("problem1")
+    one = run_trials(Results(tmp_path / "a.sqlite"), "table2", scene, Rig(), jobs, workers=1)
+    two = run_trials(Results(tmp_path / "b.sqlite"), "table2", scene, Rig(), jobs, workers=2, chunk=2)
+    five = run_trials(None, "table2", scene, Rig(), jobs, workers=2, chunk=5)
+    assert one == two == five
+    assert [(r["run"], r["index"]) for r in one] == [(j.run, j.index) for j in jobs]
+    assert Results(tmp_path / "a.sqlite").trials("table2") == Results(tmp_path / "b.sqlite").trials("table2")
+
+
 def test_finished_runs_are_not_redone(tmp_path):
     """A second experiment on the same database runs only the missing runs and returns all of them."""
     results = Results(tmp_path / "r.sqlite")
