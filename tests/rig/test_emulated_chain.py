@@ -108,9 +108,9 @@ def test_emulated_chain_matches_the_lab(bench, rig_cache, emulate, tmp_path, mon
         figures["evolve"] = {name: {"solved_generation": r.solved_generation, "best_cost": round(r.best_cost, 1), "size": int(len(r.best_program))} for name, r in runs.items()}
         assert all(r.solved for r in runs.values()), figures
         best = to_sexpr(runs["rig"].best_solution)  # a solution in the rig's simulator (reached, no contact)
-        on_rig = transfer(bench, [(0, best)], rig, seed=0)[0]
-    on_lab = transfer(bench, [(0, best)], Rig(), seed=0)[0]
-    lab_on_lab = transfer(bench, [(0, to_sexpr(runs["lab"].best_solution))], Rig(), seed=0)[0]
+        on_rig = transfer(bench, [(0, best)], rig, seed=0, trials=1)["per_program"][0]["first"]
+    on_lab = transfer(bench, [(0, best)], Rig(), seed=0, trials=1)["per_program"][0]["first"]
+    lab_on_lab = transfer(bench, [(0, to_sexpr(runs["lab"].best_solution))], Rig(), seed=0, trials=1)["per_program"][0]["first"]
     figures["transfer"] = {"rig_program_on_the_rig": {k: on_rig[k] for k in ("success", "graded", "moves", "contacts")},
                            "rig_program_on_a_lab_robot": {k: on_lab[k] for k in ("success", "robot_reached", "moves", "contacts")} | {"miss_mm": round(on_lab["miss_mm"], 2)},
                            "lab_program_on_a_lab_robot": {k: lab_on_lab[k] for k in ("success", "moves")} | {"miss_mm": round(lab_on_lab["miss_mm"], 2)}}
