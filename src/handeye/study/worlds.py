@@ -108,11 +108,6 @@ def prepare(
     if scene is not None:
         image, initial = rig.photograph(scene)
         observation = _observe(spec, image, vision_of(rig))
-    if kinematics == "table":
-        joints, known = table.all_joints(), table.known
-    else:
-        joints = fit_model(table).all_joints()
-        known = np.ones(table.shape, dtype=bool)
     residual = None
     if scene is None:
         index, residual = match_pose(observation, table.all_joints(), table.known)
@@ -127,6 +122,11 @@ def prepare(
     path = cache_dir() / "worlds" / f"world-{key}.npz"
     world = SimWorld.load(path) if path.exists() else None
     if world is None or world.source_hash != key:
+        if kinematics == "table":  # the model's fit takes a second or two: only when the world is not in the cache
+            joints, known = table.all_joints(), table.known
+        else:
+            joints = fit_model(table).all_joints()
+            known = np.ones(table.shape, dtype=bool)
         world = build_world(image, observation, joints, known, index, table.ranges, table.step, kinematics, source_hash=key)
         try:
             world.save(path)
