@@ -83,3 +83,32 @@ def test_reproduce_killed_during_the_robot_trials_resumes_to_the_uninterrupted_r
     timings = json.loads((killed / "results.json").read_text())["timings"]
     assert timings["problem1: Table 2 on the robot"] < 2.0 and timings["problem1: GP and random search runs"] < 2.0, timings
     assert seconds < 60, seconds
+
+
+@pytest.mark.slow
+def test_reproduce_on_a_finished_folder_reloads_every_stage(lab_table, small_report, tmp_path):
+    """The small report's command again on a copy of its folder: no GP run, no robot trial, no online learner, no
+    planner runs again (each stage's time a fraction of a second), and results.json is the same but for the times."""
+    import shutil
+
+    _, table_path = lab_table
+    env = {**os.environ, "HANDEYE_CACHE": str(table_path.parent.parent)}
+    out, done = small_report
+    assert done.returncode == 0, done.stderr
+    copy = tmp_path / "again"
+    shutil.copytree(out, copy)
+    with sqlite3.connect(copy / "results.sqlite") as db:
+        before = db.execute("SELECT study, count(*) FROM trials GROUP BY study").fetchall()
+    assert dict(before).get("table2") and {"stage:robust transfer", "stage:online", "stage:planners"} <= dict(before).keys()
+    started = time.perf_counter()
+    again = subprocess.run([sys.executable, "-m", "handeye.cli", "reproduce", "--out", str(copy), "--runs-scale", "0.5", "--scale-runs", "24",
+                            "--trials", "5", "--robust-programs", "2", "--online-seeds", "1"], capture_output=True, text=True, env=env)
+    seconds = time.perf_counter() - started
+    assert again.returncode == 0, again.stderr
+    with sqlite3.connect(copy / "results.sqlite") as db:
+        assert db.execute("SELECT study, count(*) FROM trials GROUP BY study").fetchall() == before
+    assert _comparable(copy / "results.json") == _comparable(out / "results.json")
+    timings = json.loads((copy / "results.json").read_text())["timings"]
+    slow = {k: v for k, v in timings.items() if k.startswith("problem") and v >= 1.0}
+    assert not slow, slow
+    assert seconds < 60, seconds

@@ -127,3 +127,20 @@ def test_table2_trials_0_is_refused(tmp_path, monkeypatch):
         reproduce(tmp_path / "s", table2_trials=0)
     with pytest.raises(ValueError, match="trials"):
         transfer(load_scene("problem1"), PROGRAMS, trials=0)
+
+
+def test_a_finished_stage_is_reloaded_and_other_settings_run_again(tmp_path):
+    """reproduce's stored stages: computed once, reloaded as JSON (numpy's scalars as plain numbers), keyed by their settings."""
+    import numpy as np
+
+    from handeye.study.reproduce import _stage
+
+    db, calls = Results(tmp_path / "r.sqlite"), []
+    compute = lambda: calls.append(1) or {"moves": np.int64(7), "rate": np.float64(0.5), "path": np.arange(3)}
+    first = _stage(db, "online", {"scene": "problem1", "seed": 0}, compute)
+    assert first == {"moves": 7, "rate": 0.5, "path": [0, 1, 2]} and type(first["moves"]) is int
+    assert _stage(db, "online", {"scene": "problem1", "seed": 0}, compute) == first and len(calls) == 1
+    _stage(db, "online", {"scene": "problem1", "seed": 1}, compute)
+    _stage(db, "planners", {"scene": "problem1", "seed": 0}, compute)
+    assert len(calls) == 3
+    db.close()
