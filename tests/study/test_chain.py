@@ -168,8 +168,8 @@ def test_reproduce_end_to_end_small(lab_table, small_report):
     assert data["semantics_name"] == "default" and data["timings"] and all(v["verdict"] in ("holds", "does not hold", "inconclusive") for v in data["verdicts"])
     assert {"robust", "online", "planners"} <= set(data["beyond_tables"]) and len(data["beyond_tables"]["robust"]) == 6
     assert "Beyond the paper" in page
-    # again, the paper's part alone (the studies beyond it keep no state between calls but their GP runs, which the
-    # same experiment code resumes): no GP run is redone and Table 1 is the same
+    # again, the paper's part alone: no GP run is redone and Table 1 is the same (the whole command again on a
+    # finished folder: tests/study/test_table2_resume.py)
     again = subprocess.run([sys.executable, "-m", "handeye.cli", "reproduce", "--out", str(out), "--runs-scale", "0.5", "--scale-runs", "24", "--paper-only"],
                            capture_output=True, text=True, env=env)
     assert again.returncode == 0, again.stderr
