@@ -263,9 +263,12 @@ def write_report(out_dir: Path, results: dict, figures: dict[str, Path], viewer:
     rows2 = "".join(
         f"<tr><td>{t['problem']}</td>"
         + "".join(f"<td>{t[f'{k}_reliable']} / {t[f'{k}_n']}</td><td>{_interval(t[f'{k}_ci'])}</td><td>{t[f'{k}_trial_successes']} / {t[f'{k}_trials']}</td><td>{_interval(t[f'{k}_trial_ci'])}</td>"
-                  f"<td>{_fmt(t[paper])}</td>" for k, paper in (("table", "paper"), ("model", "paper_ref15")))
+                  f"<td>{'-' if t[paper] is None else f'{100 * t[paper]:.0f}%'}</td>" for k, paper in (("table", "paper"), ("model", "paper_ref15")))
         + "</tr>"
         for t in table2)
+    per_program = "".join(
+        f"<tr><td>{name}</td><td>{k}</td><td>{p['run']}</td><td>{p['successes']} / {p['trials']}</td><td>{_interval(p['interval'])}</td><td>{'yes' if p['reliable'] else 'no'}</td><td>{_fmt(p.get('contacts_mean'), 1)}</td></tr>"
+        for name, r in results["problems"].items() for k in ("table", "model") for p in r["transfer"][k].get("per_program", []))
     trials_k = table2[0].get("trials_per_program") if table2 else None
     need = table2[0].get("reliable_threshold") if table2 else None
     rows1s = "".join(
@@ -313,6 +316,8 @@ Each program runs {trials_k} times, each trial on a fresh robot (its own servo n
 succeed, with a 95% Wilson interval over trials (too narrow as an interval on programs: the trials of one program are not independent; docs/semantics.md, "Table 2").</p>
 <table><tr><th>problem</th><th>table: reliable programs</th><th>95% Wilson</th><th>trials that succeed</th><th>95% Wilson</th><th>paper</th>
 <th>model: reliable programs</th><th>95% Wilson</th><th>trials that succeed</th><th>95% Wilson</th><th>[15]</th></tr>{rows2}</table>
+<details><summary>Each program's trials</summary>
+<table><tr><th>problem</th><th>evolved on</th><th>run</th><th>successes</th><th>95% Wilson</th><th>reliable</th><th>contacts a trial (mean)</th></tr>{per_program}</table></details>
 {fig('fig5', 'Fig. 5: performance curves, P(M,i) and I(M,i,z), per problem')}
 {fig('fig6', 'Fig. 6: learning curve of a typical run of problem 1 (best cost and mean cost of the best 40)')}
 {fig('fig7', "Fig. 7: the fingertip's path of the first solution against that of the final generation's best solution, on the camera image (problem 1, same run)")}
