@@ -144,3 +144,47 @@ def test_a_finished_stage_is_reloaded_and_other_settings_run_again(tmp_path):
     _stage(db, "planners", {"scene": "problem1", "seed": 0}, compute)
     assert len(calls) == 3
     db.close()
+
+
+INTERRUPT_SCRIPT = """
+import sys
+from handeye.lab.scene import load_scene
+from handeye.study.database import Results
+from handeye.study.rig import Rig
+from handeye.study.transfer import table2_jobs
+from handeye.study.trials import TrialsInterrupted, run_trials
+
+if __name__ == "__main__":
+    jobs = table2_jobs({programs!r}, trials=200, seed=0)
+    try:
+        run_trials(Results({db!r}), "table2", load_scene("problem1"), Rig(), jobs, workers=2,
+                   progress=lambda d, t: print("progress", d, flush=True) if d else None)
+    except TrialsInterrupted as exc:
+        print(exc, flush=True)
+        sys.exit(130)
+"""
+
+
+def test_ctrl_c_during_robot_trials_stops_the_workers_and_keeps_whole_chunks(tmp_path):
+    """SIGINT while trials run on 2 workers: exit 130, no traceback, the message names the trials saved, and those are in
+    the database, in whole chunks of 10."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    script, db = tmp_path / "interrupt.py", tmp_path / "r.sqlite"
+    script.write_text(INTERRUPT_SCRIPT.format(programs=PROGRAMS, db=str(db)))
+    proc = subprocess.Popen([sys.executable, str(script)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    deadline, line = time.time() + 120, ""
+    while time.time() < deadline and not line.startswith("progress"):
+        line = proc.stdout.readline()
+    os.killpg(proc.pid, signal.SIGINT)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err and "KeyboardInterrupt" not in err
+    message = [m for m in out.splitlines() if m.startswith("interrupted:")]
+    assert message and "robot trials saved; run the same command again to go on" in message[0]
+    saved = int(message[0].split()[1])
+    assert 10 <= saved < 400 and saved % 10 == 0 and len(Results(db).trials("table2")) == saved
