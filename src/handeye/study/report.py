@@ -17,7 +17,6 @@ import numpy as np  # noqa: E402
 
 from handeye.files import write_atomic  # noqa: E402
 from handeye.study import viewer as viewer_section  # noqa: E402
-from handeye.study.statistics import wilson_interval  # noqa: E402
 
 PAPER_TABLE1 = {"problem1": {"size": 42, "effort": 16000}, "problem2": {"size": 36, "effort": 2800}, "problem3": {"size": 66, "effort": 72000}}
 PAPER_TABLE2 = {"problem1": {"ref15": 0.80, "paper": 0.90}, "problem2": {"ref15": 0.70, "paper": 0.90}, "problem3": {"ref15": 0.83, "paper": 0.80}}
