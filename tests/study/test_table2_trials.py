@@ -130,10 +130,11 @@ def test_table2_trials_0_is_refused(tmp_path, monkeypatch):
 
 
 def test_a_finished_stage_is_reloaded_and_other_settings_run_again(tmp_path):
-    """reproduce's stored stages: computed once, reloaded as JSON (numpy's scalars as plain numbers), keyed by their settings."""
+    """reproduce's stored stages: computed once, reloaded as JSON (numpy's scalars as plain numbers), keyed by their settings;
+    a stored function keys on its arguments but for ``workers``."""
     import numpy as np
 
-    from handeye.study.reproduce import _stage
+    from handeye.study.reproduce import _stage, _stored
 
     db, calls = Results(tmp_path / "r.sqlite"), []
     compute = lambda: calls.append(1) or {"moves": np.int64(7), "rate": np.float64(0.5), "path": np.arange(3)}
@@ -143,6 +144,13 @@ def test_a_finished_stage_is_reloaded_and_other_settings_run_again(tmp_path):
     _stage(db, "online", {"scene": "problem1", "seed": 1}, compute)
     _stage(db, "planners", {"scene": "problem1", "seed": 0}, compute)
     assert len(calls) == 3
+    stored = _stored(db, "robust transfer", lambda scene, programs, *, rig, seed, workers: calls.append(workers) or {"seed": seed, "programs": programs})
+    scene = load_scene("problem1")
+    assert stored(scene, [(3, "s+")], rig=Rig(), seed=0, workers=1) == {"seed": 0, "programs": [[3, "s+"]]}
+    assert stored(scene, [(3, "s+")], rig=Rig(), seed=0, workers=2) == {"seed": 0, "programs": [[3, "s+"]]} and calls[3:] == [1]
+    stored(scene, [(3, "s+")], rig=Rig(), seed=1, workers=2)
+    stored(load_scene("problem2"), [(3, "s+")], rig=Rig(), seed=0, workers=2)
+    assert calls[3:] == [1, 2, 2]
     db.close()
 
 

@@ -25,13 +25,13 @@ from handeye.simulator.execute import Simulator
 from handeye.simulator.perturb import Perturbation
 from handeye.study import report
 from handeye.study.database import Results
-from handeye.study.baselines import compare as compare_planners
+from handeye.study.baselines import compare as _compare_planners
 from handeye.semantics import DEFAULT, Semantics
 from handeye.study import verdicts
 from handeye.study.ablation import effort_summary, random_semantics
 from handeye.study.experiment import RunPool, run_experiment, summarise
-from handeye.study.online import online_study
-from handeye.study.robust import trial_programs
+from handeye.study.online import online_study as _online_study
+from handeye.study.robust import trial_programs as _robust_trials
 from handeye.study.figures import distortion_figure
 from handeye.study.rig import Rig, table_for
 from handeye.study.transfer import PAPER_COUNTS, TRIALS, select_programs, transfer
@@ -310,6 +310,9 @@ def _load_ablation(path: Path) -> dict | None:
 
 def _beyond(name, prepared, records, results_db, runs, seed, config, workers, dask, rig, beyond: Beyond, status, progress_factory, semantics, pool, clock) -> dict:
     """Robust evolution and transfer from perturbed starts, online learning, and the planners, on one problem."""
+    # each robot-side stage reloaded from the results database when it finished before (see _stored)
+    trial_programs, online_study, compare_planners = (_stored(results_db, "robust transfer", _robust_trials), _stored(results_db, "online", _online_study),
+                                                      _stored(results_db, "planners", _compare_planners))
     bar = progress_factory(f"{name} (robust): GP runs") if progress_factory else None
     robust = run_experiment(prepared.world, results_db, f"{name}/robust", name, runs=runs, seed=seed, config=config, workers=workers, progress=bar, dask=dask, perturbation=beyond.perturbation, semantics=semantics, pool=pool)
     clock.lap(f"{name}: robust GP runs")
@@ -319,23 +322,17 @@ def _beyond(name, prepared, records, results_db, runs, seed, config, workers, da
     for style, recs in (("paper", records), ("robust", robust)):
         chosen = select_programs(recs, beyond.programs)
         margin = beyond.perturbation.reach_margin if style == "robust" else 0.0  # each style under the reach rule it was evolved for
-        styles[style] = {"statistics": summarise(recs, config)["statistics"], "transfer": _stage(results_db, "robust transfer", {"scene": scene.to_toml(), "programs": chosen, "trials": beyond.trials, "seed": seed, "margin": margin, "semantics": semantics.to_json()},
-                                                                                              lambda: trial_programs(scene, chosen, rig=rig, trials=beyond.trials, seed=seed, workers=workers, reach_margin=margin, semantics=semantics), rig)}
+        styles[style] = {"statistics": summarise(recs, config)["statistics"], "transfer": trial_programs(scene, chosen, rig=rig, trials=beyond.trials, seed=seed, workers=workers, reach_margin=margin, semantics=semantics)}
     clock.lap(f"{name}: robust transfer on the robot")
     status(f"{name}: learning online on the robot")
-    online = [_stage(results_db, "online", {"scene": name, "seed": seed + k, "max_cycles": beyond.online_cycles}, lambda k=k: _without_history(online_study(name, seed=seed + k, rig=rig, max_cycles=beyond.online_cycles)), rig)
-              for k in range(beyond.online_seeds)]
+    online = [online_study(name, seed=seed + k, rig=rig, max_cycles=beyond.online_cycles) for k in range(beyond.online_seeds)]
+    for row in online:
+        row.pop("history", None)
     clock.lap(f"{name}: online learning")
     status(f"{name}: the planners")
-    planners = _stage(results_db, "planners", {"scene": name, "world": prepared.world.source_hash, "solutions": [r.get("best_solution") for r in records], "repeats": beyond.plan_repeats, "time_limit": beyond.plan_time_limit},
-                      lambda: compare_planners(prepared, records, repeats=beyond.plan_repeats, time_limit=beyond.plan_time_limit), rig)
+    planners = compare_planners(prepared, records, repeats=beyond.plan_repeats, time_limit=beyond.plan_time_limit)
     clock.lap(f"{name}: planners")
     return {"robust": styles, "online": online, "planners": planners}
-
-
-def _without_history(row: dict) -> dict:
-    row.pop("history", None)
-    return row
 
 
 def _plain(value):
@@ -347,10 +344,40 @@ def _plain(value):
     raise TypeError(f"not JSON: {type(value).__name__}")
 
 
-def _stage(results_db: Results, name: str, settings: dict, compute: Callable[[], object], rig=None):
+def _stored(results_db: Results, name: str, fn: Callable) -> Callable:
+    """``fn`` whose result is stored whole in the results database once computed and reloaded when called again with the
+    same arguments (``workers`` aside: results do not depend on it)."""
+    def call(*args, **kwargs):
+        settings = {"args": [_settings_of(a) for a in args], "kwargs": {k: _settings_of(v) for k, v in sorted(kwargs.items()) if k != "workers"}}
+        return _stage(results_db, name, settings, lambda: fn(*args, **kwargs))
+
+    return call
+
+
+def _settings_of(value):
+    """An argument as a stage's key: a scene as its TOML, semantics and perturbations as their JSON, a prepared scene by
+    its world's hash, records and other data as they are (JSON), anything else by its repr (a rig's parameters)."""
+    if isinstance(value, (str, int, float, bool)) or value is None:
+        return value
+    if isinstance(value, (list, tuple)):
+        return [_settings_of(v) for v in value]
+    if isinstance(value, dict):
+        return {str(k): _settings_of(v) for k, v in value.items()}
+    if isinstance(value, (np.generic, np.ndarray)):
+        return _plain(value)
+    if hasattr(value, "to_toml"):
+        return value.to_toml()
+    if hasattr(value, "to_json"):
+        return value.to_json()
+    if hasattr(value, "world") and hasattr(value.world, "source_hash"):
+        return {"name": value.name, "world": value.world.source_hash}
+    return repr(value)
+
+
+def _stage(results_db: Results, name: str, settings: dict, compute: Callable[[], object]):
     """A stage of the studies beyond the paper, reloaded from the results database when it finished before (keyed by its
-    settings, the rig, the handeye version and a digest of the package's code), else computed and stored whole."""
-    key = settings | {"rig": repr(rig), "version": __version__, "code": _package_digest()}
+    settings, the handeye version and a digest of the package's code), else computed and stored whole."""
+    key = settings | {"version": __version__, "code": _package_digest()}
     stored = results_db.stage(name, key)
     if stored is not None:
         return stored["value"]
