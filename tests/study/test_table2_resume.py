@@ -95,6 +95,10 @@ def test_reproduce_on_a_finished_folder_reloads_every_stage(lab_table, small_rep
     env = {**os.environ, "HANDEYE_CACHE": str(table_path.parent.parent)}
     out, done = small_report
     assert done.returncode == 0, done.stderr
+    data = json.loads((out / "results.json").read_text())
+    programs = [p for r in data["problems"].values() for k in ("table", "model") for p in r["transfer"][k]["per_program"]]
+    assert programs and all(p["trials"] == 20 and isinstance(p["trials"], int) for p in programs)  # each program's record: its trial count under `trials`
+    assert all(row["trials_per_program"] == 20 and row["reliable_threshold"] == 19 for row in data["table2"])
     copy = tmp_path / "again"
     shutil.copytree(out, copy)
     with sqlite3.connect(copy / "results.sqlite") as db:
