@@ -25,17 +25,17 @@ from handeye.simulator.execute import Simulator
 from handeye.simulator.perturb import Perturbation
 from handeye.study import report
 from handeye.study.database import Results
-from handeye.study.baselines import compare as compare_planners
+from handeye.study.baselines import compare as _compare_planners
 from handeye.semantics import DEFAULT, Semantics
 from handeye.study import verdicts
 from handeye.study.ablation import effort_summary, random_semantics
 from handeye.study.accuracy import accuracy
 from handeye.study.experiment import RunPool, run_experiment, summarise
-from handeye.study.online import online_study
-from handeye.study.robust import trial_programs
+from handeye.study.online import online_study as _online_study
+from handeye.study.robust import trial_programs as _robust_trials
 from handeye.study.figures import distortion_figure
 from handeye.study.rig import Rig, table_for
-from handeye.study.transfer import PAPER_COUNTS, select_programs, transfer
+from handeye.study.transfer import PAPER_COUNTS, TRIALS, select_programs, transfer
 from handeye.study.viewer import problem_data
 from handeye.study.worlds import prepare
 
@@ -104,6 +104,7 @@ def reproduce(
     semantics: Semantics = DEFAULT,
     ablation_path: Path | None = None,
     rig=None,
+    table2_trials: int = TRIALS,
 ) -> dict:
     """The paper end to end into ``out_dir``; with ``beyond`` (the default) also
     the studies past the paper: robust evolution and its transfer from
@@ -115,7 +116,14 @@ def reproduce(
     runs. ``semantics``: the readings of the paper the runs use.
     ``rig``: the lab's (the default) or a real one (:class:`handeye.study.rig.RealRig`),
     which has no ground truth: Table 2 is then graded by the robot's own
-    vision and the studies beyond the paper, which grade by ground truth, are skipped."""
+    vision and the studies beyond the paper, which grade by ground truth, are skipped.
+    ``table2_trials``: robot trials per program of Table 2 (each on a fresh robot).
+
+    Every stage resumes from the results database: the GP runs, Table 2's robot trials (a chunk at a time), and the
+    studies beyond the paper (each stored whole when finished), so that ``reproduce`` started again on a finished
+    folder only redraws the figures and the report."""
+    if table2_trials < 1:
+        raise ReproduceError(f"table2_trials must be at least 1, got {table2_trials}")
     started = time.perf_counter()
     clock = _Clock(status)
     rig = Rig() if rig is None else rig
@@ -131,7 +139,7 @@ def reproduce(
     clock.lap("simulated worlds")
     pool = RunPool([p.world for p in prepared_worlds.values()], workers) if workers > 1 and dask is None else None
     try:
-        return _reproduce(out_dir, results_db, rig, table, built, config, problems, prepared_worlds, pool, seed, runs_scale, workers, dask, status, progress_factory, beyond, scale_runs, semantics, clock, started, ablation_path)
+        return _reproduce(out_dir, results_db, rig, table, built, config, problems, prepared_worlds, pool, seed, runs_scale, workers, dask, status, progress_factory, beyond, scale_runs, semantics, clock, started, ablation_path, table2_trials)
     except BaseException:
         if pool is not None:
             pool.stop()
@@ -155,7 +163,8 @@ class _Clock:
         self.status(f"{stage}: {self.timings[stage]:.1f} s")
 
 
-def _reproduce(out_dir, results_db, rig, table, built, config, problems, prepared_worlds, pool, seed, runs_scale, workers, dask, status, progress_factory, beyond, scale_runs, semantics, clock, started, ablation_path=None) -> dict:
+def _reproduce(out_dir, results_db, rig, table, built, config, problems, prepared_worlds, pool, seed, runs_scale, workers, dask, status, progress_factory, beyond, scale_runs, semantics, clock, started, ablation_path=None,
+               table2_trials=TRIALS) -> dict:
     problems_out = {}
     viewer = []
     for name in problems:
@@ -176,13 +185,12 @@ def _reproduce(out_dir, results_db, rig, table, built, config, problems, prepare
         summary = summarise(records, config)
         scale = _scale_table(all_records, random_records, config, seed, runs)
         scene = rig.scene(name)
-        status(f"{name}: running the best programs on the robot")
+        status(f"{name}: running the best programs on the robot, {table2_trials} trials each")
         transfers = {}
         for kinematics, (_, recs, _) in per.items():
             chosen = select_programs(recs, PAPER_COUNTS.get(name, 20))
-            rows = transfer(scene, chosen, rig, seed=seed, semantics=semantics)
-            successes = sum(r["success"] for r in rows)
-            transfers[kinematics] = {"programs": len(rows), "successes": successes, "rate": successes / len(rows) if rows else None, "trials": rows}
+            bar = progress_factory(f"{name} ({kinematics}): robot trials") if progress_factory else None
+            transfers[kinematics] = transfer(scene, chosen, rig, seed=seed, semantics=semantics, trials=table2_trials, results=results_db, workers=workers, pool=pool, progress=bar)
         solved_sizes = [float(np.mean(r["elite_sizes"])) for r in records if r["solved_generation"] is not None]
         problems_out[name] = {
             "runs": runs,
@@ -198,10 +206,12 @@ def _reproduce(out_dir, results_db, rig, table, built, config, problems, prepare
         clock.lap(f"{name}: Table 2 on the robot")
         if beyond is not None:
             problems_out[name]["beyond"] = _beyond(name, prepared, records, results_db, runs, seed, config, workers, dask, rig, beyond, status, progress_factory, semantics, pool, clock)
-        viewer.append(problem_data(name, prepared.world, prepared.image, prepared.table.all_joints(), records, transfers["table"]["trials"], summary["statistics"]))
+        filmed = [p["first"] | {"run": p["run"], "program": p["program"], "film": p["film"]} for p in transfers["table"]["per_program"]]  # trial 0 of each program
+        viewer.append(problem_data(name, prepared.world, prepared.image, prepared.table.all_joints(), records, filmed, summary["statistics"]))
         for t in transfers.values():  # the films live in the viewer, not in results.json
-            for row in t["trials"]:
-                row.pop("film", None)
+            for p in t["per_program"]:
+                p.pop("film", None)
+                p["first"].pop("trajectory", None)
     results_db.close()
 
     # figures
@@ -304,6 +314,9 @@ def _load_ablation(path: Path) -> dict | None:
 
 def _beyond(name, prepared, records, results_db, runs, seed, config, workers, dask, rig, beyond: Beyond, status, progress_factory, semantics, pool, clock) -> dict:
     """Robust evolution and transfer from perturbed starts, online learning, and the planners, on one problem."""
+    # each robot-side stage reloaded from the results database when it finished before (see _stored)
+    trial_programs, online_study, compare_planners = (_stored(results_db, "robust transfer", _robust_trials), _stored(results_db, "online", _online_study),
+                                                      _stored(results_db, "planners", _compare_planners))
     bar = progress_factory(f"{name} (robust): GP runs") if progress_factory else None
     robust = run_experiment(prepared.world, results_db, f"{name}/robust", name, runs=runs, seed=seed, config=config, workers=workers, progress=bar, dask=dask, perturbation=beyond.perturbation, semantics=semantics, pool=pool)
     clock.lap(f"{name}: robust GP runs")
@@ -324,3 +337,74 @@ def _beyond(name, prepared, records, results_db, runs, seed, config, workers, da
     planners = compare_planners(prepared, records, repeats=beyond.plan_repeats, time_limit=beyond.plan_time_limit)
     clock.lap(f"{name}: planners")
     return {"robust": styles, "online": online, "planners": planners}
+
+
+def _plain(value):
+    """numpy's scalars and arrays as JSON's."""
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    raise TypeError(f"not JSON: {type(value).__name__}")
+
+
+def _stored(results_db: Results, name: str, fn: Callable) -> Callable:
+    """``fn`` whose result is stored whole in the results database once computed and reloaded when called again with the
+    same arguments (``workers`` aside: results do not depend on it)."""
+    def call(*args, **kwargs):
+        settings = {"args": [_settings_of(a) for a in args], "kwargs": {k: _settings_of(v) for k, v in sorted(kwargs.items()) if k != "workers"}}
+        return _stage(results_db, name, settings, lambda: fn(*args, **kwargs))
+
+    return call
+
+
+def _settings_of(value):
+    """An argument as a stage's key: a scene as its TOML, semantics and perturbations as their JSON, a prepared scene by
+    its world's hash, records and other data as they are (JSON), anything else by its repr (a rig's parameters)."""
+    if isinstance(value, (str, int, float, bool)) or value is None:
+        return value
+    if isinstance(value, (list, tuple)):
+        return [_settings_of(v) for v in value]
+    if isinstance(value, dict):
+        return {str(k): _settings_of(v) for k, v in value.items()}
+    if isinstance(value, (np.generic, np.ndarray)):
+        return _plain(value)
+    if hasattr(value, "to_toml"):
+        return value.to_toml()
+    if hasattr(value, "to_json"):
+        return value.to_json()
+    if hasattr(value, "world") and hasattr(value.world, "source_hash"):
+        return {"name": value.name, "world": value.world.source_hash}
+    return repr(value)
+
+
+def _stage(results_db: Results, name: str, settings: dict, compute: Callable[[], object]):
+    """A stage of the studies beyond the paper, reloaded from the results database when it finished before (keyed by its
+    settings, the handeye version and a digest of the package's code), else computed and stored whole."""
+    key = settings | {"version": __version__, "code": _package_digest()}
+    stored = results_db.stage(name, key)
+    if stored is not None:
+        return stored["value"]
+    import json
+
+    value = json.loads(json.dumps(compute(), default=_plain))  # as results.json will hold it, so a reloaded stage equals a computed one
+    results_db.add_stage(name, key, {"value": value})
+    return value
+
+
+_DIGEST: list[str] = []
+
+
+def _package_digest() -> str:
+    """A digest of every source file of the handeye package (a stage stored by other code is run again)."""
+    if not _DIGEST:
+        import hashlib
+
+        import handeye
+
+        digest = hashlib.sha256()
+        root = Path(handeye.__file__).parent
+        for path in sorted(root.rglob("*.py")):
+            digest.update(str(path.relative_to(root)).encode() + b"\0" + path.read_bytes())
+        _DIGEST.append(digest.hexdigest()[:16])
+    return _DIGEST[0]
