@@ -436,13 +436,13 @@ def _semantics(text: str, fitness: str | None = None):
         raise fail(f"--semantics: {exc}")
 
 
-def _perturbation(robust: bool, episodes: int, slip: float, margin: float, noise: float, reach_margin: float):
+def _perturbation(robust: bool, episodes: int, slip: float, margin: float, noise: float, reach_margin: float, ranking: str = "solved", exact_generations: int = 0):
     from handeye.simulator.perturb import Perturbation
 
     if not robust:
         return None
     try:
-        return Perturbation(episodes=episodes, slip=slip, margin=margin, distance_noise=noise, reach_margin=reach_margin)
+        return Perturbation(episodes=episodes, slip=slip, margin=margin, distance_noise=noise, reach_margin=reach_margin, ranking=ranking, exact_generations=exact_generations)
     except ValueError as exc:
         raise fail(f"--robust: {exc}")
 
@@ -510,6 +510,8 @@ def evolve_command(
     margin: float = typer.Option(2.0, "--margin", help="With --robust: largest collision margin [px], drawn per episode."),
     noise: float = typer.Option(0.3, "--noise", help="With --robust: sd of the distance reading's noise [px]."),
     reach_margin: float = typer.Option(1.0, "--reach-margin", help="With --robust: the target counts as reached only this far inside its rim [px] (run such programs on the robot with the same --reach-margin)."),
+    ranking: str = typer.Option("solved", "--ranking", help="With --robust: solved (rank by episodes solved, then mean cost) or cost (by mean cost alone, the first rule)."),
+    exact_generations: int = typer.Option(0, "--exact-generations", min=0, help="With --robust: the first N generations are the paper's exact run (a paper-style start), the rest on episodes."),
     semantics_text: str = typer.Option("default", "--semantics", help=SEMANTICS_HELP),
     as_json: bool = typer.Option(False, "--json", help="Print one JSON object."),
     rig_spec: Optional[str] = typer.Option(None, "--rig", help="Photograph the bench of a real arm (its rig file, or replay:recording.npz) instead of the lab's; SCENE is then the bench's label (or a picture)."),
@@ -528,7 +530,9 @@ def evolve_command(
     except ValueError as exc:
         raise fail(str(exc))
     semantics = _semantics(semantics_text, fitness)
-    perturbation = _perturbation(robust, episodes, slip, margin, noise, reach_margin)
+    perturbation = _perturbation(robust, episodes, slip, margin, noise, reach_margin, ranking, exact_generations)
+    if perturbation is not None and perturbation.exact_generations >= generations:
+        raise fail(f"--exact-generations {exact_generations} leaves none of the {generations} generations to robust evolution")
     if output is not None:
         _check_output(output, what="the program file")  # before the run, not after it
     if rig_spec is not None:

@@ -73,7 +73,8 @@ def test_defaults_are_the_documented_ones():
     """16 episodes, 1 to 2 steps per joint, 5% slips, a margin up to 2 px, 0.3 px distance noise, 1 px inside the rim."""
     p = Perturbation()
     assert (p.episodes, p.start_steps, p.slip, p.margin, p.distance_noise, p.reach_margin) == (16, (1, 2), 0.05, 2.0, 0.3, 1.0)
-    assert p.to_json() == {"episodes": 16, "start_steps": [1, 2], "slip": 0.05, "margin": 2.0, "distance_noise": 0.3, "reach_margin": 1.0}
+    assert p.to_json() == {"episodes": 16, "start_steps": [1, 2], "slip": 0.05, "margin": 2.0, "distance_noise": 0.3, "reach_margin": 1.0, "ranking": "solved"}
+    assert (p.ranking, p.exact_generations) == ("solved", 0)
 
 
 # -- starts ----------------------------------------------------------------------------

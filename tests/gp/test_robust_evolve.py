@@ -63,7 +63,7 @@ def test_robust_evolution_is_deterministic_by_seed_and_recorded():
     assert first.to_json() == again.to_json()
     assert first.to_json() != other.to_json()
     data = json.loads(json.dumps(first.to_json()))
-    assert data["perturbation"] == {"episodes": 4, "start_steps": [1, 2], "slip": 0.05, "margin": 2.0, "distance_noise": 0.3, "reach_margin": 1.0}
+    assert data["perturbation"] == {"episodes": 4, "start_steps": [1, 2], "slip": 0.05, "margin": 2.0, "distance_noise": 0.3, "reach_margin": 1.0, "ranking": "solved"}
 
 
 def test_no_perturbation_is_the_paper_run():
@@ -118,3 +118,59 @@ def test_evaluate_robust_draws_fresh_episodes_long_enough_for_the_population():
     *_, second = evaluate_robust(sim, population, Perturbation(), rng)
     assert first.commands == 400 and len(first) == Perturbation().episodes == 16
     assert not np.array_equal(first.noise, second.noise)
+
+
+# -- selection and the paper-style start (issue 13) ------------------------------------
+
+
+def test_solved_ranking_puts_episodes_solved_before_cost():
+    """Hand-worked: costs (5, 1, 3, 2), episodes solved (2, 0, 2, 3): by episodes solved first, 3 (solved 3), then the two
+    that solve 2 by cost (2 at 3.0 before 0 at 5.0), then 1; the cost rule is the plain order by cost."""
+    from handeye.gp.evolve import ranking, robust_ranking
+    from handeye.semantics import DEFAULT
+
+    costs, sizes, solved = np.array([5.0, 1.0, 3.0, 2.0]), np.array([10, 10, 10, 10]), np.array([2, 0, 2, 3])
+    assert robust_ranking(costs, sizes, solved, "solved", DEFAULT).tolist() == [3, 2, 0, 1]
+    assert robust_ranking(costs, sizes, solved, "cost", DEFAULT).tolist() == ranking(costs, sizes, DEFAULT).tolist() == [1, 3, 2, 0]
+    lexicographic = replace(DEFAULT, size_pressure="lexicographic")
+    tied = robust_ranking(np.array([1.0, 1.0, 1.0]), np.array([30, 20, 40]), np.array([1, 1, 2]), "solved", lexicographic)
+    assert tied.tolist() == [2, 1, 0]  # most solved, then (equal cost) the smaller program
+    with pytest.raises(ValueError, match="ranking"):
+        robust_ranking(costs, sizes, solved, "luck", DEFAULT)
+
+
+def test_the_old_rule_is_reachable_and_keeps_its_identity():
+    """ranking='cost' with no exact generations is the first rule: its JSON (the experiment's identity in the database)
+    is the old one, without the new keys; the new default's JSON names its ranking."""
+    old = Perturbation(ranking="cost")
+    assert old.to_json() == {"episodes": 16, "start_steps": [1, 2], "slip": 0.05, "margin": 2.0, "distance_noise": 0.3, "reach_margin": 1.0}
+    assert Perturbation().ranking == "solved" and Perturbation().to_json()["ranking"] == "solved"
+    assert Perturbation.from_json(Perturbation(exact_generations=3).to_json()) == Perturbation(exact_generations=3)
+    assert Perturbation.from_json(old.to_json()) == old
+    for bad in ({"ranking": "best"}, {"exact_generations": -1}, {"exact_generations": 1.5}):
+        with pytest.raises(ValueError, match=next(iter(bad))):
+            Perturbation(**bad)
+
+
+def test_a_paper_style_start_repeats_the_paper_run_then_turns_robust():
+    """exact_generations=3: generations 0 to 2 are the paper's run of the same seed program for program (same best
+    programs and costs; no robust solution counted there), then episodes; it is deterministic by seed."""
+    sim = Simulator(open_world())
+    config = GPConfig.scaled(60, generations=5)
+    paper = evolve(sim, replace(config, generations=3), seed=4)
+    started = evolve(sim, config, seed=4, perturbation=Perturbation(episodes=4, exact_generations=3))
+    for p, s in zip(paper.generations, started.generations[:3]):
+        assert (p.best_program, p.best_cost, p.mean_cost_top) == (s.best_program, s.best_cost, s.mean_cost_top)
+        assert not s.solved and s.solutions == 0
+    assert started.solved_generation is None or started.solved_generation >= 3
+    assert started.to_json() == evolve(sim, config, seed=4, perturbation=Perturbation(episodes=4, exact_generations=3)).to_json()
+    with pytest.raises(ValueError, match="exact generations"):
+        evolve(sim, config, seed=4, perturbation=Perturbation(exact_generations=5))
+
+
+def test_robust_evolution_under_either_ranking_is_deterministic_by_seed():
+    sim = Simulator(open_world())
+    config = GPConfig.scaled(40, generations=3)
+    for rule in ("solved", "cost"):
+        p = Perturbation(episodes=4, ranking=rule)
+        assert evolve(sim, config, seed=2, perturbation=p).to_json() == evolve(sim, config, seed=2, perturbation=p).to_json()

@@ -166,6 +166,19 @@ def ranking(costs: np.ndarray, sizes: np.ndarray, semantics: Semantics) -> np.nd
     return np.argsort(costs, kind="stable")
 
 
+def robust_ranking(costs: np.ndarray, sizes: np.ndarray, episodes_solved: np.ndarray, rule: str, semantics: Semantics) -> np.ndarray:
+    """Robust evolution's order, best first. ``"cost"``: :func:`ranking` (by
+    the mean cost over the episodes). ``"solved"``: by the number of the
+    generation's episodes each program solves (under the semantics: reached,
+    and under strict without contact), most first, then as :func:`ranking`."""
+    if rule == "cost":
+        return ranking(costs, sizes, semantics)
+    if rule != "solved":
+        raise ValueError(f"unknown robust ranking {rule!r}")
+    keys = [np.arange(len(costs))] + ([sizes] if semantics.size_pressure == "lexicographic" else []) + [costs, -np.asarray(episodes_solved)]
+    return np.lexsort(keys)
+
+
 def record_generation(result: RunResult, generation: int, codes, offsets, costs, solved, order, elite: int, on_generation=None) -> Generation:
     """A generation's (or random search's block's) record, appended to ``result``,
     and the run's first and best solutions updated from it."""
@@ -212,6 +225,8 @@ def evolve(
     """
     if perturbation is not None and not isinstance(perturbation, Perturbation):
         raise TypeError(f"perturbation must be a Perturbation or None, got {type(perturbation).__name__}")
+    if perturbation is not None and perturbation.exact_generations >= config.generations:
+        raise ValueError(f"a paper-style start of {perturbation.exact_generations} exact generations leaves none of the {config.generations} under perturbation")
     semantics = simulator.semantics
     formula = semantics.fitness
     sequence = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
@@ -223,9 +238,12 @@ def evolve(
     known_costs: np.ndarray | None = None  # the elite's costs carry over: runs are deterministic
     for generation in range(config.generations):
         sizes = np.diff(offsets)
-        if perturbation is not None:
+        robust_now = perturbation is not None and generation >= perturbation.exact_generations
+        order = None
+        if robust_now:
             population = [codes[offsets[k] : offsets[k + 1]] for k in range(len(sizes))]
-            costs, reached, _, _ = evaluate_robust(simulator, population, perturbation, rng, formula)
+            costs, reached, outcomes, _ = evaluate_robust(simulator, population, perturbation, rng, formula)
+            order = robust_ranking(costs, sizes, simulator.solved(outcomes).sum(axis=1), perturbation.ranking, semantics)
         elif known_costs is None:
             outcomes = simulator.run_flat(codes, offsets)
             costs = cost(outcomes, initial_distance, formula)
@@ -235,8 +253,11 @@ def evolve(
             fresh = simulator.run_flat(codes[offsets[config.elite] :], fresh_offsets)
             costs = np.concatenate([known_costs, cost(fresh, initial_distance, formula)])
             reached = np.concatenate([known_reached, simulator.solved(fresh)])
-        order = ranking(costs, sizes, semantics)
+        if order is None:
+            order = ranking(costs, sizes, semantics)
         top = order[: config.elite]
+        if perturbation is not None and not robust_now:
+            reached = np.zeros_like(reached)  # a paper-style start: reaching from the exact start is no robust solution
         record_generation(result, generation, codes, offsets, costs, reached, order, config.elite, on_generation)
         elite_codes, elite_offsets = operators.gather(codes, offsets, top)
         known_costs = costs[top]

@@ -41,6 +41,7 @@ import numpy as np
 
 from handeye.simulator.world import SimWorld
 
+RANKINGS = ("cost", "solved")  # robust evolution's selection: by mean cost; by episodes solved, then mean cost
 DEFAULT_COMMANDS = 10_000  # stream length: 100 evaluations of a program with up to 100 motion terminals
 
 
@@ -82,6 +83,22 @@ class Perturbation:
       distortion: 0.6 px, rounded up to a whole pixel (about 1.4 mm on
       the bench). It is a rule of the task, not a random draw: the robot's
       controller must use it too (``run_on_robot(..., reach_margin=)``).
+
+    Two settings say how robust evolution selects and starts, not how the
+    episodes are drawn (docs/semantics.md, "Selection"):
+
+    - ``ranking = "solved"``: programs are ranked by how many of the
+      generation's episodes they solve (reached, and under the strict reading
+      without contact), then by the mean cost. ``"cost"``, the first rule, by
+      the mean cost alone: it rewards a run that reaches by sliding along an
+      obstacle as much as one that reaches clear of it, so under the strict
+      reading it leads away from solutions (measured, problem 1, the same 20
+      seeds: 0 of 20 runs solved in 10 generations and 1 in 30 by cost,
+      4 and 13 by episodes solved).
+    - ``exact_generations = 0``: the first generations are the paper's run
+      (each program run once from the exact start, nothing counted as a
+      robust solution), the rest on episodes: a paper-style start. 0 starts
+      on episodes from the random population.
     """
 
     episodes: int = 16
@@ -90,6 +107,9 @@ class Perturbation:
     margin: float = 2.0  # [px]
     distance_noise: float = 0.3  # [px]
     reach_margin: float = 1.0  # [px]
+    # How robust evolution selects and where it starts (not how episodes are drawn); see robust_rule below.
+    ranking: str = "solved"
+    exact_generations: int = 0
 
     def __post_init__(self):
         if isinstance(self.episodes, bool) or not isinstance(self.episodes, (int, np.integer)) or self.episodes < 1:
@@ -114,6 +134,12 @@ class Perturbation:
             raise ValueError(f"reach_margin must be a finite number of pixels >= 0, got {self.reach_margin!r}")
         for name in ("slip", "margin", "distance_noise", "reach_margin"):
             object.__setattr__(self, name, float(getattr(self, name)))
+        if self.ranking not in RANKINGS:
+            raise ValueError(f"ranking must be one of {', '.join(RANKINGS)}, got {self.ranking!r}")
+        g = self.exact_generations
+        if isinstance(g, bool) or not isinstance(g, (int, np.integer)) or g < 0:
+            raise ValueError(f"exact_generations must be an integer of at least 0, got {g!r}")
+        object.__setattr__(self, "exact_generations", int(g))
 
     @property
     def stochastic(self) -> bool:
@@ -121,9 +147,23 @@ class Perturbation:
         return self.slip > 0.0 or self.distance_noise > 0.0
 
     def to_json(self) -> dict:
+        """The settings as JSON; the selection rules only where they differ
+        from the first rule (cost ranking, a random start), so that an
+        experiment of that rule keeps its identity in the results database."""
         data = asdict(self)
         data["start_steps"] = list(self.start_steps)
+        for name, first in (("ranking", "cost"), ("exact_generations", 0)):
+            if data[name] == first:
+                del data[name]
         return data
+
+    @classmethod
+    def from_json(cls, data: dict) -> "Perturbation":
+        """The inverse of :meth:`to_json`: JSON without a ranking is the first rule's (by cost)."""
+        values = {"ranking": "cost", **data}
+        if "start_steps" in values:
+            values["start_steps"] = tuple(values["start_steps"])
+        return cls(**values)
 
 
 def _is_number(value) -> bool:
