@@ -166,7 +166,8 @@ def test_reproduce_end_to_end_small(lab_table, small_report):
     assert runs == sum(per.values())
     assert [row["scale_runs"] for row in data["table1"]] == [24, 24, 24] and all("random_effort" in row for row in data["table1"])
     assert data["semantics_name"] == "default" and data["timings"] and all(v["verdict"] in ("holds", "does not hold", "inconclusive") for v in data["verdicts"])
-    assert {"robust", "online", "planners"} <= set(data["beyond_tables"]) and len(data["beyond_tables"]["robust"]) == 6
+    assert {"robust", "online", "planners"} <= set(data["beyond_tables"]) and len(data["beyond_tables"]["robust"]) == 9
+    assert [r["style"] for r in data["beyond_tables"]["robust"][:3]] == ["paper", "control", "robust"] and len(data["beyond_tables"]["robust_gains"]) == 3
     assert "Beyond the paper" in page
     # again, the paper's part alone (the studies beyond it keep no state between calls but their GP runs, which the
     # same experiment code resumes): no GP run is redone and Table 1 is the same

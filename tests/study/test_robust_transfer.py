@@ -79,3 +79,98 @@ def test_evolve_robust_cli(lab_table, tmp_path):
     assert data["perturbation"]["episodes"] == 4 and data["perturbation"]["start_steps"] == [1, 2]
     bad = cli("--robust", "--slip", "1.5")
     assert bad.returncode == 2 and "slip" in bad.stderr and "Traceback" not in bad.stderr
+
+
+# -- issue 13: the control style, the gains and the 95% verdicts --------------------------------
+
+
+def test_at_least_95_percent_is_decided_on_the_wilson_interval():
+    """Hand-worked: 242 of 250 (96.8%) has a Wilson interval of 93.8% to 98.4%: inconclusive, not "at least 95%";
+    250 of 250 (lower bound 98.5%) holds; 225 of 250 (90%, upper bound 93.2%) does not hold; no trials is inconclusive."""
+    from handeye.study.robust import target_verdict
+    from handeye.study.statistics import wilson_interval
+
+    low, high = wilson_interval(242, 250)
+    assert round(low, 3) == 0.938 and round(high, 3) == 0.984
+    assert target_verdict(242, 250) == "inconclusive"
+    assert target_verdict(250, 250) == "holds"
+    assert target_verdict(225, 250) == "does not hold"
+    assert target_verdict(0, 0) == "inconclusive"
+    # at the edges: the lower bound exactly at the target holds; an upper bound just under it does not
+    assert target_verdict(1, 1, target=wilson_interval(1, 1)[0]) == "holds"
+    assert target_verdict(9, 10, target=wilson_interval(9, 10)[1] + 1e-9) == "does not hold"
+
+
+def test_each_style_runs_under_its_reach_rule():
+    from handeye.study.robust import STYLES, style_margin
+
+    assert STYLES == ("paper", "control", "robust")
+    assert [style_margin(s, 1.0) for s in STYLES] == [0.0, 1.0, 1.0]
+    with pytest.raises(ValueError, match="style"):
+        style_margin("lenient", 1.0)
+
+
+def test_the_gains_are_control_minus_paper_and_robust_minus_control():
+    """Hand-worked with Newcombe's interval: paper 20 of 50, control 30 of 50, robust 45 of 50; per-program rates
+    (0.2, 0.6), (0.4, 0.8), (0.88, 0.92)."""
+    from handeye.study.robust import gains
+    from handeye.study.statistics import newcombe_interval
+
+    def t(wins):
+        return {"transfer": {"trials": 50, "successes": int(sum(wins)), "per_program": [{"rate": w / 25} for w in wins]}}
+
+    g = gains({"paper": t([5, 15]), "control": t([10, 20]), "robust": t([22, 23])})
+    d, lo, hi = newcombe_interval(30, 50, 20, 50)
+    assert g["margin"]["difference"] == pytest.approx(0.2) and g["margin"]["interval"] == [pytest.approx(lo), pytest.approx(hi)]
+    assert g["margin"]["per_program"] == pytest.approx(0.6 - 0.4)
+    assert g["robust"]["difference"] == pytest.approx(0.3) and g["robust"]["per_program"] == pytest.approx(0.9 - 0.6)
+    empty = gains({"paper": t([5, 15]), "control": t([10, 20]), "robust": {"transfer": {"trials": 0, "successes": 0, "per_program": []}}})
+    assert empty["robust"] == {"difference": None, "interval": [None, None], "per_program": None}
+
+
+def test_the_control_runs_the_paper_programs_under_the_robust_margin(monkeypatch):
+    """reproduce's robust stage: paper-style programs twice (margin 0, then the perturbation's reach margin), robust
+    programs under the margin, all from the same seed; robust runs with the robust generations."""
+    from handeye.study import reproduce
+
+    calls, experiments = [], []
+    paper = [{"run": 0, "solved_generation": 3, "best_solution": "s+"}]
+    robust = [{"run": 0, "solved_generation": 12, "best_solution": "e+"}]
+    monkeypatch.setattr(reproduce, "run_experiment", lambda world, db, name, scene, **kw: experiments.append((name, kw["config"], kw["perturbation"])) or robust)
+    monkeypatch.setattr(reproduce, "trial_programs", lambda scene, chosen, **kw: calls.append((chosen, kw["reach_margin"], kw["seed"])) or {"trials": 0})
+    monkeypatch.setattr(reproduce, "summarise", lambda recs, config: {"statistics": {"generations": config.generations}})
+    monkeypatch.setattr(reproduce, "online_study", lambda *a, **k: {})
+    monkeypatch.setattr(reproduce, "compare_planners", lambda *a, **k: {})
+    monkeypatch.setattr(reproduce, "load_scene", lambda name: name)
+
+    class Prepared:
+        world = None
+
+    class Clock:
+        def lap(self, stage):
+            pass
+
+    beyond = reproduce.Beyond(online_seeds=1)
+    out = reproduce._beyond("problem1", Prepared(), paper, None, 1, 5, reproduce.GPConfig(), 1, None, None, beyond, lambda m: None, None, reproduce.DEFAULT, None, Clock())
+    assert list(out["robust"]) == ["paper", "control", "robust"]
+    margin = beyond.perturbation.reach_margin
+    assert calls == [([(0, "s+")], 0.0, 5), ([(0, "s+")], margin, 5), ([(0, "e+")], margin, 5)]
+    assert experiments[0][1].generations == beyond.robust_generations and experiments[0][2] == beyond.perturbation
+    assert out["robust"]["robust"]["statistics"]["generations"] == beyond.robust_generations
+    assert out["robust"]["control"]["statistics"]["generations"] == 10
+
+
+def test_the_markdown_table_prints_three_rows_their_verdicts_and_the_gains():
+    from handeye.study.markdown import blocks
+
+    row = lambda style, margin, wins: {"problem": "problem2", "style": style, "solved": 10, "runs": 20, "effort_koza": 19200, "programs": 5, "starts": 56,
+                                       "trials": 250, "successes": wins, "rate": wins / 250, "interval": [0.0, 1.0], "reach_margin": margin}
+    gain = {"difference": 0.2, "interval": [0.1, 0.3], "per_program": 0.25}
+    results = {"problems": {}, "beyond": {"perturbation": {"reach_margin": 1.0}},
+               "beyond_tables": {"robust": [row("paper", 0.0, 93), row("control", 1.0, 225), row("robust", 1.0, 242)], "robust_gains": [{"problem": "problem2", "margin": gain, "robust": None}]}}
+    text = blocks(results)["robust"]
+    lines = text.splitlines()
+    assert "| problem2 | paper | on the target |" in lines[2] and lines[2].endswith("| does not hold |")
+    assert "| problem2 | control | 1 px inside |" in lines[3] and lines[3].endswith("| does not hold |")
+    assert "| problem2 | robust | 1 px inside |" in lines[4] and lines[4].endswith("| inconclusive |")  # 242 of 250: lower bound 93.8%
+    assert "| problem2 | +20 points (+10 to +30); per program +25 | - |" in text

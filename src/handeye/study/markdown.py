@@ -13,6 +13,7 @@ from __future__ import annotations
 import re
 
 from handeye.study.report import PAPER_TABLE1, PAPER_TABLE2
+from handeye.study.robust import target_verdict
 
 
 def _n(v) -> str:
@@ -31,6 +32,22 @@ def _ci(pair, pct=False) -> str:
     if not pair or pair[0] is None or pair[1] is None:
         return "-"
     return f"{_pct(pair[0])} to {_pct(pair[1])}" if pct else f"{_n(pair[0])} to {_n(pair[1])}"
+
+
+def _margin(row: dict, robust_margin) -> str:
+    """A robust row's reach rule: the paper's, or the margin inside the rim (rows of older results lack it: paper-style
+    programs ran without one, robust ones with the perturbation's)."""
+    margin = row.get("reach_margin")
+    if margin is None:
+        margin = 0.0 if row["style"] == "paper" else robust_margin
+    return "-" if margin is None else ("on the target" if margin == 0 else f"{margin:g} px inside")
+
+
+def _gain(g) -> str:
+    """A gain: the difference over trials in points with its Newcombe interval, and the per-program mean difference."""
+    if not g or g.get("difference") is None:
+        return "-"
+    return f"{100 * g['difference']:+.0f} points ({100 * g['interval'][0]:+.0f} to {100 * g['interval'][1]:+.0f}); per program {100 * g['per_program']:+.0f}"
 
 
 def _table(header: list[str], rows: list[list[str]]) -> str:
@@ -88,9 +105,13 @@ def blocks(results: dict) -> dict[str, str]:
         out["timings"] = _table(["stage of `handeye reproduce`", "seconds"], [[k, f"{v:.1f}"] for k, v in timings.items()] + [["all", f"{results['seconds']:.1f}"]])
     bt = results.get("beyond_tables") or {}
     if bt.get("robust"):
-        rows = [[t["problem"], t["style"], f"{t['solved']} / {t['runs']}", _n(t["effort_koza"]), str(t["programs"]), f"{t['successes']} / {t['trials']}", _pct(t["rate"]), _ci(t.get("interval"), True)]
-                for t in bt["robust"]]
-        out["robust"] = _table(["robust transfer", "style", "runs solved", "effort, Koza", "programs", "robot successes", "rate", "95% Wilson"], rows)
+        robust_margin = ((results.get("beyond") or {}).get("perturbation") or {}).get("reach_margin")
+        rows = [[t["problem"], t["style"], _margin(t, robust_margin), f"{t['solved']} / {t['runs']}", _n(t["effort_koza"]), str(t["programs"]), f"{t['successes']} / {t['trials']}", _pct(t["rate"]),
+                 _ci(t.get("interval"), True), target_verdict(t["successes"], t["trials"]) + ("" if t["trials"] else " (no trials)")] for t in bt["robust"]]
+        out["robust"] = _table(["robust transfer", "style", "reach rule", "runs solved", "effort, Koza", "programs", "robot successes", "rate", "95% Wilson", "at least 95%"], rows)
+        if bt.get("robust_gains"):
+            rows = [[g["problem"], _gain(g.get("margin")), _gain(g.get("robust"))] for g in bt["robust_gains"]]
+            out["robust"] += "\n\n" + _table(["gain on the robot", "reach margin (control - paper)", "robust evolution (robust - control)"], rows)
     if bt.get("online"):
         rows = [[t["problem"], f"{t['transferred']} / {t['seeds']}", f"{_n(t['moves_median'])} ({_n(t['moves_min'])} to {_n(t['moves_max'])})", _n(t["first_reach_moves_median"]),
                  f"{t['first_reach_transfers']} / {t['first_reaches']}", _n(t["sweep_moves"])] for t in bt["online"]]

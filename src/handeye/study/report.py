@@ -17,6 +17,7 @@ import numpy as np  # noqa: E402
 
 from handeye.files import write_atomic  # noqa: E402
 from handeye.study import viewer as viewer_section  # noqa: E402
+from handeye.study.robust import gains, target_verdict  # noqa: E402
 from handeye.study.statistics import wilson_interval  # noqa: E402
 
 PAPER_TABLE1 = {"problem1": {"size": 42, "effort": 16000}, "problem2": {"size": 36, "effort": 2800}, "problem3": {"size": 66, "effort": 72000}}
@@ -122,7 +123,7 @@ def tables(results: dict) -> tuple[list[dict], list[dict]]:
 
 def beyond_tables(results: dict) -> dict:
     """The studies past the paper, as rows: robust transfer, online learning, planners."""
-    robust, online, planners = [], [], []
+    robust, robust_gains, online, planners = [], [], [], []
     for name, r in results["problems"].items():
         b = r.get("beyond")
         if not b:
@@ -131,7 +132,10 @@ def beyond_tables(results: dict) -> dict:
             t, st = data["transfer"], data["statistics"]
             robust.append({"problem": name, "style": style, "solved": st["solved"], "runs": st["runs"], "effort_koza": st["effort"]["koza"]["effort"],
                            "programs": t["programs"], "starts": t["starts"], "trials": t["trials"], "successes": t["successes"], "rate": t["rate"],
-                           "interval": t.get("interval"), "rim_misses": t.get("rim_misses")})
+                           "interval": t.get("interval"), "rim_misses": t.get("rim_misses"), "reach_margin": t.get("reach_margin"),
+                           "at_least_95": target_verdict(t["successes"], t["trials"])})
+        if "control" in b["robust"]:
+            robust_gains.append({"problem": name, **gains(b["robust"])})
         rows = b["online"]
         moves = [o["moves_until_transfer"] for o in rows if o["moves_until_transfer"] is not None]
         first = [o["first_reached"] for o in rows if o["first_reached"]]
@@ -144,7 +148,7 @@ def beyond_tables(results: dict) -> dict:
         pl = b["planners"]
         planners.append({"problem": name, "bfs_steps": pl["bfs"]["path_steps"], "bfs_seconds": pl["bfs"]["seconds"], **{f"gp_{k}": v for k, v in pl["gp"].items()},
                          **{f"{m}_{k}": v for m in ("rrtconnect", "prm") for k, v in pl[m].items()}})
-    return {"robust": robust, "online": online, "planners": planners}
+    return {"robust": robust, "robust_gains": robust_gains, "online": online, "planners": planners}
 
 
 def _beyond_html(tables: dict, results: dict) -> str:
@@ -155,8 +159,16 @@ def _beyond_html(tables: dict, results: dict) -> str:
     rows_r = "".join(
         f"<tr><td>{t['problem']}</td><td>{t['style']}</td><td>{t['solved']} / {t['runs']}</td><td>{_fmt(t['effort_koza'])}</td><td>{t['programs']}</td>"
         f"<td>{t['starts']}</td><td>{t['successes']} / {t['trials']}</td><td>{pct(t['rate'])}</td>"
-        f"<td>{'-' if not t['interval'] or t['interval'][0] is None else pct(t['interval'][0]) + ' to ' + pct(t['interval'][1])}</td><td>{_fmt(t['rim_misses'])}</td></tr>"
+        f"<td>{'-' if not t['interval'] or t['interval'][0] is None else pct(t['interval'][0]) + ' to ' + pct(t['interval'][1])}</td>"
+        f"<td>{t.get('at_least_95') or target_verdict(t['successes'], t['trials'])}</td><td>{_fmt(t['rim_misses'])}</td></tr>"
         for t in tables["robust"])
+    points = lambda g: "-" if g is None or g["difference"] is None else (f"{100 * g['difference']:+.0f} points ({100 * g['interval'][0]:+.0f} to {100 * g['interval'][1]:+.0f}); "
+                                                                      f"per program {100 * g['per_program']:+.0f}")
+    rows_g = "".join(f"<tr><td>{g['problem']}</td><td>{points(g.get('margin'))}</td><td>{points(g.get('robust'))}</td></tr>" for g in tables.get("robust_gains", []))
+    gains_html = ("<p>What each part gains on the robot: the reach margin alone (control minus paper: the same programs, starts and robots) and robust evolution "
+                  "(robust minus control: the same reach rule, starts and robots). Difference of success over trials with Newcombe's 95% interval; trials of one "
+                  "program are correlated, so the interval is narrower than one over programs would be; the mean of the per-program rates' difference beside it.</p>"
+                  f"<table><tr><th>problem</th><th>reach margin's gain</th><th>robust evolution's gain</th></tr>{rows_g}</table>") if rows_g else ""
     rows_o = "".join(
         f"<tr><td>{t['problem']}</td><td>{t['transferred']} / {t['seeds']}</td><td>{_fmt(t['moves_median'], 0)} ({_fmt(t['moves_min'])} to {_fmt(t['moves_max'])})</td>"
         f"<td>{_fmt(t['first_reach_moves_median'], 0)}</td><td>{t['first_reach_transfers']} / {t['first_reaches']}</td><td>{_fmt(t['sweep_moves'])}</td>"
@@ -173,10 +185,13 @@ def _beyond_html(tables: dict, results: dict) -> str:
 <p>The paper: "it is not robust. The initial condition must be exactly the same as in the simulation". Paper-style programs (evolved from the one exact start)
 against robust ones (each program run on {pert['episodes']} fresh episodes a generation: the start moved {pert['start_steps'][0]} to {pert['start_steps'][1]} steps per joint,
 a collision margin up to {pert['margin']} px, {100 * pert['slip']:.0f}% of steps slipping, {pert['distance_noise']} px of noise on the distance reading, the target reached only {pert.get('reach_margin', 0.0)} px inside its rim; cost the mean over episodes;
-solved only when every episode reaches; on the robot these programs stop only when vision sees the fingertip that far inside, paper-style ones as in the paper). The best solution of the first solved runs of each style, each run on the lab's robot from {results['beyond']['trials']} perturbed starts
-(every valid start 1 to 2 steps per joint from the initial pose, the same starts and robot seeds for both styles), success judged by ground truth; a 95% Wilson interval over trials.
+solved only when every episode reaches; on the robot these programs stop only when vision sees the fingertip that far inside). Three styles: paper-style programs under the paper's
+reach rule (paper), the same programs under the robust reach margin (control), robust programs under it (robust). The best solution of the first solved runs of each style, each run on the lab's robot from {results['beyond']['trials']} perturbed starts
+(every valid start 1 to 2 steps per joint from the initial pose, the same starts and robot seeds for every style), success judged by ground truth; a 95% Wilson interval over trials;
+"at least 95%" holds where the interval's lower bound is at least 95%, does not hold where its upper bound is below, and is inconclusive otherwise.
 Effort: Koza's, as in Table 1, with "solved" meaning all episodes reached for the robust runs.</p>
-<table><tr><th>problem</th><th>style</th><th>runs solved</th><th>effort (Koza)</th><th>programs</th><th>starts</th><th>successes</th><th>robot success</th><th>95% interval</th><th>failures seen as a reach (rim misses)</th></tr>{rows_r}</table>
+<table><tr><th>problem</th><th>style</th><th>runs solved</th><th>effort (Koza)</th><th>programs</th><th>starts</th><th>successes</th><th>robot success</th><th>95% interval</th><th>at least 95% (Wilson)</th><th>failures seen as a reach (rim misses)</th></tr>{rows_r}</table>
+{gains_html}
 <p>A rim miss: the robot's own vision saw the fingertip on the target and the program stopped, but the real fingertip is just outside the target's radius
 (runs stop as soon as the fingertip enters the target, so they end near its rim, where the camera's fraction of a pixel of error decides; the robust programs' reach margin is there to leave that error room).</p>
 <h3>Learning on the robot (the paper's future work)</h3>

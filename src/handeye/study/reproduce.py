@@ -10,7 +10,7 @@ reproduce started again on the same folder goes on where it stopped.
 from __future__ import annotations
 
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Callable
 
@@ -31,7 +31,7 @@ from handeye.study import verdicts
 from handeye.study.ablation import effort_summary, random_semantics
 from handeye.study.experiment import RunPool, run_experiment, summarise
 from handeye.study.online import online_study
-from handeye.study.robust import trial_programs
+from handeye.study.robust import style_margin, trial_programs
 from handeye.study.figures import distortion_figure
 from handeye.study.rig import Rig, table_for
 from handeye.study.transfer import PAPER_COUNTS, select_programs, transfer
@@ -51,13 +51,14 @@ class Beyond:
     perturbation: Perturbation = Perturbation()
     trials: int = 50  # perturbed starts per program on the robot
     programs: int = 5  # programs per problem and style taken to the robot
+    robust_generations: int = 10  # robust evolution's generations (docs/semantics.md, "Robust evolution")
     online_seeds: int = 3
     online_cycles: int = 20
     plan_repeats: int = 10  # runs of each sampling planner
     plan_time_limit: float = 5.0  # [s]
 
     def __post_init__(self):
-        for name in ("trials", "programs", "online_seeds", "online_cycles", "plan_repeats"):
+        for name in ("trials", "programs", "robust_generations", "online_seeds", "online_cycles", "plan_repeats"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be at least 1, got {getattr(self, name)}")
         if self.plan_time_limit <= 0:
@@ -301,15 +302,16 @@ def _load_ablation(path: Path) -> dict | None:
 def _beyond(name, prepared, records, results_db, runs, seed, config, workers, dask, rig, beyond: Beyond, status, progress_factory, semantics, pool, clock) -> dict:
     """Robust evolution and transfer from perturbed starts, online learning, and the planners, on one problem."""
     bar = progress_factory(f"{name} (robust): GP runs") if progress_factory else None
-    robust = run_experiment(prepared.world, results_db, f"{name}/robust", name, runs=runs, seed=seed, config=config, workers=workers, progress=bar, dask=dask, perturbation=beyond.perturbation, semantics=semantics, pool=pool)
+    robust_config = replace(config, generations=beyond.robust_generations)
+    robust = run_experiment(prepared.world, results_db, f"{name}/robust", name, runs=runs, seed=seed, config=robust_config, workers=workers, progress=bar, dask=dask, perturbation=beyond.perturbation, semantics=semantics, pool=pool)
     clock.lap(f"{name}: robust GP runs")
     scene = load_scene(name)
     status(f"{name}: paper-style and robust programs on the robot from perturbed starts")
     styles = {}
-    for style, recs in (("paper", records), ("robust", robust)):
+    for style, recs in (("paper", records), ("control", records), ("robust", robust)):  # control: paper-style programs under the robust reach margin
         chosen = select_programs(recs, beyond.programs)
-        margin = beyond.perturbation.reach_margin if style == "robust" else 0.0  # each style under the reach rule it was evolved for
-        styles[style] = {"statistics": summarise(recs, config)["statistics"], "transfer": trial_programs(scene, chosen, rig=rig, trials=beyond.trials, seed=seed, workers=workers, reach_margin=margin, semantics=semantics)}
+        margin = style_margin(style, beyond.perturbation.reach_margin)
+        styles[style] = {"statistics": summarise(recs, robust_config if style == "robust" else config)["statistics"], "transfer": trial_programs(scene, chosen, rig=rig, trials=beyond.trials, seed=seed, workers=workers, reach_margin=margin, semantics=semantics)}
     clock.lap(f"{name}: robust transfer on the robot")
     status(f"{name}: learning online on the robot")
     online = [online_study(name, seed=seed + k, rig=rig, max_cycles=beyond.online_cycles) for k in range(beyond.online_seeds)]
