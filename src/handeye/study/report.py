@@ -189,7 +189,9 @@ solved only when every episode reaches; on the robot these programs stop only wh
 reach rule (paper), the same programs under the robust reach margin (control), robust programs under it (robust). The best solution of the first solved runs of each style, each run on the lab's robot from {results['beyond']['trials']} perturbed starts
 (every valid start 1 to 2 steps per joint from the initial pose, the same starts and robot seeds for every style), success judged by ground truth; a 95% Wilson interval over trials;
 "at least 95%" holds where the interval's lower bound is at least 95%, does not hold where its upper bound is below, and is inconclusive otherwise.
-Effort: Koza's, as in Table 1, with "solved" meaning all episodes reached for the robust runs.</p>
+Effort: Koza's, as in Table 1, with "solved" meaning all episodes reached for the robust runs.
+Robust runs: {results['beyond'].get('robust_generations', 10)} generations, of which the first {pert.get('exact_generations', 0)} are the paper's exact run (a paper-style start);
+ranked {'by the number of episodes solved, then by mean cost' if pert.get('ranking', 'cost') == 'solved' else 'by mean cost'}.</p>
 <table><tr><th>problem</th><th>style</th><th>runs solved</th><th>effort (Koza)</th><th>programs</th><th>starts</th><th>successes</th><th>robot success</th><th>95% interval</th><th>at least 95% (Wilson)</th><th>failures seen as a reach (rim misses)</th></tr>{rows_r}</table>
 {gains_html}
 <p>A rim miss: the robot's own vision saw the fingertip on the target and the program stopped, but the real fingertip is just outside the target's radius

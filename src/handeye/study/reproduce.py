@@ -48,10 +48,12 @@ NO_GROUND_TRUTH = ("A real rig has no ground truth: Table 2's successes are runs
 class Beyond:
     """The settings of the studies past the paper."""
 
-    perturbation: Perturbation = Perturbation()
+    # robust evolution: a paper-style start (10 exact generations), then 20 on episodes, ranked by episodes solved
+    # (docs/semantics.md, "Selection"); the first rule was Perturbation(ranking="cost") over robust_generations=10
+    perturbation: Perturbation = Perturbation(exact_generations=10)
     trials: int = 50  # perturbed starts per program on the robot
     programs: int = 5  # programs per problem and style taken to the robot
-    robust_generations: int = 10  # robust evolution's generations (docs/semantics.md, "Robust evolution")
+    robust_generations: int = 30  # robust evolution's generations, the exact ones included
     online_seeds: int = 3
     online_cycles: int = 20
     plan_repeats: int = 10  # runs of each sampling planner
@@ -61,6 +63,8 @@ class Beyond:
         for name in ("trials", "programs", "robust_generations", "online_seeds", "online_cycles", "plan_repeats"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be at least 1, got {getattr(self, name)}")
+        if self.perturbation.exact_generations >= self.robust_generations:
+            raise ValueError(f"robust_generations ({self.robust_generations}) must exceed the perturbation's exact_generations ({self.perturbation.exact_generations})")
         if self.plan_time_limit <= 0:
             raise ValueError(f"plan_time_limit must be positive, got {self.plan_time_limit}")
 OWN_FILES = {"ablation.json", "results.sqlite", "results.sqlite-wal", "results.sqlite-shm", "results.json", "report.html", "fig5.png", "fig6.png", "fig7.png", "fig8.png"}
