@@ -79,6 +79,13 @@ def test_evolve_robust_cli(lab_table, tmp_path):
     assert data["perturbation"]["episodes"] == 4 and data["perturbation"]["start_steps"] == [1, 2]
     bad = cli("--robust", "--slip", "1.5")
     assert bad.returncode == 2 and "slip" in bad.stderr and "Traceback" not in bad.stderr
+    assert data["perturbation"]["ranking"] == "solved" and "exact_generations" not in data["perturbation"]
+    old = cli("--robust", "--episodes", "2", "--ranking", "cost", "--exact-generations", "1", "--json", "-o", str(tmp_path / "old.sexp"))
+    assert old.returncode == 0, old.stderr
+    assert "ranking" not in json.loads(old.stdout)["perturbation"] and json.loads(old.stdout)["perturbation"]["exact_generations"] == 1
+    for args, word in ((("--ranking", "luck"), "ranking"), (("--exact-generations", "3"), "exact-generations")):
+        bad = cli("--robust", *args, "-o", str(tmp_path / "bad.sexp"))
+        assert bad.returncode == 2 and word in bad.stderr and "Traceback" not in bad.stderr, bad.stderr
 
 
 # -- issue 13: the control style, the gains and the 95% verdicts --------------------------------
