@@ -1,0 +1,140 @@
+"""Issue 13's measurements of robust evolution and the robust study (seed 0, runs seeded [0, k]).
+
+``sweep``: P(solved) by generation for robust evolution's selection rules and starts on the paper's 20, 20 and 40
+runs per problem; each run's best program (its best solution if it has one) run on 200 fresh episodes (reach,
+contact, reached without contact). One line of JSON per run; a summary at the end.
+
+    .venv/bin/python benchmarks/robust.py sweep --variants cost/0,solved/0,solved/10,cost/10 --generations 30 --out sweep.jsonl
+
+``table``: reproduce's robust stage called directly: paper-style runs (10 generations) and robust runs, then
+paper, control and robust programs (5 each) on the lab's robot from 50 perturbed starts; prints the README's
+robust block, the gains and the seconds of each part.
+
+    .venv/bin/python benchmarks/robust.py table --generations 30 --ranking solved --exact 10 --out table.json
+
+Both use 2 worker processes; their seconds grow when other jobs share the cores.
+"""
+
+from __future__ import annotations
+
+import argparse
+import collections
+import json
+import time
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import replace
+
+import numpy as np
+
+from handeye.gp.evolve import GPConfig, evolve
+from handeye.simulator.execute import CONTACTS, REACHED, Simulator, motion_commands_bound
+from handeye.simulator.perturb import Perturbation, sample_episodes
+from handeye.study.rig import Rig
+from handeye.study.worlds import prepare
+
+RUNS = {"problem1": 20, "problem2": 20, "problem3": 40}
+_SIMULATORS: dict = {}
+
+
+def _simulator(name: str) -> Simulator:
+    if name not in _SIMULATORS:
+        _SIMULATORS[name] = Simulator(prepare(name, kinematics="table", rig=Rig(), log=lambda m: None).world)
+    return _SIMULATORS[name]
+
+
+def _sweep_run(name: str, ranking: str, exact: int, generations: int, run: int) -> dict:
+    sim = _simulator(name)
+    started = time.perf_counter()
+    result = evolve(sim, GPConfig(generations=generations), seed=np.random.SeedSequence([0, run]), perturbation=replace(Perturbation(), ranking=ranking, exact_generations=exact))
+    program = result.best_solution if result.best_solution is not None else result.best_program
+    episodes = sample_episodes(sim.world, Perturbation(episodes=200), np.random.default_rng([7, run]), commands=motion_commands_bound([program]))
+    out = sim.run_episodes([program], episodes)[0]
+    reach, contact = out[:, REACHED] > 0, out[:, CONTACTS] > 0
+    return {"problem": name, "variant": f"{ranking}/exact{exact}", "run": run, "solved_generation": result.solved_generation, "generations": generations,
+            "fresh_reach": float(reach.mean()), "fresh_contact": float(contact.mean()), "fresh_strict": float((reach & ~contact).mean()),
+            "seconds": time.perf_counter() - started}
+
+
+def sweep(args) -> None:
+    variants = [(v.split("/")[0], int(v.split("/")[1])) for v in args.variants.split(",")]
+    jobs = [(n, r, e, args.generations, k) for n in args.problems.split(",") for r, e in variants for k in range(RUNS[n])]
+    rows = []
+    with ProcessPoolExecutor(args.workers) as pool, open(args.out, "w") as f:
+        for row in pool.map(_sweep_run, *zip(*jobs)):
+            rows.append(row)
+            f.write(json.dumps(row) + "\n")
+            f.flush()
+    groups = collections.defaultdict(list)
+    for row in rows:
+        groups[(row["problem"], row["variant"])].append(row)
+    for (name, variant), group in groups.items():
+        marks = [g for g in (9, 19, 29, 39, 49, 59) if g < args.generations]
+        solved = [sum(r["solved_generation"] is not None and r["solved_generation"] <= g for r in group) for g in marks]
+        print(name, variant, " ".join(f"gen {g}: {s}/{len(group)}" for g, s in zip(marks, solved)),
+              f"best programs on fresh episodes: reach {np.mean([r['fresh_reach'] for r in group]):.2f} contact {np.mean([r['fresh_contact'] for r in group]):.2f} "
+              f"solved {np.mean([r['fresh_strict'] for r in group]):.2f}; {np.mean([r['seconds'] for r in group]):.1f} s per run")
+
+
+def _gp_run(name: str, generations: int, perturbation, run: int) -> dict:
+    from handeye.study.experiment import run_one
+
+    return run_one(_simulator(name), GPConfig(generations=generations), 0, run, perturbation)
+
+
+def table(args) -> None:
+    from handeye.lab.scene import load_scene
+    from handeye.study.experiment import summarise
+    from handeye.study.markdown import blocks
+    from handeye.study.robust import gains, style_margin, trial_programs
+    from handeye.study.transfer import select_programs
+
+    perturbation = replace(Perturbation(), ranking=args.ranking, exact_generations=args.exact)
+    results = {"robust_generations": args.generations, "perturbation": perturbation.to_json(), "problems": {}}
+    rows, gain_rows = [], []
+    with ProcessPoolExecutor(args.workers) as pool:
+        for name in args.problems.split(","):
+            n = RUNS[name]
+            t0 = time.perf_counter()
+            paper = list(pool.map(_gp_run, [name] * n, [10] * n, [None] * n, range(n)))
+            t1 = time.perf_counter()
+            robust = list(pool.map(_gp_run, [name] * n, [args.generations] * n, [perturbation] * n, range(n)))
+            t2 = time.perf_counter()
+            styles = {}
+            for style, records, generations in (("paper", paper, 10), ("control", paper, 10), ("robust", robust, args.generations)):
+                transfer = trial_programs(load_scene(name), select_programs(records, 5), rig=Rig(), trials=50, seed=0, workers=args.workers,
+                                          reach_margin=style_margin(style, perturbation.reach_margin))
+                styles[style] = {"statistics": summarise(records, GPConfig(generations=generations))["statistics"], "transfer": transfer}
+                st = styles[style]["statistics"]
+                rows.append({"problem": name, "style": style, "solved": st["solved"], "runs": st["runs"], "effort_koza": st["effort"]["koza"]["effort"],
+                             **{k: transfer[k] for k in ("programs", "starts", "trials", "successes", "rate", "interval", "reach_margin")}})
+            t3 = time.perf_counter()
+            gain_rows.append({"problem": name, **gains(styles)})
+            results["problems"][name] = {"styles": styles, "gains": gain_rows[-1], "seconds": {"paper_gp": t1 - t0, "robust_gp": t2 - t1, "transfer": t3 - t2},
+                                         "robust_solved_generations": [r["solved_generation"] for r in robust]}
+            print(name, "seconds", {k: round(v, 1) for k, v in results["problems"][name]["seconds"].items()}, flush=True)
+            with open(args.out, "w") as f:
+                json.dump(results, f, indent=1)
+    print(blocks({"problems": {}, "beyond": {"perturbation": perturbation.to_json()}, "beyond_tables": {"robust": rows, "robust_gains": gain_rows}})["robust"])
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    s = sub.add_parser("sweep")
+    s.add_argument("--variants", default="cost/0,solved/0,solved/10,cost/10", help="ranking/exact_generations, comma-separated")
+    s.add_argument("--generations", type=int, default=30)
+    s.add_argument("--out", default="robust-sweep.jsonl")
+    t = sub.add_parser("table")
+    t.add_argument("--generations", type=int, default=30)
+    t.add_argument("--ranking", default="solved")
+    t.add_argument("--exact", type=int, default=10)
+    t.add_argument("--out", default="robust-table.json")
+    for p in (s, t):
+        p.add_argument("--problems", default="problem1,problem2,problem3")
+        p.add_argument("--workers", type=int, default=2)
+    args = parser.parse_args()
+    sweep(args) if args.command == "sweep" else table(args)
+
+
+if __name__ == "__main__":
+    main()
