@@ -10,7 +10,7 @@ reproduce started again on the same folder goes on where it stopped.
 from __future__ import annotations
 
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Callable
 
@@ -32,6 +32,7 @@ from handeye.study.ablation import effort_summary, random_semantics
 from handeye.study.accuracy import accuracy
 from handeye.study.experiment import RunPool, run_experiment, summarise
 from handeye.study.online import online_study as _online_study
+from handeye.study.robust import style_margin
 from handeye.study.robust import trial_programs as _robust_trials
 from handeye.study.figures import distortion_figure
 from handeye.study.rig import Rig, table_for
@@ -49,18 +50,23 @@ NO_GROUND_TRUTH = ("A real rig has no ground truth: Table 2's successes are runs
 class Beyond:
     """The settings of the studies past the paper."""
 
-    perturbation: Perturbation = Perturbation()
+    # robust evolution: a paper-style start (10 exact generations), then 20 on episodes, ranked by episodes solved
+    # (docs/semantics.md, "Selection"); the first rule was Perturbation(ranking="cost") over robust_generations=10
+    perturbation: Perturbation = Perturbation(exact_generations=10)
     trials: int = 50  # perturbed starts per program on the robot
     programs: int = 5  # programs per problem and style taken to the robot
+    robust_generations: int = 30  # robust evolution's generations, the exact ones included
     online_seeds: int = 3
     online_cycles: int = 20
     plan_repeats: int = 10  # runs of each sampling planner
     plan_time_limit: float = 5.0  # [s]
 
     def __post_init__(self):
-        for name in ("trials", "programs", "online_seeds", "online_cycles", "plan_repeats"):
+        for name in ("trials", "programs", "robust_generations", "online_seeds", "online_cycles", "plan_repeats"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be at least 1, got {getattr(self, name)}")
+        if self.perturbation.exact_generations >= self.robust_generations:
+            raise ValueError(f"robust_generations ({self.robust_generations}) must exceed the perturbation's exact_generations ({self.perturbation.exact_generations})")
         if self.plan_time_limit <= 0:
             raise ValueError(f"plan_time_limit must be positive, got {self.plan_time_limit}")
 OWN_FILES = {"ablation.json", "results.sqlite", "results.sqlite-wal", "results.sqlite-shm", "results.json", "report.html", "fig5.png", "fig6.png", "fig7.png", "fig8.png"}
@@ -318,15 +324,16 @@ def _beyond(name, prepared, records, results_db, runs, seed, config, workers, da
     trial_programs, online_study, compare_planners = (_stored(results_db, "robust transfer", _robust_trials), _stored(results_db, "online", _online_study),
                                                       _stored(results_db, "planners", _compare_planners))
     bar = progress_factory(f"{name} (robust): GP runs") if progress_factory else None
-    robust = run_experiment(prepared.world, results_db, f"{name}/robust", name, runs=runs, seed=seed, config=config, workers=workers, progress=bar, dask=dask, perturbation=beyond.perturbation, semantics=semantics, pool=pool)
+    robust_config = replace(config, generations=beyond.robust_generations)
+    robust = run_experiment(prepared.world, results_db, f"{name}/robust", name, runs=runs, seed=seed, config=robust_config, workers=workers, progress=bar, dask=dask, perturbation=beyond.perturbation, semantics=semantics, pool=pool)
     clock.lap(f"{name}: robust GP runs")
     scene = load_scene(name)
     status(f"{name}: paper-style and robust programs on the robot from perturbed starts")
     styles = {}
-    for style, recs in (("paper", records), ("robust", robust)):
+    for style, recs in (("paper", records), ("control", records), ("robust", robust)):  # control: paper-style programs under the robust reach margin
         chosen = select_programs(recs, beyond.programs)
-        margin = beyond.perturbation.reach_margin if style == "robust" else 0.0  # each style under the reach rule it was evolved for
-        styles[style] = {"statistics": summarise(recs, config)["statistics"], "transfer": trial_programs(scene, chosen, rig=rig, trials=beyond.trials, seed=seed, workers=workers, reach_margin=margin, semantics=semantics)}
+        margin = style_margin(style, beyond.perturbation.reach_margin)
+        styles[style] = {"statistics": summarise(recs, robust_config if style == "robust" else config)["statistics"], "transfer": trial_programs(scene, chosen, rig=rig, trials=beyond.trials, seed=seed, workers=workers, reach_margin=margin, semantics=semantics)}
     clock.lap(f"{name}: robust transfer on the robot")
     status(f"{name}: learning online on the robot")
     online = [online_study(name, seed=seed + k, rig=rig, max_cycles=beyond.online_cycles) for k in range(beyond.online_seeds)]
