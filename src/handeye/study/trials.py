@@ -81,7 +81,8 @@ def context_digest(scene: Scene, rig: Rig, semantics: Semantics) -> str:
     from handeye.files import code_digest
     from handeye.study import playback
 
-    blob = {"scene": scene.to_toml(), "rig": _rig_description(rig, scene), "semantics": semantics.to_json(), "code": code_digest(act, program, robot, playback)}
+    described = scene.to_toml() if hasattr(scene, "to_toml") else repr(scene)  # a real rig's bench (a frozen dataclass) has no TOML
+    blob = {"scene": described, "rig": _rig_description(rig, scene), "semantics": semantics.to_json(), "code": code_digest(act, program, robot, playback)}
     blob["trials"] = code_digest(sys.modules[__name__])
     return hashlib.sha256(json.dumps(blob, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
