@@ -145,6 +145,7 @@ class Harness:
     background: np.ndarray  # the bench without the arm: later frames draw the markers on it
     first_frame: np.ndarray  # the frame at the initial pose (with the links): what both sides read the scene from
     unreadable: int  # poses the table knows whose markers would overlap (unknown to the harness's world)
+    clearance: np.ndarray  # (H, W) the first frame's obstacle clearance [px], behind the world's contacts
     name: str = ""
     _verified: set = field(default_factory=set, repr=False)
     _frames: OrderedDict = field(default_factory=OrderedDict, repr=False)  # the last frames drawn, by pose
@@ -197,7 +198,7 @@ def build_harness(background: np.ndarray, joints: np.ndarray, known: np.ndarray,
     world = build_world(first, observation, snapped, readable, initial, ranges, step, "harness", source_hash=digest)
     if world.out[initial] or world.collide[initial]:
         raise HarnessError(f"{name}: in the harness's world the initial pose {initial} is {'out of view' if world.out[initial] else 'on obstacle pixels'}")
-    harness = Harness(world, snapped, background, first, int(known.sum() - readable.sum()), name)
+    harness = Harness(world, snapped, background, first, int(known.sum() - readable.sum()), clearance_map(observation), name)
     _check_reads(harness, initial, observation.joints)
     return harness
 
@@ -328,7 +329,7 @@ class WorldRobot:
 
     def _contact(self, there, low, axis: int) -> tuple[Contact, ...]:
         """The links that touch, at the new pose or half way (for the report only; the controller counts the contact)."""
-        world, joints, clearance = self.world, self.harness.joints, self._clearance()
+        world, joints, clearance = self.world, self.harness.joints, self.harness.clearance
         points = joints[there]
         if not world.collide[there]:
             other = list(low)
@@ -338,13 +339,6 @@ class WorldRobot:
         touching = tuple(Contact(names[k], -1) for k in range(3)
                          if _segment_clearance(clearance, points[k, 0], points[k, 1], points[k + 1, 0], points[k + 1, 1]) <= world.half_width)
         return touching or (Contact("upper_arm", -1),)
-
-    def _clearance(self) -> np.ndarray:
-        found = getattr(self.harness, "_clearance_map", None)
-        if found is None:
-            found = clearance_map(observe(self.harness.first_frame))
-            self.harness._clearance_map = found  # type: ignore[attr-defined]
-        return found
 
     def step(self, joint: Joint, direction: int) -> StepResult:
         if direction not in (-1, 1):
@@ -613,3 +607,138 @@ def ideal_gap(scene: str, programs, *, kinematics=("table", "model"), semantics:
         out["kinematics"][k] = {"parted": parted, "share": parted / n if n else 0.0, "interval": [low, high], "why": dict(sorted(why.items(), key=lambda kv: -kv[1])),
                                 "reached": {"robot": reached["robot"], "simulator": reached[k]}, "partings": partings[k]}
     return out
+
+
+# -- a reproduce database's solutions ------------------------------------------------------------
+def database_solutions(path) -> list[dict]:
+    """Every solution stored in a results database (``results.sqlite`` of ``handeye reproduce``): each
+    run's first and best solution (the same program once), with its experiment's name, scene,
+    kinematics and semantics. A missing or foreign file is refused (:class:`HarnessError`) by name."""
+    from pathlib import Path
+
+    from handeye.study.database import DatabaseError, Results
+
+    path = Path(path)
+    if not path.is_file():
+        raise HarnessError(f"{path}: no results database there")
+    try:
+        results = Results(path)
+    except DatabaseError as exc:
+        raise HarnessError(str(exc)) from None
+    try:
+        out = []
+        for experiment in results.experiments():
+            semantics = Semantics.from_json(experiment["semantics"])
+            for run in results.runs(experiment["id"], generations=False):
+                texts = [t for t in (run["first_solution"], run["best_solution"]) if t]
+                for which, text in zip(("first", "best"), texts):
+                    if which == "best" and text == texts[0]:
+                        continue
+                    out.append({"experiment": experiment["name"], "scene": experiment["scene"], "kinematics": experiment["kinematics"], "semantics": semantics,
+                                "run": run["run"], "which": which, "program": text})
+        return out
+    finally:
+        results.close()
+
+
+def differential_database(path, table, scenes=None) -> dict:
+    """:func:`differential` on every solution of a results database, each scene's harness built on
+    ``table`` (a :class:`LookupTable` or its path), each program under its experiment's semantics:
+    per scene and semantics the counts, and every divergence (with its experiment and run)."""
+    solutions = database_solutions(path)
+    by_scene: dict[str, list] = {}
+    for solution in solutions:
+        if scenes is None or solution["scene"] in scenes:
+            by_scene.setdefault(solution["scene"], []).append(solution)
+    out = {"database": str(path), "solutions": 0, "equal": 0, "scenes": {}, "divergences": []}
+    for scene, items in sorted(by_scene.items()):
+        harness = scene_harness(scene, table)
+        groups: dict[Semantics, list] = {}
+        for item in items:
+            groups.setdefault(item["semantics"], []).append(item)
+        row = out["scenes"][scene] = {"solutions": len(items), "equal": 0, "world": harness.summary()}
+        for semantics, group in groups.items():
+            result = differential(harness, [g["program"] for g in group], semantics)
+            row["equal"] += result["equal"]
+            for d in result["divergences"]:
+                item = group[d["index"]]
+                out["divergences"].append({"scene": scene, "experiment": item["experiment"], "run": item["run"], "which": item["which"], **d})
+        out["solutions"] += row["solutions"]
+        out["equal"] += row["equal"]
+    return out
+
+
+# -- a command line for the measurements (the lead wires it into handeye's CLI) ----------------------
+def _gap_summary(gap: dict) -> dict:
+    """A gap without its per-program partings: the figures."""
+    return {k: {kk: vv for kk, vv in row.items() if kk != "partings"} | {"first_partings": row["partings"][:3]} for k, row in gap["kinematics"].items()}
+
+
+def main(argv=None) -> int:
+    """``python -m handeye.study.differential check|gap [--programs N] [--database PATH] [--problems ...] [--out FILE]``:
+    ``check`` runs the differential (harness on the lab's ground truth, or on the cached table with
+    ``--table``), ``gap`` the ideal robot's gap (table and model), on N random programs per problem
+    (seeded) and, with ``--database``, on every solution stored there; JSON to ``--out`` or stdout."""
+    import argparse
+    import json
+    import sys
+    import time
+
+    from handeye.gp.operators import initial_population
+
+    parser = argparse.ArgumentParser(prog="python -m handeye.study.differential")
+    parser.add_argument("what", choices=("check", "gap"))
+    parser.add_argument("--programs", type=int, default=500)
+    parser.add_argument("--seed", type=int, default=2026)
+    parser.add_argument("--database", default=None)
+    parser.add_argument("--problems", nargs="+", default=["problem1", "problem2", "problem3"])
+    parser.add_argument("--table", action="store_true", help="check: on the cached look-up table (swept if missing) instead of the ground truth")
+    parser.add_argument("--out", default=None)
+    args = parser.parse_args(argv)
+    try:
+        solutions = database_solutions(args.database) if args.database else []
+    except HarnessError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    report: dict = {"what": args.what, "programs": args.programs, "seed": args.seed, "database": args.database, "problems": {}}
+    for problem in args.problems:
+        started = time.time()
+        randoms = initial_population(np.random.default_rng([args.seed, args.problems.index(problem)]), args.programs, *DEFAULT.initial_sizes) if args.programs else []
+        stored = [s for s in solutions if s["scene"] == problem]
+        row: dict = {}
+        if args.what == "check":
+            table = None
+            if args.table:
+                from handeye.lab.scene import load_scene
+                from handeye.study.rig import table_for
+
+                table, _, _ = table_for(load_scene(problem))
+            harness = scene_harness(problem, table)
+            row["random"] = differential(harness, randoms)
+            groups: dict = {}
+            for s in stored:
+                groups.setdefault(s["semantics"], []).append(s["program"])
+            row["solutions"] = [differential(harness, programs, semantics) for semantics, programs in groups.items()]
+        else:
+            if randoms:
+                row["random"] = _gap_summary(ideal_gap(problem, randoms))
+            if stored:
+                groups = {}
+                for s in stored:
+                    groups.setdefault(s["semantics"], []).append(s["program"])
+                row["solutions"] = {semantics.label(): {"programs": len(programs), **_gap_summary(ideal_gap(problem, programs, semantics=semantics))} for semantics, programs in groups.items()}
+        row["seconds"] = round(time.time() - started, 1)
+        report["problems"][problem] = row
+        print(f"{problem}: {row['seconds']} s", file=sys.stderr, flush=True)
+    text = json.dumps(report, indent=1, default=str)
+    if args.out:
+        from pathlib import Path
+
+        Path(args.out).write_text(text)
+    else:
+        print(text)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
