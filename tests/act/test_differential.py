@@ -44,7 +44,7 @@ def test_differential_harness_reads_back_exactly(harnesses):
             robot._index = index
             seen = locate_joints(robot.capture())
             want = harness.joints[index]
-            assert np.array_equal(seen[3], want[3]) and np.array_equal(np.sort(seen[:3], axis=0), np.sort(want[:3], axis=0)), (name, index)
+            assert np.array_equal(seen[3], want[3]) and sorted(map(tuple, seen[:3].tolist())) == sorted(map(tuple, want[:3].tolist())), (name, index)
         # the controller's scene is the world's: target, radius, obstacles behind see?
         controller = RobotController(WorldRobot(harness))
         assert tuple(controller.target) == world.target_center and controller.target_radius == world.target_radius

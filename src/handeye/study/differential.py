@@ -177,6 +177,8 @@ def build_harness(background: np.ndarray, joints: np.ndarray, known: np.ndarray,
         raise HarnessError(f"{name}: the table's joints must be (S, E, W, 4, 2), got {joints.shape}")
     if known.shape != joints.shape[:3] or known.dtype != bool:
         raise HarnessError(f"{name}: the table's known poses must be a bool array of the joints' lattice {joints.shape[:3]}, got {known.shape} {known.dtype}")
+    if not (isinstance(step, (int, float)) and step > 0):
+        raise HarnessError(f"{name}: the lattice step must be a positive number of degrees, got {step!r}")
     ranges = tuple(tuple(float(v) for v in r) for r in ranges)
     lattice = tuple(int(round((high - low) / step)) + 1 for low, high in ranges) if len(ranges) == 3 else None
     if lattice != joints.shape[:3]:
@@ -207,7 +209,7 @@ def _check_reads(harness: Harness, index, seen: np.ndarray) -> None:
     """Vision read the frame at ``index`` back exactly (the fingertip, and the three discs as a set:
     which disc is called the elbow does not matter to the controller)."""
     want = harness.joints[index]
-    if not (np.array_equal(seen[3], want[3]) and np.array_equal(np.sort(seen[:3], axis=0), np.sort(want[:3], axis=0))):
+    if not (np.array_equal(seen[3], want[3]) and sorted(map(tuple, seen[:3].tolist())) == sorted(map(tuple, want[:3].tolist()))):
         raise AssertionError(f"{harness.name}: vision read the harness's frame at {index} as {seen.tolist()}, drawn at {want.tolist()}")
 
 
@@ -567,8 +569,10 @@ def ideal_gap(scene: str, programs, *, kinematics=("table", "model"), semantics:
     it (or the reverse), or a fingertip read differently (inc?/dec?/see?, or the target's rim).
 
     Returns, per kinematics: ``parted`` (count), ``share`` with its 95% Wilson interval, ``why``
-    (counts by the first cause, see :func:`_parting`), and ``partings``: per parted program its index
-    and the first pose where the runs part (JSON-able)."""
+    (counts by the first cause, see :func:`_parting`), ``parting_move`` (median and quartiles of the
+    number of common moves before the runs part), ``reached`` (runs that reached, robot and simulator),
+    and ``partings``: per parted program its index and the first pose where the runs part, the motion
+    command there and what each side made of it (JSON-able)."""
     from handeye.lab.arm import ServoParams
     from handeye.lab.camera import CameraParams
     from handeye.study.rig import Rig
@@ -604,7 +608,9 @@ def ideal_gap(scene: str, programs, *, kinematics=("table", "model"), semantics:
         why: dict[str, int] = {}
         for p in partings[k]:
             why[p["why"]] = why.get(p["why"], 0) + 1
+        at = [p["move"] for p in partings[k]]
         out["kinematics"][k] = {"parted": parted, "share": parted / n if n else 0.0, "interval": [low, high], "why": dict(sorted(why.items(), key=lambda kv: -kv[1])),
+                                "parting_move": {"median": float(np.median(at)), "quartiles": [float(v) for v in np.percentile(at, [25, 75])]} if at else None,
                                 "reached": {"robot": reached["robot"], "simulator": reached[k]}, "partings": partings[k]}
     return out
 
