@@ -11,10 +11,11 @@ from numba import njit
 from handeye.act import RobotController, run_on_robot
 from handeye.gp.operators import initial_population
 from handeye.program import parse
+from handeye.robot import Robot
 from handeye.semantics import DEFAULT, VARIANTS
 from handeye.simulator.execute import Simulator
 from handeye.simulator.world import clearance_map, sight_clear
-from handeye.study.differential import HarnessError, WorldRobot, build_harness, compare, differential, scene_harness, separated
+from handeye.study.differential import HarnessError, WorldRobot, build_harness, compare, differential, scene_harness
 from handeye.vision import locate_joints
 
 PROBLEMS = ("problem1", "problem2", "problem3")
@@ -38,6 +39,7 @@ def test_differential_harness_reads_back_exactly(harnesses):
     for name, harness in harnesses.items():
         world = harness.world
         robot = WorldRobot(harness)
+        assert isinstance(robot, Robot)
         assert np.array_equal(robot.capture(), harness.first_frame), name
         candidates = np.argwhere(world.known & ~world.out)
         for index in map(tuple, candidates[rng.choice(len(candidates), 400, replace=False)]):
@@ -71,40 +73,54 @@ def test_differential_other_readings_sample(harnesses, name, reading):
     assert result["equal"] == 60, _report(result)
 
 
+def _neighbour(world, free, test):
+    """A free pose and the motion into a neighbour for which ``test(there)`` holds."""
+    names = (("s-", "s+"), ("e-", "e+"), ("w-", "w+"))
+    for here in map(tuple, np.argwhere(free)):
+        for axis in range(3):
+            for direction, motion in ((1, names[axis][0]), (-1, names[axis][1])):
+                there = list(here)
+                there[axis] += direction
+                if 0 <= there[axis] < world.shape[axis] and test(tuple(there)):
+                    return here, motion, tuple(there)
+    raise AssertionError("no such pose")
+
+
 def test_differential_contact_before_view(harnesses):
     """Hand-worked: a step into a pose both out of view and in contact. The lab's arm is stopped by the
     obstacle before any camera can see it leave the view, so the controller counts a contact (PAIN +5,
     out? false); the simulator now tests contact first and agrees (it used to say out, PAIN -1)."""
     harness = harnesses["problem3"]
     world = harness.world
-    free = world.known & ~world.out & ~world.collide & ~world.reached & separated(harness.joints)
-    found = None
-    for here in map(tuple, np.argwhere(free)):
-        for axis, (plus, minus) in enumerate((("s-", "s+"), ("e-", "e+"), ("w-", "w+"))):
-            for direction, motion in ((1, plus), (-1, minus)):
-                there = list(here)
-                there[axis] += direction
-                there = tuple(there)
-                if 0 <= there[axis] < world.shape[axis] and world.out[there] and world.collide[there] and world.known[there]:
-                    found = here, motion
-                    break
-            if found:
-                break
-        if found:
-            break
-    assert found is not None
-    here, motion = found
+    free = world.known & ~world.out & ~world.collide & ~world.reached
+    here, motion, there = _neighbour(world, free, lambda q: world.known[q] and world.out[q] and world.collide[q])
     local = build_harness(harness.background, harness.joints, world.known, world.ranges, world.step, here, name="problem3 at the border")
-    joint_axis = "sew".index(motion[0])
-    there = list(here)
-    there[joint_axis] += 1 if motion[1] == "-" else -1
-    assert local.world.out[tuple(there)] and local.world.collide[tuple(there)]
+    assert local.world.out[there] and local.world.collide[there]
     program = parse(f"(if-not out? {motion} {motion})")  # one contact, then out? false: the same step again
     outcome, states = Simulator(local.world).run_states(program)
     run = run_on_robot(WorldRobot(local), program)
     assert states[1].tolist() == [*here, 5, 0, 0, 0]  # stuck, PAIN 5 after the first evaluation, out? false
     assert run.states[1] == (local.world.pose(here), 5, False, False, False)
     assert outcome.contacts == run.contacts == outcome.evaluations == 10 and outcome.dead and run.dead
+    assert compare(local, program)["equal"]
+
+
+def test_differential_unknown_pose_is_out_on_both_sides(harnesses):
+    """Hand-worked: a step into a pose the table does not know. The simulator refuses it as out of
+    bound; the WorldRobot moves there and shows a frame with no arm, which the controller reads as out of
+    view and steps back from: the same state (pose, PAIN 0, out? true), the robot one step there and back."""
+    harness = harnesses["problem1"]
+    world = harness.world
+    free = world.known & ~world.out & ~world.collide & ~world.reached
+    here, motion, there = _neighbour(world, free, lambda q: not world.known[q] and not world.collide[q])
+    local = build_harness(harness.background, harness.joints, world.known, world.ranges, world.step, here, name="problem1 beside a hole")
+    assert not local.world.known[there]
+    program = parse(motion)
+    robot = WorldRobot(local)
+    run = run_on_robot(robot, program)
+    outcome, states = Simulator(local.world).run_states(program)
+    assert states[1].tolist() == [*here, 0, 0, 0, 1] and run.states[1] == (local.world.pose(here), 0, False, False, True)
+    assert robot.steps == 2 * run.commands and run.moves == outcome.moves == 0 and outcome.dead and run.dead
     assert compare(local, program)["equal"]
 
 
