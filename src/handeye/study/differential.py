@@ -28,7 +28,6 @@ The study layer may import the lab; vision, the simulator and the GP never do.
 from __future__ import annotations
 
 import hashlib
-from collections import OrderedDict
 from dataclasses import dataclass, field
 
 import cv2
@@ -44,11 +43,10 @@ from handeye.vision import VisionError, locate_joints, observe
 
 MARKER_BGR = (255, 0, 0)  # uniform blueness: every marker pixel weighs the same in vision's centroid
 LINK_BGR = (40, 130, 235)  # the lab's orange (vision's link threshold; the world's half width is read from it)
-LINK_THICKNESS = 9  # [px] the world's half width is read from them; the frame at the initial pose is the first frame, to the pixel
+LINK_THICKNESS = 9  # [px] drawn in the first frame (the world's half width is read from them); later frames need only the markers
 DISC_RADIUS2 = 5.0  # [half pixels^2 / 4]: a disc of radius sqrt(5) px around a half-pixel centre
 CROSS_ARM = 5  # [px] the fingertip's plus sign: arms this long (4.5 around a half-pixel centre)
 DISC_EXTENT, CROSS_EXTENT = 2.0, 5.0  # [px] Chebyshev reach of the shapes' pixels from their centre
-FRAME_CACHE = 96  # frames kept (320 x 240: 22 MB)
 SEPARATION = 3.5  # [px] markers' reaches plus this apart: no two blobs touch or share vision's centroid box (2 px margin)
 
 
@@ -148,7 +146,6 @@ class Harness:
     clearance: np.ndarray  # (H, W) the first frame's obstacle clearance [px], behind the world's contacts
     name: str = ""
     _verified: set = field(default_factory=set, repr=False)
-    _frames: OrderedDict = field(default_factory=OrderedDict, repr=False)  # the last frames drawn, by pose
 
     def summary(self) -> dict:
         w = self.world
@@ -192,6 +189,7 @@ def build_harness(background: np.ndarray, joints: np.ndarray, known: np.ndarray,
         raise HarnessError(f"{name}: the table does not know the initial pose {initial}, or its markers would overlap")
     background = _clean_background(background)
     first = draw_frame(background, snapped[initial], links=True)
+    first.flags.writeable = False
     try:
         observation = observe(first)
     except VisionError as exc:
@@ -306,6 +304,8 @@ class WorldRobot:
         self.check = check
         self._index = tuple(self.world.initial)
         self._angles = [[float(low + self.world.step * i) for i in range(n)] for (low, _), n in zip(self.world.ranges, self.world.shape)]
+        self._buffer: np.ndarray | None = None  # the frame later captures draw into
+        self._drawn = None  # the pixels the last markers cover
         self.steps = 0  # step commands received
 
     @property
@@ -361,29 +361,44 @@ class WorldRobot:
         return StepResult(moved=True, commanded=self.commanded)
 
     def capture(self) -> np.ndarray:
-        """The frame at the current pose (read-only: frames are shared from a small cache, as random
-        programs stay near a few poses)."""
+        """The frame at the current pose, read-only and valid until the next capture (as a camera
+        driver's buffer): at the harness's initial pose its first frame (with the links, what the world
+        was built from); elsewhere the bench with the four markers only, all that vision reads after the
+        first frame (the controller takes the target and the obstacles from its first frame)."""
         index = self._index
-        cache = self.harness._frames
-        frame = cache.get(index)
-        if frame is not None:
-            cache.move_to_end(index)
-            return frame
-        frame = draw_frame(self.harness.background, self.harness.joints[index] if self.world.known[index] else None, links=True)
-        frame.flags.writeable = False
-        cache[index] = frame
-        if len(cache) > FRAME_CACHE:
-            cache.popitem(last=False)
-        if not self.world.known[index]:
-            return frame
-        if self.check and not self.world.out[index] and index not in self.harness._verified:
+        if index == self.world.initial:
+            return self.harness.first_frame
+        buffer = self._buffer
+        if buffer is None:
+            buffer = self._buffer = self.harness.background.copy()
+        buffer.flags.writeable = True
+        if self._drawn is not None:  # put back the bench where the last markers were
+            ys, xs = self._drawn
+            buffer[ys, xs] = self.harness.background[ys, xs]
+            self._drawn = None
+        known = self.world.known[index]
+        if known:
+            xs, ys = _markers(self.harness.joints[index], buffer.shape)
+            buffer[ys, xs] = MARKER_BGR
+            self._drawn = (ys, xs)
+        buffer.flags.writeable = False
+        if known and self.check and not self.world.out[index] and index not in self.harness._verified:
             try:
-                seen = locate_joints(frame)
+                seen = locate_joints(buffer)
             except VisionError as exc:
                 raise AssertionError(f"{self.harness.name}: vision cannot read the harness's frame at {index} (in view): {exc}") from None
             _check_reads(self.harness, index, seen)
             self.harness._verified.add(index)
-        return frame
+        return buffer
+
+
+def _markers(joints: np.ndarray, shape) -> tuple[np.ndarray, np.ndarray]:
+    """(xs, ys) of the four markers' pixels inside an image of ``shape``."""
+    parts = [marker_pixels(joints[k], fingertip=k == 3) for k in range(4)]
+    xs = np.concatenate([p[0] for p in parts])
+    ys = np.concatenate([p[1] for p in parts])
+    inside = (xs >= 0) & (xs < shape[1]) & (ys >= 0) & (ys < shape[0])
+    return xs[inside], ys[inside]
 
 
 # -- the comparison ---------------------------------------------------------------------------
