@@ -42,7 +42,9 @@ def test_differential_ideal_gap_reports_where_runs_part(lab_table):
         assert parting["why"] in WHY and len(parting["pose"]) == 3
 
 
-def test_differential_refuses_a_missing_or_foreign_database(tmp_path):
+def test_differential_refuses_a_missing_or_foreign_database_or_scene(tmp_path):
+    with pytest.raises(HarnessError, match="scene 'problem9'"):
+        ideal_gap("problem9", ["(if-not out? s+ s-)"])
     with pytest.raises(HarnessError, match="no results database"):
         database_solutions(tmp_path / "results.sqlite")
     (tmp_path / "notes.sqlite").write_text("not a database")

@@ -146,6 +146,7 @@ class Harness:
     clearance: np.ndarray  # (H, W) the first frame's obstacle clearance [px], behind the world's contacts
     name: str = ""
     _verified: set = field(default_factory=set, repr=False)
+    _markers: dict = field(default_factory=dict, repr=False)  # pose -> its markers' pixels (xs, ys)
 
     def summary(self) -> dict:
         w = self.world
@@ -378,7 +379,11 @@ class WorldRobot:
             self._drawn = None
         known = self.world.known[index]
         if known:
-            xs, ys = _markers(self.harness.joints[index], buffer.shape)
+            drawn = self.harness._markers.get(index)
+            if drawn is None:  # the pixels of a pose's markers, computed once (a few hundred bytes)
+                xs, ys = _markers(self.harness.joints[index], buffer.shape)
+                drawn = self.harness._markers[index] = (xs.astype(np.int16), ys.astype(np.int16))
+            xs, ys = drawn
             buffer[ys, xs] = MARKER_BGR
             self._drawn = (ys, xs)
         buffer.flags.writeable = False
@@ -598,7 +603,10 @@ def ideal_gap(scene: str, programs, *, kinematics=("table", "model"), semantics:
         kinematics = (kinematics,)
     rig = rig or Rig()
     ideal = Rig(camera=CameraParams().noiseless(), servo=ServoParams.ideal())
-    lab_scene = rig.scene(scene)
+    try:
+        lab_scene = rig.scene(scene)
+    except ValueError as exc:
+        raise HarnessError(f"scene {scene!r}: {exc}") from None
     codes = [as_program(p, f"program {k}") for k, p in enumerate(programs)]
     prepared = {k: prepare(scene, kinematics=k, rig=rig, table_path=table_path, repeats=repeats, workers=workers, log=log) for k in kinematics}
     simulators = {k: Simulator(p.world, limits, semantics) for k, p in prepared.items()}
