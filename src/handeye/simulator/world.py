@@ -310,15 +310,17 @@ def match_pose(observation: Observation, joints: np.ndarray, known: np.ndarray) 
 
 
 def world_hash(image: np.ndarray, kinematics_hash: str, initial, kinematics: str) -> str:
-    """The cache key of a world: its image, kinematics and start, and the code that builds it."""
+    """The cache key of a world: its image, kinematics and start, and the code that builds it and runs programs in it."""
     import sys
 
     from handeye import vision
     from handeye.files import code_digest
     from handeye.kinematics import model
+    from handeye.simulator import execute
 
     digest = hashlib.sha256()
     digest.update(np.ascontiguousarray(image).tobytes())
-    code = code_digest(vision, sys.modules[__name__], model)
+    # the kernel too: experiments are keyed by this hash, and a run's result depends on the kernel's semantics
+    code = code_digest(vision, sys.modules[__name__], model, execute)
     digest.update(json.dumps([kinematics_hash, list(initial), kinematics, WORLD_FORMAT, code]).encode())
     return digest.hexdigest()[:20]
