@@ -28,7 +28,6 @@ The study layer may import the lab; vision, the simulator and the GP never do.
 from __future__ import annotations
 
 import hashlib
-from collections import OrderedDict
 from dataclasses import dataclass, field
 
 import cv2
@@ -44,11 +43,10 @@ from handeye.vision import VisionError, locate_joints, observe
 
 MARKER_BGR = (255, 0, 0)  # uniform blueness: every marker pixel weighs the same in vision's centroid
 LINK_BGR = (40, 130, 235)  # the lab's orange (vision's link threshold; the world's half width is read from it)
-LINK_THICKNESS = 9  # [px] the world's half width is read from them; the frame at the initial pose is the first frame, to the pixel
+LINK_THICKNESS = 9  # [px] drawn in the first frame (the world's half width is read from them); later frames need only the markers
 DISC_RADIUS2 = 5.0  # [half pixels^2 / 4]: a disc of radius sqrt(5) px around a half-pixel centre
 CROSS_ARM = 5  # [px] the fingertip's plus sign: arms this long (4.5 around a half-pixel centre)
 DISC_EXTENT, CROSS_EXTENT = 2.0, 5.0  # [px] Chebyshev reach of the shapes' pixels from their centre
-FRAME_CACHE = 96  # frames kept (320 x 240: 22 MB)
 SEPARATION = 3.5  # [px] markers' reaches plus this apart: no two blobs touch or share vision's centroid box (2 px margin)
 
 
@@ -145,9 +143,10 @@ class Harness:
     background: np.ndarray  # the bench without the arm: later frames draw the markers on it
     first_frame: np.ndarray  # the frame at the initial pose (with the links): what both sides read the scene from
     unreadable: int  # poses the table knows whose markers would overlap (unknown to the harness's world)
+    clearance: np.ndarray  # (H, W) the first frame's obstacle clearance [px], behind the world's contacts
     name: str = ""
     _verified: set = field(default_factory=set, repr=False)
-    _frames: OrderedDict = field(default_factory=OrderedDict, repr=False)  # the last frames drawn, by pose
+    _markers: dict = field(default_factory=dict, repr=False)  # pose -> its markers' pixels (xs, ys)
 
     def summary(self) -> dict:
         w = self.world
@@ -176,6 +175,8 @@ def build_harness(background: np.ndarray, joints: np.ndarray, known: np.ndarray,
         raise HarnessError(f"{name}: the table's joints must be (S, E, W, 4, 2), got {joints.shape}")
     if known.shape != joints.shape[:3] or known.dtype != bool:
         raise HarnessError(f"{name}: the table's known poses must be a bool array of the joints' lattice {joints.shape[:3]}, got {known.shape} {known.dtype}")
+    if not (isinstance(step, (int, float)) and step > 0):
+        raise HarnessError(f"{name}: the lattice step must be a positive number of degrees, got {step!r}")
     ranges = tuple(tuple(float(v) for v in r) for r in ranges)
     lattice = tuple(int(round((high - low) / step)) + 1 for low, high in ranges) if len(ranges) == 3 else None
     if lattice != joints.shape[:3]:
@@ -189,6 +190,7 @@ def build_harness(background: np.ndarray, joints: np.ndarray, known: np.ndarray,
         raise HarnessError(f"{name}: the table does not know the initial pose {initial}, or its markers would overlap")
     background = _clean_background(background)
     first = draw_frame(background, snapped[initial], links=True)
+    first.flags.writeable = False
     try:
         observation = observe(first)
     except VisionError as exc:
@@ -197,7 +199,7 @@ def build_harness(background: np.ndarray, joints: np.ndarray, known: np.ndarray,
     world = build_world(first, observation, snapped, readable, initial, ranges, step, "harness", source_hash=digest)
     if world.out[initial] or world.collide[initial]:
         raise HarnessError(f"{name}: in the harness's world the initial pose {initial} is {'out of view' if world.out[initial] else 'on obstacle pixels'}")
-    harness = Harness(world, snapped, background, first, int(known.sum() - readable.sum()), name)
+    harness = Harness(world, snapped, background, first, int(known.sum() - readable.sum()), clearance_map(observation), name)
     _check_reads(harness, initial, observation.joints)
     return harness
 
@@ -206,7 +208,7 @@ def _check_reads(harness: Harness, index, seen: np.ndarray) -> None:
     """Vision read the frame at ``index`` back exactly (the fingertip, and the three discs as a set:
     which disc is called the elbow does not matter to the controller)."""
     want = harness.joints[index]
-    if not (np.array_equal(seen[3], want[3]) and np.array_equal(np.sort(seen[:3], axis=0), np.sort(want[:3], axis=0))):
+    if not (np.array_equal(seen[3], want[3]) and sorted(map(tuple, seen[:3].tolist())) == sorted(map(tuple, want[:3].tolist()))):
         raise AssertionError(f"{harness.name}: vision read the harness's frame at {index} as {seen.tolist()}, drawn at {want.tolist()}")
 
 
@@ -303,6 +305,8 @@ class WorldRobot:
         self.check = check
         self._index = tuple(self.world.initial)
         self._angles = [[float(low + self.world.step * i) for i in range(n)] for (low, _), n in zip(self.world.ranges, self.world.shape)]
+        self._buffer: np.ndarray | None = None  # the frame later captures draw into
+        self._drawn = None  # the pixels the last markers cover
         self.steps = 0  # step commands received
 
     @property
@@ -328,7 +332,7 @@ class WorldRobot:
 
     def _contact(self, there, low, axis: int) -> tuple[Contact, ...]:
         """The links that touch, at the new pose or half way (for the report only; the controller counts the contact)."""
-        world, joints, clearance = self.world, self.harness.joints, self._clearance()
+        world, joints, clearance = self.world, self.harness.joints, self.harness.clearance
         points = joints[there]
         if not world.collide[there]:
             other = list(low)
@@ -338,13 +342,6 @@ class WorldRobot:
         touching = tuple(Contact(names[k], -1) for k in range(3)
                          if _segment_clearance(clearance, points[k, 0], points[k, 1], points[k + 1, 0], points[k + 1, 1]) <= world.half_width)
         return touching or (Contact("upper_arm", -1),)
-
-    def _clearance(self) -> np.ndarray:
-        found = getattr(self.harness, "_clearance_map", None)
-        if found is None:
-            found = clearance_map(observe(self.harness.first_frame))
-            self.harness._clearance_map = found  # type: ignore[attr-defined]
-        return found
 
     def step(self, joint: Joint, direction: int) -> StepResult:
         if direction not in (-1, 1):
@@ -365,29 +362,48 @@ class WorldRobot:
         return StepResult(moved=True, commanded=self.commanded)
 
     def capture(self) -> np.ndarray:
-        """The frame at the current pose (read-only: frames are shared from a small cache, as random
-        programs stay near a few poses)."""
+        """The frame at the current pose, read-only and valid until the next capture (as a camera
+        driver's buffer): at the harness's initial pose its first frame (with the links, what the world
+        was built from); elsewhere the bench with the four markers only, all that vision reads after the
+        first frame (the controller takes the target and the obstacles from its first frame)."""
         index = self._index
-        cache = self.harness._frames
-        frame = cache.get(index)
-        if frame is not None:
-            cache.move_to_end(index)
-            return frame
-        frame = draw_frame(self.harness.background, self.harness.joints[index] if self.world.known[index] else None, links=True)
-        frame.flags.writeable = False
-        cache[index] = frame
-        if len(cache) > FRAME_CACHE:
-            cache.popitem(last=False)
-        if not self.world.known[index]:
-            return frame
-        if self.check and not self.world.out[index] and index not in self.harness._verified:
+        if index == self.world.initial:
+            return self.harness.first_frame
+        buffer = self._buffer
+        if buffer is None:
+            buffer = self._buffer = self.harness.background.copy()
+        buffer.flags.writeable = True
+        if self._drawn is not None:  # put back the bench where the last markers were
+            ys, xs = self._drawn
+            buffer[ys, xs] = self.harness.background[ys, xs]
+            self._drawn = None
+        known = self.world.known[index]
+        if known:
+            drawn = self.harness._markers.get(index)
+            if drawn is None:  # the pixels of a pose's markers, computed once (a few hundred bytes)
+                xs, ys = _markers(self.harness.joints[index], buffer.shape)
+                drawn = self.harness._markers[index] = (xs.astype(np.int16), ys.astype(np.int16))
+            xs, ys = drawn
+            buffer[ys, xs] = MARKER_BGR
+            self._drawn = (ys, xs)
+        buffer.flags.writeable = False
+        if known and self.check and not self.world.out[index] and index not in self.harness._verified:
             try:
-                seen = locate_joints(frame)
+                seen = locate_joints(buffer)
             except VisionError as exc:
                 raise AssertionError(f"{self.harness.name}: vision cannot read the harness's frame at {index} (in view): {exc}") from None
             _check_reads(self.harness, index, seen)
             self.harness._verified.add(index)
-        return frame
+        return buffer
+
+
+def _markers(joints: np.ndarray, shape) -> tuple[np.ndarray, np.ndarray]:
+    """(xs, ys) of the four markers' pixels inside an image of ``shape``."""
+    parts = [marker_pixels(joints[k], fingertip=k == 3) for k in range(4)]
+    xs = np.concatenate([p[0] for p in parts])
+    ys = np.concatenate([p[1] for p in parts])
+    inside = (xs >= 0) & (xs < shape[1]) & (ys >= 0) & (ys < shape[0])
+    return xs[inside], ys[inside]
 
 
 # -- the comparison ---------------------------------------------------------------------------
@@ -573,8 +589,10 @@ def ideal_gap(scene: str, programs, *, kinematics=("table", "model"), semantics:
     it (or the reverse), or a fingertip read differently (inc?/dec?/see?, or the target's rim).
 
     Returns, per kinematics: ``parted`` (count), ``share`` with its 95% Wilson interval, ``why``
-    (counts by the first cause, see :func:`_parting`), and ``partings``: per parted program its index
-    and the first pose where the runs part (JSON-able)."""
+    (counts by the first cause, see :func:`_parting`), ``parting_move`` (median and quartiles of the
+    number of common moves before the runs part), ``reached`` (runs that reached, robot and simulator),
+    and ``partings``: per parted program its index and the first pose where the runs part, the motion
+    command there and what each side made of it (JSON-able)."""
     from handeye.lab.arm import ServoParams
     from handeye.lab.camera import CameraParams
     from handeye.study.rig import Rig
@@ -585,7 +603,10 @@ def ideal_gap(scene: str, programs, *, kinematics=("table", "model"), semantics:
         kinematics = (kinematics,)
     rig = rig or Rig()
     ideal = Rig(camera=CameraParams().noiseless(), servo=ServoParams.ideal())
-    lab_scene = rig.scene(scene)
+    try:
+        lab_scene = rig.scene(scene)
+    except ValueError as exc:
+        raise HarnessError(f"scene {scene!r}: {exc}") from None
     codes = [as_program(p, f"program {k}") for k, p in enumerate(programs)]
     prepared = {k: prepare(scene, kinematics=k, rig=rig, table_path=table_path, repeats=repeats, workers=workers, log=log) for k in kinematics}
     simulators = {k: Simulator(p.world, limits, semantics) for k, p in prepared.items()}
@@ -610,6 +631,143 @@ def ideal_gap(scene: str, programs, *, kinematics=("table", "model"), semantics:
         why: dict[str, int] = {}
         for p in partings[k]:
             why[p["why"]] = why.get(p["why"], 0) + 1
+        at = [p["move"] for p in partings[k]]
         out["kinematics"][k] = {"parted": parted, "share": parted / n if n else 0.0, "interval": [low, high], "why": dict(sorted(why.items(), key=lambda kv: -kv[1])),
+                                "parting_move": {"median": float(np.median(at)), "quartiles": [float(v) for v in np.percentile(at, [25, 75])]} if at else None,
                                 "reached": {"robot": reached["robot"], "simulator": reached[k]}, "partings": partings[k]}
     return out
+
+
+# -- a reproduce database's solutions ------------------------------------------------------------
+def database_solutions(path) -> list[dict]:
+    """Every solution stored in a results database (``results.sqlite`` of ``handeye reproduce``): each
+    run's first and best solution (the same program once), with its experiment's name, scene,
+    kinematics and semantics. A missing or foreign file is refused (:class:`HarnessError`) by name."""
+    from pathlib import Path
+
+    from handeye.study.database import DatabaseError, Results
+
+    path = Path(path)
+    if not path.is_file():
+        raise HarnessError(f"{path}: no results database there")
+    try:
+        results = Results(path)
+    except DatabaseError as exc:
+        raise HarnessError(str(exc)) from None
+    try:
+        out = []
+        for experiment in results.experiments():
+            semantics = Semantics.from_json(experiment["semantics"])
+            for run in results.runs(experiment["id"], generations=False):
+                texts = [t for t in (run["first_solution"], run["best_solution"]) if t]
+                for which, text in zip(("first", "best"), texts):
+                    if which == "best" and text == texts[0]:
+                        continue
+                    out.append({"experiment": experiment["name"], "scene": experiment["scene"], "kinematics": experiment["kinematics"], "semantics": semantics,
+                                "run": run["run"], "which": which, "program": text})
+        return out
+    finally:
+        results.close()
+
+
+def differential_database(path, table, scenes=None) -> dict:
+    """:func:`differential` on every solution of a results database, each scene's harness built on
+    ``table`` (a :class:`LookupTable` or its path), each program under its experiment's semantics:
+    per scene and semantics the counts, and every divergence (with its experiment and run)."""
+    solutions = database_solutions(path)
+    by_scene: dict[str, list] = {}
+    for solution in solutions:
+        if scenes is None or solution["scene"] in scenes:
+            by_scene.setdefault(solution["scene"], []).append(solution)
+    out = {"database": str(path), "solutions": 0, "equal": 0, "scenes": {}, "divergences": []}
+    for scene, items in sorted(by_scene.items()):
+        harness = scene_harness(scene, table)
+        groups: dict[Semantics, list] = {}
+        for item in items:
+            groups.setdefault(item["semantics"], []).append(item)
+        row = out["scenes"][scene] = {"solutions": len(items), "equal": 0, "world": harness.summary()}
+        for semantics, group in groups.items():
+            result = differential(harness, [g["program"] for g in group], semantics)
+            row["equal"] += result["equal"]
+            for d in result["divergences"]:
+                item = group[d["index"]]
+                out["divergences"].append({"scene": scene, "experiment": item["experiment"], "run": item["run"], "which": item["which"], **d})
+        out["solutions"] += row["solutions"]
+        out["equal"] += row["equal"]
+    return out
+
+
+# -- a command line for the measurements (the lead wires it into handeye's CLI) ----------------------
+def _gap_summary(gap: dict) -> dict:
+    """A gap without its per-program partings: the figures."""
+    return {k: {kk: vv for kk, vv in row.items() if kk != "partings"} | {"first_partings": row["partings"][:3]} for k, row in gap["kinematics"].items()}
+
+
+def main(argv=None) -> int:
+    """``python -m handeye.study.differential check|gap [--programs N] [--database PATH] [--problems ...] [--out FILE]``:
+    ``check`` runs the differential (harness on the lab's ground truth, or on the cached table with
+    ``--table``), ``gap`` the ideal robot's gap (table and model), on N random programs per problem
+    (seeded) and, with ``--database``, on every solution stored there; JSON to ``--out`` or stdout."""
+    import argparse
+    import json
+    import sys
+    import time
+
+    from handeye.gp.operators import initial_population
+
+    parser = argparse.ArgumentParser(prog="python -m handeye.study.differential")
+    parser.add_argument("what", choices=("check", "gap"))
+    parser.add_argument("--programs", type=int, default=500)
+    parser.add_argument("--seed", type=int, default=2026)
+    parser.add_argument("--database", default=None)
+    parser.add_argument("--problems", nargs="+", default=["problem1", "problem2", "problem3"])
+    parser.add_argument("--table", action="store_true", help="check: on the cached look-up table (swept if missing) instead of the ground truth")
+    parser.add_argument("--out", default=None)
+    args = parser.parse_args(argv)
+    try:
+        solutions = database_solutions(args.database) if args.database else []
+    except HarnessError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    report: dict = {"what": args.what, "programs": args.programs, "seed": args.seed, "database": args.database, "problems": {}}
+    for problem in args.problems:
+        started = time.time()
+        randoms = initial_population(np.random.default_rng([args.seed, args.problems.index(problem)]), args.programs, *DEFAULT.initial_sizes) if args.programs else []
+        stored = [s for s in solutions if s["scene"] == problem]
+        row: dict = {}
+        if args.what == "check":
+            table = None
+            if args.table:
+                from handeye.lab.scene import load_scene
+                from handeye.study.rig import table_for
+
+                table, _, _ = table_for(load_scene(problem))
+            harness = scene_harness(problem, table)
+            row["random"] = differential(harness, randoms)
+            groups: dict = {}
+            for s in stored:
+                groups.setdefault(s["semantics"], []).append(s["program"])
+            row["solutions"] = [differential(harness, programs, semantics) for semantics, programs in groups.items()]
+        else:
+            if randoms:
+                row["random"] = _gap_summary(ideal_gap(problem, randoms))
+            if stored:
+                groups = {}
+                for s in stored:
+                    groups.setdefault(s["semantics"], []).append(s["program"])
+                row["solutions"] = {semantics.label(): {"programs": len(programs), **_gap_summary(ideal_gap(problem, programs, semantics=semantics))} for semantics, programs in groups.items()}
+        row["seconds"] = round(time.time() - started, 1)
+        report["problems"][problem] = row
+        print(f"{problem}: {row['seconds']} s", file=sys.stderr, flush=True)
+    text = json.dumps(report, indent=1, default=str)
+    if args.out:
+        from pathlib import Path
+
+        Path(args.out).write_text(text)
+    else:
+        print(text)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
