@@ -698,9 +698,10 @@ def differential_database(path, table, scenes=None) -> dict:
 
 
 # -- a command line for the measurements (the lead wires it into handeye's CLI) ----------------------
-def _gap_summary(gap: dict) -> dict:
-    """A gap without its per-program partings: the figures."""
-    return {k: {kk: vv for kk, vv in row.items() if kk != "partings"} | {"first_partings": row["partings"][:3]} for k, row in gap["kinematics"].items()}
+def gap_summary(gap: dict) -> dict:
+    """A gap without its per-program partings: the figures (per kinematics, with its first three partings), and how many programs."""
+    return {"programs": gap["programs"], "robot": gap["robot"], "kinematics": {k: {kk: vv for kk, vv in row.items() if kk != "partings"} | {"first_partings": row["partings"][:3]}
+                                                                            for k, row in gap["kinematics"].items()}}
 
 
 def main(argv=None) -> int:
@@ -750,12 +751,12 @@ def main(argv=None) -> int:
             row["solutions"] = [differential(harness, programs, semantics) for semantics, programs in groups.items()]
         else:
             if randoms:
-                row["random"] = _gap_summary(ideal_gap(problem, randoms))
+                row["random"] = gap_summary(ideal_gap(problem, randoms))
             if stored:
                 groups = {}
                 for s in stored:
                     groups.setdefault(s["semantics"], []).append(s["program"])
-                row["solutions"] = {semantics.label(): {"programs": len(programs), **_gap_summary(ideal_gap(problem, programs, semantics=semantics))} for semantics, programs in groups.items()}
+                row["solutions"] = {semantics.label(): {"programs": len(programs), **gap_summary(ideal_gap(problem, programs, semantics=semantics))} for semantics, programs in groups.items()}
         row["seconds"] = round(time.time() - started, 1)
         report["problems"][problem] = row
         print(f"{problem}: {row['seconds']} s", file=sys.stderr, flush=True)

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import re
 
-from handeye.study.report import PAPER_TABLE1, PAPER_TABLE2
+from handeye.study.report import PAPER_TABLE1, PAPER_TABLE2, gap_table
 from handeye.study.robust import target_verdict
 
 
@@ -109,6 +109,12 @@ def blocks(results: dict) -> dict[str, str]:
         rows.append([n, cells[0], cells[1], _pct(paper.get("paper")), cells[2], cells[3], _pct(paper.get("ref15"))])
     head = f"robot, {k_trials} trials a program (95% Wilson)" if k_trials else "robot (95% Wilson)"
     out["table2"] = _table([head, "table: reliable programs", "table: trials that succeed", "paper", "model: reliable programs", "model: trials that succeed", "paper's [15]"], rows)
+    gap = gap_table(results)
+    if gap:
+        out["ideal-gap"] = _table(["ideal robot against the simulator", "programs", "table: runs that part (95% Wilson)", "first cause", "model: runs that part (95% Wilson)", "first cause",
+                                   "reached: robot / table / model"],
+                                  [[r["problem"], str(r["programs"]), f"{r['table_parted']} ({_ci(r['table_ci'], True)})", r["table_why"], f"{r['model_parted']} ({_ci(r['model_ci'], True)})",
+                                    r["model_why"], f"{r['robot_reached']} / {r['table_reached']} / {r['model_reached']}"] for r in gap])
     verdicts = results.get("verdicts") or []
     if verdicts:
         out["verdicts"] = _table(["finding", "ours", "verdict", "test"], [[v["claim"], v["ours"], f"**{v['verdict']}**", v["test"]] for v in verdicts])

@@ -127,6 +127,41 @@ def _table2_row(name: str, t: dict) -> dict:
     return row | {"paper": paper2.get("paper"), "paper_ref15": paper2.get("ref15"), "table_ratio": _ratio(row["table"], paper2.get("paper")), "model_ratio": _ratio(row["model"], paper2.get("ref15"))}
 
 
+def gap_table(results: dict) -> list[dict]:
+    """The reality gap on the ideal robot (handeye.study.differential.ideal_gap), one row a problem: Table 2's programs run on
+    the lab's robot without servo errors or sensor noise and in the simulator on the table and on the model; the runs that part
+    (trajectories or the reach differ), with their Wilson interval, the first cause most often seen and the median common moves
+    before they part, and the runs that reached on the robot and in each simulator."""
+    rows = []
+    for name, r in results["problems"].items():
+        gap = r.get("ideal_gap")
+        if not gap:
+            continue
+        row = {"problem": name, "programs": gap["programs"]}
+        for k in ("table", "model"):
+            g = gap["kinematics"][k]
+            why = g["why"]
+            row |= {f"{k}_parted": f"{g['parted']} / {gap['programs']}", f"{k}_share": g["share"], f"{k}_ci": g["interval"],
+                    f"{k}_why": next(iter(why)).replace("_", " ") + f" ({next(iter(why.values()))})" if why else "-",
+                    f"{k}_move": None if not g["parting_move"] else g["parting_move"]["median"], f"{k}_reached": g["reached"]["simulator"]}
+        row["robot_reached"] = gap["kinematics"]["table"]["reached"]["robot"]
+        rows.append(row)
+    return rows
+
+
+def _gap_html(rows: str) -> str:
+    if not rows:
+        return ""
+    return ("<h3>The reality gap on an ideal robot: table against model</h3>"
+            "<p>Table 2's programs (of both columns) run once on the lab's robot with its servo errors and sensor noise taken away (<code>ServoParams.ideal()</code>, "
+            "a noiseless camera; the lens distortion stays) through the same controller, and in the simulator on the table and on the fitted model. The controller and the "
+            "simulator mean the same (the differential test, tests/act/test_differential.py), so where the runs part (the commanded poses or the reach differ) the world "
+            "model did: a step the pixel collision test refuses and the real arm takes or the reverse, a pose called out of view, a fingertip read differently. "
+            "95% Wilson interval over programs; the first cause most often seen; the median common moves before the runs part.</p>"
+            "<table><tr><th>problem</th><th>programs</th><th>table: runs that part</th><th>first cause</th><th>moves before</th>"
+            f"<th>model: runs that part</th><th>first cause</th><th>moves before</th><th>reached: robot / table / model</th></tr>{rows}</table>")
+
+
 def beyond_tables(results: dict) -> dict:
     """The studies past the paper, as rows: robust transfer, online learning, planners."""
     robust, robust_gains, online, planners = [], [], [], []
@@ -305,6 +340,11 @@ def write_report(out_dir: Path, results: dict, figures: dict[str, Path], viewer:
     per_program = "".join(
         f"<tr><td>{name}</td><td>{k}</td><td>{p['run']}</td><td>{p['successes']} / {p['trials']}</td><td>{_interval(p['interval'])}</td><td>{'yes' if p['reliable'] else 'no'}</td><td>{_fmt(p.get('contacts_mean'), 1)}</td></tr>"
         for name, r in results["problems"].items() for k in ("table", "model") for p in r["transfer"][k].get("per_program", []))
+    gap_rows = "".join(
+        f"<tr><td>{r['problem']}</td><td>{r['programs']}</td>"
+        + "".join(f"<td>{r[f'{k}_parted']} ({_interval(r[f'{k}_ci'])})</td><td>{html.escape(r[f'{k}_why'])}</td><td>{_fmt(r[f'{k}_move'], 0)}</td>" for k in ("table", "model"))
+        + f"<td>{r['robot_reached']} / {r['table_reached']} / {r['model_reached']}</td></tr>"
+        for r in gap_table(results))
     trials_k = table2[0].get("trials_per_program") if table2 else None
     need = table2[0].get("reliable_threshold") if table2 else None
     rows1s = "".join(
@@ -354,6 +394,7 @@ succeed, with a 95% Wilson interval over trials (too narrow as an interval on pr
 <th>model: reliable programs</th><th>95% Wilson</th><th>trials that succeed</th><th>95% Wilson</th><th>[15]</th></tr>{rows2}</table>
 <details><summary>Each program's trials</summary>
 <table><tr><th>problem</th><th>evolved on</th><th>run</th><th>successes</th><th>95% Wilson</th><th>reliable</th><th>contacts a trial (mean)</th></tr>{per_program}</table></details>
+{_gap_html(gap_rows)}
 {fig('fig5', 'Fig. 5: performance curves, P(M,i) and I(M,i,z), per problem')}
 {fig('fig6', 'Fig. 6: learning curve of a typical run of problem 1 (best cost and mean cost of the best 40)')}
 {fig('fig7', "Fig. 7: the fingertip's path of the first solution against that of the final generation's best solution, on the camera image (problem 1, same run)")}

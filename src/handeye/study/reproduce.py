@@ -30,6 +30,8 @@ from handeye.semantics import DEFAULT, Semantics
 from handeye.study import verdicts
 from handeye.study.ablation import effort_summary, random_semantics
 from handeye.study.accuracy import accuracy
+from handeye.study.differential import gap_summary as _gap_summary
+from handeye.study.differential import ideal_gap
 from handeye.study.experiment import RunPool, run_experiment, summarise
 from handeye.study.online import online_study as _online_study
 from handeye.study.robust import style_margin
@@ -192,11 +194,17 @@ def _reproduce(out_dir, results_db, rig, table, built, config, problems, prepare
         scale = _scale_table(all_records, random_records, config, seed, runs)
         scene = rig.scene(name)
         status(f"{name}: running the best programs on the robot, {table2_trials} trials each")
-        transfers = {}
+        transfers, gap_programs = {}, {}
         for kinematics, (_, recs, _) in per.items():
             chosen = select_programs(recs, PAPER_COUNTS.get(name, 20))
+            gap_programs.update((text, None) for _, text in chosen)
             bar = progress_factory(f"{name} ({kinematics}): robot trials") if progress_factory else None
             transfers[kinematics] = transfer(scene, chosen, rig, seed=seed, semantics=semantics, trials=table2_trials, results=results_db, workers=workers, pool=pool, progress=bar)
+        clock.lap(f"{name}: Table 2 on the robot")
+        gap = None
+        if rig.ground_truth and gap_programs:  # the reality gap the table and the model leave: Table 2's programs on the ideal robot against each simulator
+            status(f"{name}: Table 2's programs on the ideal robot against the simulator")
+            gap = _gap_summary(_stored(results_db, "ideal gap", ideal_gap)(name, list(gap_programs), semantics=semantics, rig=rig))
         solved_sizes = [float(np.mean(r["elite_sizes"])) for r in records if r["solved_generation"] is not None]
         problems_out[name] = {
             "runs": runs,
@@ -208,8 +216,9 @@ def _reproduce(out_dir, results_db, rig, table, built, config, problems, prepare
             "random_statistics": summarise(random_records[:runs], config)["statistics"],
             "scale": scale,
             "transfer": transfers,
+            "ideal_gap": gap,
         }
-        clock.lap(f"{name}: Table 2 on the robot")
+        clock.lap(f"{name}: ideal-robot gap")
         if beyond is not None:
             problems_out[name]["beyond"] = _beyond(name, prepared, records, results_db, runs, seed, config, workers, dask, rig, beyond, status, progress_factory, semantics, pool, clock)
         filmed = [p["first"] | {"run": p["run"], "program": p["program"], "film": p["film"]} for p in transfers["table"]["per_program"]]  # trial 0 of each program
