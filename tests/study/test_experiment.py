@@ -52,6 +52,28 @@ def test_robot_trials_do_not_depend_on_the_number_of_workers_or_chunks(tmp_path)
     assert Results(tmp_path / "a.sqlite").trials("table2") == Results(tmp_path / "b.sqlite").trials("table2")
 
 
+def test_robust_trials_do_not_depend_on_the_number_of_workers_or_chunks(tmp_path):
+    """The robust study's trials (perturbed starts, issue 15): 1 worker, 2 workers of their own in chunks of 3, and a
+    RunPool's 2 workers in chunks of 7 (as reproduce runs them) give the same result and store the same trials."""
+    from handeye.lab.scene import load_scene
+    from handeye.study.experiment import RunPool
+    from handeye.study.robust import STUDY, trial_programs
+
+    from test_robust_trials import EVOLVED  # evolved programs of problem1 that succeed from some starts
+
+    programs = [EVOLVED[0], (7, "(if-or see? s- w+ e-)"), EVOLVED[2]]
+    scene = load_scene("problem1")
+    run = lambda db, **kwargs: trial_programs(scene, programs, trials=5, seed=3, reach_margin=1.0, results_db=db, **kwargs)
+    one = run(Results(tmp_path / "a.sqlite"), workers=1)
+    two = run(Results(tmp_path / "b.sqlite"), workers=2, chunk=3)
+    with RunPool([], 2) as pool:
+        seven = run(Results(tmp_path / "c.sqlite"), pool=pool, chunk=7)
+    assert one == two == seven
+    assert one["trials"] + sum(p["skipped"] for p in one["per_program"]) == 15 and 0 < one["successes"] < one["trials"]
+    stored = [Results(tmp_path / f"{k}.sqlite").trials(STUDY) for k in "abc"]
+    assert len(stored[0]) == 15 and stored[0] == stored[1] == stored[2]
+
+
 def test_finished_runs_are_not_redone(tmp_path):
     """A second experiment on the same database runs only the missing runs and returns all of them."""
     results = Results(tmp_path / "r.sqlite")

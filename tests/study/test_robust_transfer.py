@@ -144,10 +144,12 @@ def test_the_control_runs_the_paper_programs_under_the_robust_margin(monkeypatch
     paper = [{"run": 0, "solved_generation": 3, "best_solution": "s+"}]
     robust = [{"run": 0, "solved_generation": 12, "best_solution": "e+"}]
     monkeypatch.setattr(reproduce, "run_experiment", lambda world, db, name, scene, **kw: experiments.append((name, kw["config"], kw["perturbation"])) or robust)
-    monkeypatch.setattr(reproduce, "trial_programs", lambda scene, chosen, **kw: calls.append((chosen, kw["reach_margin"], kw["seed"])) or {"trials": 0})
+    monkeypatch.setattr(reproduce, "_robust_trials", lambda scene, chosen, **kw: calls.append((chosen, kw["reach_margin"], kw["seed"])) or {"trials": 0})
     monkeypatch.setattr(reproduce, "summarise", lambda recs, config: {"statistics": {"generations": config.generations}})
-    monkeypatch.setattr(reproduce, "online_study", lambda *a, **k: {})
-    monkeypatch.setattr(reproduce, "compare_planners", lambda *a, **k: {})
+    monkeypatch.setattr(reproduce, "_online_study", lambda *a, **k: {})
+    monkeypatch.setattr(reproduce, "_compare_planners", lambda *a, **k: {})
+    monkeypatch.setattr(reproduce, "_stored", lambda db, name, fn: fn)  # no database: every stage computed
+    monkeypatch.setattr(reproduce, "_stored_map", lambda db, name, fn, jobs, **kw: [fn(*a, **k) for a, k in jobs])
     monkeypatch.setattr(reproduce, "load_scene", lambda name: name)
 
     class Prepared:

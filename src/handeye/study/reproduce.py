@@ -321,8 +321,7 @@ def _load_ablation(path: Path) -> dict | None:
 def _beyond(name, prepared, records, results_db, runs, seed, config, workers, dask, rig, beyond: Beyond, status, progress_factory, semantics, pool, clock) -> dict:
     """Robust evolution and transfer from perturbed starts, online learning, and the planners, on one problem."""
     # each robot-side stage reloaded from the results database when it finished before (see _stored)
-    trial_programs, online_study, compare_planners = (_stored(results_db, "robust transfer", _robust_trials), _stored(results_db, "online", _online_study),
-                                                      _stored(results_db, "planners", _compare_planners))
+    trial_programs, compare_planners = _stored(results_db, "robust transfer", _robust_trials), _stored(results_db, "planners", _compare_planners)
     bar = progress_factory(f"{name} (robust): GP runs") if progress_factory else None
     robust_config = replace(config, generations=beyond.robust_generations)
     robust = run_experiment(prepared.world, results_db, f"{name}/robust", name, runs=runs, seed=seed, config=robust_config, workers=workers, progress=bar, dask=dask, perturbation=beyond.perturbation, semantics=semantics, pool=pool)
@@ -333,10 +332,12 @@ def _beyond(name, prepared, records, results_db, runs, seed, config, workers, da
     for style, recs in (("paper", records), ("control", records), ("robust", robust)):  # control: paper-style programs under the robust reach margin
         chosen = select_programs(recs, beyond.programs)
         margin = style_margin(style, beyond.perturbation.reach_margin)
-        styles[style] = {"statistics": summarise(recs, robust_config if style == "robust" else config)["statistics"], "transfer": trial_programs(scene, chosen, rig=rig, trials=beyond.trials, seed=seed, workers=workers, reach_margin=margin, semantics=semantics)}
+        transfer = trial_programs(scene, chosen, rig=rig, trials=beyond.trials, seed=seed, workers=workers, reach_margin=margin, semantics=semantics, pool=pool, results_db=results_db)  # stored trial by trial too
+        styles[style] = {"statistics": summarise(recs, robust_config if style == "robust" else config)["statistics"], "transfer": transfer}
     clock.lap(f"{name}: robust transfer on the robot")
     status(f"{name}: learning online on the robot")
-    online = [online_study(name, seed=seed + k, rig=rig, max_cycles=beyond.online_cycles) for k in range(beyond.online_seeds)]
+    online = _stored_map(results_db, "online", _online_study, [((name,), {"seed": seed + k, "rig": rig, "max_cycles": beyond.online_cycles}) for k in range(beyond.online_seeds)],
+                         pool=pool, workers=workers)  # the seeds side by side on the workers, in seed order
     for row in online:
         row.pop("history", None)
     clock.lap(f"{name}: online learning")
@@ -355,14 +356,67 @@ def _plain(value):
     raise TypeError(f"not JSON: {type(value).__name__}")
 
 
+RUNTIME = ("workers", "pool", "results_db", "progress")  # arguments that say where and how a stage runs, not what it computes
+
+
 def _stored(results_db: Results, name: str, fn: Callable) -> Callable:
     """``fn`` whose result is stored whole in the results database once computed and reloaded when called again with the
-    same arguments (``workers`` aside: results do not depend on it)."""
+    same arguments (those of :data:`RUNTIME` aside: results do not depend on them)."""
     def call(*args, **kwargs):
-        settings = {"args": [_settings_of(a) for a in args], "kwargs": {k: _settings_of(v) for k, v in sorted(kwargs.items()) if k != "workers"}}
-        return _stage(results_db, name, settings, lambda: fn(*args, **kwargs))
+        return _stage(results_db, name, _call_settings(args, kwargs), lambda: fn(*args, **kwargs))
 
     return call
+
+
+def _call_settings(args, kwargs) -> dict:
+    return {"args": [_settings_of(a) for a in args], "kwargs": {k: _settings_of(v) for k, v in sorted(kwargs.items()) if k not in RUNTIME}}
+
+
+def _apply(fn: Callable, args, kwargs):
+    return fn(*args, **kwargs)
+
+
+def _stored_map(results_db: Results, name: str, fn: Callable, calls: list[tuple[tuple, dict]], *, pool: RunPool | None = None, workers: int = 1) -> list:
+    """``fn(*args, **kwargs)`` for each ``(args, kwargs)`` of ``calls``, in their order, each a stage as :func:`_stored` keeps
+    it (the same key): the stored ones reloaded, the others run side by side on ``pool``'s processes (else on ``workers``
+    processes of their own, else here), each stored as soon as it finishes. Ctrl-C stops them (the finished ones kept)."""
+    from concurrent.futures import FIRST_COMPLETED, wait
+
+    from handeye.study.experiment import _deferred_interrupt
+    from handeye.study.trials import _TrialPool
+
+    keys = [_stage_key(_call_settings(args, kwargs)) for args, kwargs in calls]
+    values = [results_db.stage(name, key) for key in keys]
+    values = [None if v is None else v["value"] for v in values]
+    todo = [i for i, v in enumerate(values) if v is None]
+    rig_workers = [kwargs["rig"].max_workers for _, kwargs in calls if getattr(kwargs.get("rig"), "max_workers", None) is not None]
+    if rig_workers or len(todo) < 2 or (pool is None and workers <= 1):  # a real arm is one, held here; one call needs no pool
+        for i in todo:
+            values[i] = _store_stage(results_db, name, keys[i], fn(*calls[i][0], **calls[i][1]))
+        return values
+    own = pool is None
+    active = _TrialPool(min(workers, len(todo))) if own else pool
+    pending: dict = {}
+    try:
+        pending = {active.call(_apply, fn, *calls[i]): i for i in todo}
+        with _deferred_interrupt() as interrupted:
+            while pending:
+                finished, _ = wait(set(pending), timeout=0.2, return_when=FIRST_COMPLETED)
+                for future in finished:
+                    i = pending.pop(future)
+                    values[i] = _store_stage(results_db, name, keys[i], future.result())
+                if interrupted():
+                    raise KeyboardInterrupt
+    except BaseException:
+        if own:
+            active.stop()
+        else:
+            for future in pending:
+                future.cancel()
+        raise
+    if own:
+        active.close()
+    return values
 
 
 def _settings_of(value):
@@ -388,13 +442,21 @@ def _settings_of(value):
 def _stage(results_db: Results, name: str, settings: dict, compute: Callable[[], object]):
     """A stage of the studies beyond the paper, reloaded from the results database when it finished before (keyed by its
     settings, the handeye version and a digest of the package's code), else computed and stored whole."""
-    key = settings | {"version": __version__, "code": _package_digest()}
+    key = _stage_key(settings)
     stored = results_db.stage(name, key)
     if stored is not None:
         return stored["value"]
+    return _store_stage(results_db, name, key, compute())
+
+
+def _stage_key(settings: dict) -> dict:
+    return settings | {"version": __version__, "code": _package_digest()}
+
+
+def _store_stage(results_db: Results, name: str, key: dict, value):
     import json
 
-    value = json.loads(json.dumps(compute(), default=_plain))  # as results.json will hold it, so a reloaded stage equals a computed one
+    value = json.loads(json.dumps(value, default=_plain))  # as results.json will hold it, so a reloaded stage equals a computed one
     results_db.add_stage(name, key, {"value": value})
     return value
 

@@ -29,24 +29,24 @@ interval (:func:`target_verdict`).
 from __future__ import annotations
 
 import itertools
-from concurrent.futures import ProcessPoolExecutor
-from multiprocessing import get_context
+from typing import Callable
 
 import numpy as np
 
-from handeye.act import run_on_robot
 from handeye.semantics import DEFAULT, Semantics
 from handeye.lab.scene import Scene
-from handeye.program import parse
 from handeye.robot import RobotError, STEP_DEGREES
 from handeye.simulator.world import VIEW_MARGIN
+from handeye.study.database import Results
 from handeye.study.rig import Rig
+from handeye.study.trials import CHUNK, TrialJob, run_trials
 from handeye.study.statistics import DOES_NOT_HOLD, HOLDS, INCONCLUSIVE, newcombe_interval, wilson_interval
 from handeye.vision import VisionError, locate_joints
 
 OFFSETS = (-2, -1, 1, 2)  # lattice steps per joint
 STYLES = ("paper", "control", "robust")  # in the table's order
 TARGET = 0.95  # issue 7's "at least 95% of robot trials"
+STUDY = "robust"  # the results database's study of these trials
 
 
 def style_margin(style: str, reach_margin: float) -> float:
@@ -127,44 +127,32 @@ def perturbed_starts(scene: Scene, rig: Rig = Rig(), seed: int = 0) -> list[tupl
     return [starts[i] for i in order]
 
 
-def _trials(scene: Scene, rig: Rig, run: int, text: str, starts: list, trials: int, seed: int, reach_margin: float = 0.0, semantics: Semantics = DEFAULT) -> list[dict]:
-    program = parse(text)
-    rows = []
-    for t in range(trials):
-        start = starts[t % len(starts)]
-        robot = rig.robot(scene, seed=np.random.SeedSequence([seed, t, 19]))  # the same for every program: paired
-        try:
-            robot.reset(start)
-        except RobotError:  # a start that grazes an obstacle with this robot's servo error: not the program's trial
-            rows.append({"start": list(start), "skipped": True})
-            continue
-        try:
-            outcome = run_on_robot(robot, program, reach_margin=reach_margin, semantics=semantics)
-        except VisionError as exc:
-            rows.append({"start": list(start), "success": False, "error": str(exc)})
-            continue
-        miss = float(np.hypot(*(robot.true_joints()[3] - np.asarray(scene.target.center))))
-        success = miss <= scene.target.radius and (not semantics.strict or outcome.contacts == 0)
-        rows.append({"start": list(start), "success": success, "reached_mm": miss <= scene.target.radius, "robot_reached": outcome.reached,
-                     "contacts": outcome.contacts, "moves": outcome.moves, "miss_mm": round(miss, 2)})
-    return rows
+def robust_jobs(programs: list[tuple[int, str]], starts: list, trials: int, seed: int, reach_margin: float = 0.0) -> list[TrialJob]:
+    """The trials of each (run, program), in order: trial t from ``starts[t % len(starts)]`` on a robot seeded
+    ``SeedSequence([seed, t, 19])``, the same robot and start for every program (paired)."""
+    return [TrialJob(run, t, text, (seed, t, 19), tuple(float(a) for a in starts[t % len(starts)]), float(reach_margin))
+            for run, text in programs for t in range(trials)]
 
 
-def trial_programs(scene: Scene, programs: list[tuple[int, str]], *, rig: Rig = Rig(), trials: int = 50, seed: int = 0, workers: int = 1, reach_margin: float = 0.0, semantics: Semantics = DEFAULT) -> dict:
+def trial_programs(scene: Scene, programs: list[tuple[int, str]], *, rig: Rig = Rig(), trials: int = 50, seed: int = 0, workers: int = 1, reach_margin: float = 0.0,
+                   semantics: Semantics = DEFAULT, pool=None, results_db: Results | None = None, progress: Callable[[int, int], None] | None = None, chunk: int = CHUNK) -> dict:
     """Each (run, program) on the robot from ``trials`` perturbed starts: success rates, per program and in all.
     ``reach_margin`` [px]: the controller's reach rule (0 for paper-style programs, the
-    perturbation's for robust ones: each program runs under the rule it was evolved for)."""
+    perturbation's for robust ones: each program runs under the rule it was evolved for).
+
+    The trials (:func:`robust_jobs`) go through :func:`handeye.study.trials.run_trials` in chunks of ``chunk``: on
+    ``pool``'s processes (a :class:`handeye.study.experiment.RunPool`), else on ``workers`` processes of their own,
+    else here (a real rig always here); with ``results_db`` each finished chunk is stored under the study
+    :data:`STUDY` and a trial stored before is reloaded, not run again. The result depends on none of ``workers``,
+    ``pool``, ``chunk`` or what was stored."""
     starts = perturbed_starts(scene, rig, seed)
     if not starts:
         return {"starts": 0, "programs": len(programs), "trials": 0, "successes": 0, "rate": None, "interval": [None, None], "rim_misses": 0, "reach_margin": reach_margin, "per_program": []}
-    jobs = [(scene, rig, run, text, starts, trials, seed, reach_margin, semantics) for run, text in programs]
-    if workers > 1 and len(jobs) > 1:
-        with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
-            results = list(pool.map(_trials, *zip(*jobs)))
-    else:
-        results = [_trials(*job) for job in jobs]
+    jobs = robust_jobs(programs, starts, trials, seed, reach_margin)
+    rows_all = run_trials(results_db, STUDY, scene, rig, jobs, semantics=semantics, workers=workers, pool=pool, progress=progress, chunk=chunk)
     per_program = []
-    for (run, _), rows in zip(programs, results):
+    for i, (run, _) in enumerate(programs):
+        rows = rows_all[i * trials : (i + 1) * trials]
         skipped = sum(1 for r in rows if r.get("skipped"))
         rows = [r for r in rows if not r.get("skipped")]
         wins = sum(r["success"] for r in rows)
