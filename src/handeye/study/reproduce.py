@@ -125,8 +125,8 @@ def reproduce(
     vision and the studies beyond the paper, which grade by ground truth, are skipped.
     ``table2_trials``: robot trials per program of Table 2 (each on a fresh robot).
 
-    Every stage resumes from the results database: the GP runs, Table 2's robot trials (a chunk at a time), and the
-    studies beyond the paper (each stored whole when finished), so that ``reproduce`` started again on a finished
+    Every stage resumes from the results database: the GP runs, Table 2's and the robust study's robot trials (a chunk
+    at a time), and the studies beyond the paper (each stored whole when finished; the online seeds one by one), so that ``reproduce`` started again on a finished
     folder only redraws the figures and the report."""
     if table2_trials < 1:
         raise ReproduceError(f"table2_trials must be at least 1, got {table2_trials}")

@@ -12,9 +12,12 @@ degrees, either way) from the scene's initial pose, and where the real arm
 can stand (no contact), the camera reads all four joints inside the view, and
 the fingertip is not already on the target. Trial t of a program starts from
 the t-th of those poses in a seeded shuffle (cycling when there are fewer
-poses than trials), on a fresh robot seeded by (seed, t), so every
+poses than trials), on a fresh robot seeded by (seed, t, 19), so every
 program of a problem meets the same starts with the same servo and camera
-noise: the comparison is paired.
+noise: the comparison is paired. The trials run as
+:class:`handeye.study.trials.TrialJob`\ s (:func:`robust_jobs`), chunked over
+the workers and, given a results database, stored one by one (study
+:data:`STUDY`) and reloaded when run again.
 
 Three styles go to the robot (issue 13): paper-style programs under the
 paper's reach rule (``"paper"``: stop when vision sees the fingertip on the
