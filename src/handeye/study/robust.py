@@ -15,7 +15,7 @@ the t-th of those poses in a seeded shuffle (cycling when there are fewer
 poses than trials), on a fresh robot seeded by (seed, t, 19), so every
 program of a problem meets the same starts with the same servo and camera
 noise: the comparison is paired. The trials run as
-:class:`handeye.study.trials.TrialJob`\ s (:func:`robust_jobs`), chunked over
+trial jobs (:func:`robust_jobs`), chunked over
 the workers and, given a results database, stored one by one (study
 :data:`STUDY`) and reloaded when run again.
 
