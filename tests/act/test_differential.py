@@ -59,8 +59,17 @@ def test_differential_2000_random_programs(harnesses, name):
     """2,000 random programs from the GP's own generator (generation 0's sizes), default semantics:
     trajectory, PAIN, flags per evaluation and the outcome equal, program by program."""
     programs = initial_population(np.random.default_rng(13), 2000, *DEFAULT.initial_sizes)
-    result = differential(harnesses[name], programs, DEFAULT)
-    assert result["equal"] == 2000, _report(result)
+    result = differential(harnesses[name], programs, DEFAULT, workers=2)  # the two halves side by side
+    assert result["programs"] == 2000 and result["equal"] == 2000, _report(result)
+
+
+def test_differential_on_workers_equals_in_process(harnesses):
+    """The programs split over spawned workers give the same result as in one process."""
+    programs = initial_population(np.random.default_rng(3), 24, *DEFAULT.initial_sizes)
+    alone = differential(harnesses["problem2"], programs, DEFAULT)
+    assert differential(harnesses["problem2"], programs, DEFAULT, workers=2) == alone and alone["equal"] == 24
+    with pytest.raises(HarnessError, match="workers"):
+        differential(harnesses["problem2"], programs, DEFAULT, workers=0)
 
 
 @pytest.mark.parametrize("reading", READINGS)

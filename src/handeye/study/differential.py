@@ -472,20 +472,38 @@ def compare(harness: Harness, program, semantics: Semantics = DEFAULT, limits: R
     return {"equal": True, "divergence": None}
 
 
-def differential(harness: Harness, programs, semantics: Semantics = DEFAULT, limits: RunLimits = RunLimits()) -> dict:
+def differential(harness: Harness, programs, semantics: Semantics = DEFAULT, limits: RunLimits = RunLimits(), workers: int = 1) -> dict:
     """Every program (codes or S-expression text) through both interpreters on the harness's world
     (:func:`compare`): ``{"programs", "equal", "semantics", "world", "divergences": [{"index",
-    "program", "divergence"}]}``, JSON-able."""
+    "program", "divergence"}]}``, JSON-able. ``workers`` > 1: the programs in as many contiguous
+    parts over spawned processes (each program's comparison is independent: the result is the same)."""
     if not isinstance(semantics, Semantics):
         raise HarnessError(f"semantics must be a Semantics, got {type(semantics).__name__}")
+    if not (isinstance(workers, int) and workers >= 1):
+        raise HarnessError(f"workers must be a whole number >= 1, got {workers!r}")
     programs = [as_program(p, f"program {k}") for k, p in enumerate(programs)]
+    if workers > 1 and len(programs) > 1:
+        from concurrent.futures import ProcessPoolExecutor
+        from multiprocessing import get_context
+
+        parts = [part for part in np.array_split(np.arange(len(programs)), workers) if len(part)]
+        with ProcessPoolExecutor(len(parts), mp_context=get_context("spawn")) as pool:
+            futures = [pool.submit(_divergences, harness, [programs[i] for i in part], semantics, limits, int(part[0])) for part in parts]
+            divergences = [d for f in futures for d in f.result()]
+    else:
+        divergences = _divergences(harness, programs, semantics, limits, 0)
+    return {"programs": len(programs), "equal": len(programs) - len(divergences), "semantics": semantics.label(), "world": harness.summary(), "divergences": divergences}
+
+
+def _divergences(harness: Harness, programs: list, semantics: Semantics, limits: RunLimits, first: int) -> list[dict]:
+    """The divergences of ``programs`` (numbered from ``first``) on the harness's world."""
     simulator = Simulator(harness.world, limits, semantics)
     divergences = []
-    for k, codes in enumerate(programs):
+    for k, codes in enumerate(programs, start=first):
         result = compare(harness, codes, semantics, limits, simulator, f"program {k}")
         if not result["equal"]:
             divergences.append({"index": k, "program": to_sexpr(codes), "divergence": result["divergence"]})
-    return {"programs": len(programs), "equal": len(programs) - len(divergences), "semantics": semantics.label(), "world": harness.summary(), "divergences": divergences}
+    return divergences
 
 
 # -- the reality gap on the lab's ideal robot ---------------------------------------------------
