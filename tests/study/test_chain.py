@@ -142,7 +142,7 @@ def test_model_is_clearly_worse_than_the_table_where_the_camera_distorts(lab_tab
     assert model_error["grid_mean_px"][0][0] > 2.5 * table_error["grid_mean_px"][0][0]
 
 
-def test_reproduce_end_to_end_small(lab_table, small_report):
+def test_reproduce_end_to_end_small(lab_table, small_report, tmp_path):
     """`handeye reproduce --runs-scale 0.5 --scale-runs 24` on the cached table writes report.html with Figs. 5-8 and the viewer embedded, results.json with Tables 1
     and 2 and the findings, and the results database; a second call on the same folder redoes no run."""
     import os
@@ -170,12 +170,16 @@ def test_reproduce_end_to_end_small(lab_table, small_report):
     assert [r["style"] for r in data["beyond_tables"]["robust"][:3]] == ["paper", "control", "robust"] and len(data["beyond_tables"]["robust_gains"]) == 3
     assert "Beyond the paper" in page
     # again, the paper's part alone: no GP run is redone and Table 1 is the same (the whole command again on a
-    # finished folder: tests/study/test_table2_resume.py)
-    again = subprocess.run([sys.executable, "-m", "handeye.cli", "reproduce", "--out", str(out), "--runs-scale", "0.5", "--scale-runs", "24", "--paper-only"],
+    # finished folder: tests/study/test_table2_resume.py), on a copy: the small report is shared by other tests
+    import shutil
+
+    copy = tmp_path / "again"
+    shutil.copytree(out, copy)
+    again = subprocess.run([sys.executable, "-m", "handeye.cli", "reproduce", "--out", str(copy), "--runs-scale", "0.5", "--scale-runs", "24", "--paper-only"],
                            capture_output=True, text=True, env=env)
     assert again.returncode == 0, again.stderr
-    assert json.loads((out / "results.json").read_text())["table1"] == data["table1"]
-    with sqlite3.connect(out / "results.sqlite") as db:
+    assert json.loads((copy / "results.json").read_text())["table1"] == data["table1"]
+    with sqlite3.connect(copy / "results.sqlite") as db:
         assert db.execute("SELECT count(*) FROM runs").fetchone()[0] == runs
 
 
