@@ -238,33 +238,45 @@ def run_experiment(
         elif todo:
             own = pool is None
             active = RunPool([world], workers) if own else pool
-            try:
-                size = chunk_size(len(todo), active.workers)
-                pending = {active.submit(world, semantics, config, seed, todo[i : i + size], perturbation, method) for i in range(0, len(todo), size)}
-                with _deferred_interrupt() as interrupted:
-                    while pending:
-                        finished_now, pending = wait(pending, timeout=0.2, return_when=FIRST_COMPLETED)
-                        for future in finished_now:
-                            batch = future.result()
-                            results.add_runs(experiment, batch)
-                            done += len(batch)
-                            if progress:
-                                progress(done, runs)
-                        if interrupted():
-                            raise KeyboardInterrupt
-            except BaseException:
-                if own:
-                    active.stop()
-                else:
-                    for future in pending:
-                        future.cancel()
-                raise
-            else:
-                if own:
-                    active.close()
+            size = chunk_size(len(todo), active.workers)
+
+            def keep(_, batch) -> None:
+                nonlocal done
+                results.add_runs(experiment, batch)
+                done += len(batch)
+                if progress:
+                    progress(done, runs)
+
+            drain(active, own, lambda: {active.submit(world, semantics, config, seed, todo[i : i + size], perturbation, method): None for i in range(0, len(todo), size)}, keep)
     except KeyboardInterrupt:
         raise Interrupted(len(results.finished_runs(experiment) & set(range(runs))), runs) from None
     return results.runs(experiment, limit=runs)
+
+
+def drain(pool, own: bool, submit: Callable[[], dict], keep: Callable[[object, object], None]) -> None:
+    """Wait on the futures ``submit()`` returns ({future: its label}) and hand each result to
+    ``keep(label, result)`` as it finishes. Ctrl-C raises KeyboardInterrupt at the next wait (see
+    :func:`_deferred_interrupt`); on it or any error a pool of our own (``own``) is stopped, else the
+    pending futures are cancelled; a pool of our own is closed when every future is in."""
+    pending: dict = {}
+    try:
+        pending = submit()
+        with _deferred_interrupt() as interrupted:
+            while pending:
+                finished, _ = wait(set(pending), timeout=0.2, return_when=FIRST_COMPLETED)
+                for future in finished:
+                    keep(pending.pop(future), future.result())
+                if interrupted():
+                    raise KeyboardInterrupt
+    except BaseException:
+        if own:
+            pool.stop()
+        else:
+            for future in pending:
+                future.cancel()
+        raise
+    if own:
+        pool.close()
 
 
 def summarise(records: list[dict], config: GPConfig) -> dict:

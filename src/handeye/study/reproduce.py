@@ -32,7 +32,7 @@ from handeye.study.ablation import effort_summary, random_semantics
 from handeye.study.accuracy import accuracy
 from handeye.study.differential import gap_summary as _gap_summary
 from handeye.study.differential import ideal_gap
-from handeye.study.experiment import RunPool, run_experiment, summarise
+from handeye.study.experiment import RunPool, drain, run_experiment, summarise
 from handeye.study.online import online_study as _online_study
 from handeye.study.robust import style_margin
 from handeye.study.robust import trial_programs as _robust_trials
@@ -389,9 +389,6 @@ def _stored_map(results_db: Results, name: str, fn: Callable, calls: list[tuple[
     """``fn(*args, **kwargs)`` for each ``(args, kwargs)`` of ``calls``, in their order, each a stage as :func:`_stored` keeps
     it (the same key): the stored ones reloaded, the others run side by side on ``pool``'s processes (else on ``workers``
     processes of their own, else here), each stored as soon as it finishes. Ctrl-C stops them (the finished ones kept)."""
-    from concurrent.futures import FIRST_COMPLETED, wait
-
-    from handeye.study.experiment import _deferred_interrupt
     from handeye.study.trials import _TrialPool
 
     keys = [_stage_key(_call_settings(args, kwargs)) for args, kwargs in calls]
@@ -405,26 +402,11 @@ def _stored_map(results_db: Results, name: str, fn: Callable, calls: list[tuple[
         return values
     own = pool is None
     active = _TrialPool(min(workers, len(todo))) if own else pool
-    pending: dict = {}
-    try:
-        pending = {active.call(_apply, fn, *calls[i]): i for i in todo}
-        with _deferred_interrupt() as interrupted:
-            while pending:
-                finished, _ = wait(set(pending), timeout=0.2, return_when=FIRST_COMPLETED)
-                for future in finished:
-                    i = pending.pop(future)
-                    values[i] = _store_stage(results_db, name, keys[i], future.result())
-                if interrupted():
-                    raise KeyboardInterrupt
-    except BaseException:
-        if own:
-            active.stop()
-        else:
-            for future in pending:
-                future.cancel()
-        raise
-    if own:
-        active.close()
+
+    def keep(i, value) -> None:
+        values[i] = _store_stage(results_db, name, keys[i], value)
+
+    drain(active, own, lambda: {active.call(_apply, fn, *calls[i]): i for i in todo}, keep)
     return values
 
 

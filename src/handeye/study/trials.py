@@ -25,7 +25,7 @@ from __future__ import annotations
 import hashlib
 import json
 import sys
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from multiprocessing import get_context
 from typing import Callable
@@ -37,7 +37,7 @@ from handeye.program import parse
 from handeye.robot import RobotError
 from handeye.semantics import DEFAULT, Semantics
 from handeye.study.database import Results
-from handeye.study.experiment import Interrupted, _deferred_interrupt, _init_worker
+from handeye.study.experiment import Interrupted, _init_worker, drain
 from handeye.study.rig import Rig
 from handeye.vision import VisionError
 
@@ -178,26 +178,7 @@ def run_trials(
         elif chunks:
             own = pool is None
             active = _TrialPool(workers) if own else pool
-            pending: dict = {}
-            try:
-                pending = {active.call(_run_chunk, scene, rig, semantics, [jobs[i] for i in indices]): indices for indices in chunks}
-                with _deferred_interrupt() as interrupted:
-                    while pending:
-                        finished, _ = wait(set(pending), timeout=0.2, return_when=FIRST_COMPLETED)
-                        for future in finished:
-                            keep(pending.pop(future), future.result())
-                        if interrupted():
-                            raise KeyboardInterrupt
-            except BaseException:
-                if own:
-                    active.stop()
-                else:
-                    for future in pending:
-                        future.cancel()
-                raise
-            else:
-                if own:
-                    active.close()
+            drain(active, own, lambda: {active.call(_run_chunk, scene, rig, semantics, [jobs[i] for i in indices]): indices for indices in chunks}, keep)
     except KeyboardInterrupt:
         raise TrialsInterrupted(sum(r is not None for r in rows), total) from None
     return rows  # type: ignore[return-value]
