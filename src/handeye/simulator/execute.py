@@ -51,7 +51,9 @@ from handeye.simulator.world import SimWorld
 _HIT, _SEE, _INC, _DEC, _OUT = 6, 7, 8, 9, 10
 # the linear code a program tree is compiled to before its run: the terminals'
 # own opcodes, and jumps on the value register, and a stack for eager conditions
-_JT, _JF, _JMP, _PUSH, _AND, _OR = 20, 21, 22, 23, 24, 25
+_JT, _JF, _JMP, _PUSH, _ANDJF, _ORJF = 112, 113, 114, 115, 116, 117
+_CONTROL = 112  # opcodes below: a terminal (op & 15) with the control that follows it fused in (op >> 4, the _POST_ codes)
+_POST_NONE, _POST_JT, _POST_JF, _POST_JMP, _POST_PUSH, _POST_ANDJF, _POST_ORJF = 0, 1, 2, 3, 4, 5, 6
 
 # outcome vector layout (CONTACTS: motion commands refused by contact)
 REACHED, DEAD, EVALUATIONS, FINAL_DISTANCE, SUM_DISTANCE, NOT_SEE, PAIN, MOVES, CONTACTS = range(9)
@@ -82,15 +84,31 @@ def pack_flags(world: SimWorld) -> np.ndarray:
     return flags
 
 
+def pose_geometry(world: SimWorld) -> np.ndarray:
+    """(S, E, W, 3) float64: each pose's fingertip x, y [px] and its distance to
+    the target [px], side by side so that a move reads one cache line (unknown
+    poses: the fingertip at -1e6 and the distance 1e6, never reached)."""
+    geo = np.empty(world.shape + (3,))
+    geo[..., :2] = np.nan_to_num(world.tip, nan=-1e6)
+    geo[..., 2] = np.where(np.isfinite(world.distance), world.distance, 1e6)
+    return geo
+
+
 @njit(cache=True)
 def _compile(prog, eager, code_op, code_arg, node, phase, patch1, patch2):
     """The prefix tree ``prog`` as linear code with jumps; returns its length.
 
     ``(if-not a b c)``: a, JT L, b, JMP E, L: c, E. Short-circuit
     ``(if-and a b c d)``: a, JF L, b, JF L, c, JMP E, L: d, E; ``(if-or a b
-    c d)``: a, JT C, b, JF L, C: c, JMP E, L: d, E. Eager: a, PUSH, b, AND
-    (or OR), JF L, c, JMP E, L: d, E. The value register after the code of
-    an expression is the expression's value, as in the tree walk.
+    c d)``: a, JT C, b, JF L, C: c, JMP E, L: d, E. Eager: a, PUSH, b,
+    ANDJF L (or ORJF: pop, and / or, jump if false), c, JMP E, L: d, E. The
+    value register after the code of an expression is the expression's value,
+    as in the tree walk.
+
+    A control instruction that follows a terminal argument is fused into the
+    terminal's (``op + 16 * post``, the ``_POST_`` codes): no jump can land
+    between them, since a jump lands only at the start of a branch or just
+    past an ``if-`` expression. The code then takes fewer dispatches.
 
     One pass over the prefix symbols: an argument's code follows its
     predecessor's, so the next argument is always the next unread symbol
@@ -101,12 +119,14 @@ def _compile(prog, eager, code_op, code_arg, node, phase, patch1, patch2):
     node[0] = prog[0]
     phase[0] = 0
     unread = 1
+    terminal = False  # the argument just compiled was a terminal (its instruction at length - 1)
     while sp >= 0:
         op = node[sp]
         if op < FIRST_FUNCTION:
             code_op[length] = op
             length += 1
             sp -= 1
+            terminal = True
             continue
         ph = phase[sp]
         nxt = False
@@ -114,14 +134,22 @@ def _compile(prog, eager, code_op, code_arg, node, phase, patch1, patch2):
             if ph == 0:
                 nxt = True
             elif ph == 1:
-                code_op[length] = _JT
-                patch1[sp] = length
-                length += 1
+                if terminal:
+                    code_op[length - 1] += 16 * _POST_JT
+                    patch1[sp] = length - 1
+                else:
+                    code_op[length] = _JT
+                    patch1[sp] = length
+                    length += 1
                 nxt = True
             elif ph == 2:
-                code_op[length] = _JMP
-                patch2[sp] = length
-                length += 1
+                if terminal:
+                    code_op[length - 1] += 16 * _POST_JMP
+                    patch2[sp] = length - 1
+                else:
+                    code_op[length] = _JMP
+                    patch2[sp] = length
+                    length += 1
                 code_arg[patch1[sp]] = length
                 nxt = True
             else:
@@ -131,30 +159,48 @@ def _compile(prog, eager, code_op, code_arg, node, phase, patch1, patch2):
                 nxt = True
             elif ph == 1:
                 if eager:
-                    code_op[length] = _PUSH
+                    if terminal:
+                        code_op[length - 1] += 16 * _POST_PUSH
+                    else:
+                        code_op[length] = _PUSH
+                        length += 1
                 else:
-                    code_op[length] = _JF if op == IF_AND else _JT
-                    patch1[sp] = length
-                length += 1
+                    if terminal:
+                        code_op[length - 1] += 16 * (_POST_JF if op == IF_AND else _POST_JT)
+                        patch1[sp] = length - 1
+                    else:
+                        code_op[length] = _JF if op == IF_AND else _JT
+                        patch1[sp] = length
+                        length += 1
                 nxt = True
             elif ph == 2:
                 if eager:
-                    code_op[length] = _AND if op == IF_AND else _OR
-                    length += 1
-                    code_op[length] = _JF
-                    patch1[sp] = length
-                    length += 1
+                    if terminal:
+                        code_op[length - 1] += 16 * (_POST_ANDJF if op == IF_AND else _POST_ORJF)
+                        patch1[sp] = length - 1
+                    else:
+                        code_op[length] = _ANDJF if op == IF_AND else _ORJF
+                        patch1[sp] = length
+                        length += 1
                 else:
-                    code_op[length] = _JF
-                    patch2[sp] = length
-                    length += 1
+                    if terminal:
+                        code_op[length - 1] += 16 * _POST_JF
+                        patch2[sp] = length - 1
+                    else:
+                        code_op[length] = _JF
+                        patch2[sp] = length
+                        length += 1
                     if op == IF_OR:
                         code_arg[patch1[sp]] = length  # a was true: on to c
                 nxt = True
             elif ph == 3:
-                code_op[length] = _JMP
-                jump = length
-                length += 1
+                if terminal:
+                    code_op[length - 1] += 16 * _POST_JMP
+                    jump = length - 1
+                else:
+                    code_op[length] = _JMP
+                    jump = length
+                    length += 1
                 if eager:
                     code_arg[patch1[sp]] = length
                 else:
@@ -167,6 +213,7 @@ def _compile(prog, eager, code_op, code_arg, node, phase, patch1, patch2):
                 code_arg[patch1[sp]] = length
         if not nxt:
             sp -= 1
+            terminal = False
         else:
             phase[sp] = ph + 1
             sp += 1
@@ -209,18 +256,20 @@ def _largest(offsets):
 
 
 @njit(cache=True)
-def _run(prog, flags, tip, distance, start, limits, trace, slips, noise):
+def _run(prog, flags, geo, start, limits, trace, slips, noise):
     """One run with a workspace of its own; see :func:`_run_into`."""
     result = np.empty(OUTCOME_SIZE)
-    _run_into(prog, flags, tip, distance, start, limits, trace, slips, noise, _workspace(prog.shape[0], limits[0]), result)
+    _run_into(prog, flags, geo, start, limits, trace, slips, noise, _workspace(prog.shape[0], limits[0]), result)
     return result
 
 
 @njit(cache=True)
-def _run_into(prog, flags, tip, distance, start, limits, trace, slips, noise, ws, result):
+def _run_into(prog, flags, geo, start, limits, trace, slips, noise, ws, result):
     """Run one program from lattice pose ``start``; returns the outcome vector.
 
-    ``flags`` packs each pose's facts (see :func:`pack_flags`); ``trace``
+    ``flags`` packs each pose's facts (see :func:`pack_flags`), ``geo`` holds
+    each pose's fingertip (x, y) and distance to the target (see
+    :func:`pose_geometry`), both indexed (s, e, w); ``trace``
     (K, 3) receives the poses visited (row 0 the start) when K > 1.
     ``slips`` (C,) bool: motion command c slips when ``slips[c]``; ``noise``
     (C + 1,) [px]: added to the distance read at the start (entry 0) and after
@@ -232,10 +281,14 @@ def _run_into(prog, flags, tip, distance, start, limits, trace, slips, noise, ws
     every_move = limits[5] != 0  # the termination criteria tested after every motion command, not per evaluation
     eager = limits[6] != 0  # if-and / if-or evaluate both conditions
     shape0, shape1, shape2 = flags.shape
+    flat = flags.reshape(flags.size)  # the pose at (s, e, w) is p = (s * shape1 + e) * shape2 + w
+    pose = geo.reshape(flags.size, geo.shape[3])
+    stride0 = shape1 * shape2
     s, e, w = start[0], start[1], start[2]
-    here = flags[s, e, w]
-    d_here = distance[s, e, w]
-    tx, ty = tip[s, e, w, 0], tip[s, e, w, 1]
+    p = (s * shape1 + e) * shape2 + w
+    here = flat[p]
+    d_here = pose[p, 2]
+    tx, ty = pose[p, 0], pose[p, 1]
     pain = 0
     last_out = False
     inc = False
@@ -277,16 +330,46 @@ def _run_into(prog, flags, tip, distance, start, limits, trace, slips, noise, ws
         value = False
         while pc < length:
             op = code_op[pc]
+            if op >= _CONTROL:
+                if op == _JT:
+                    if value:
+                        pc = code_arg[pc]
+                    else:
+                        pc += 1
+                elif op == _JF:
+                    if not value:
+                        pc = code_arg[pc]
+                    else:
+                        pc += 1
+                elif op == _JMP:
+                    pc = code_arg[pc]
+                elif op == _PUSH:
+                    value_stack[vsp] = value
+                    vsp += 1
+                    pc += 1
+                else:  # _ANDJF, _ORJF
+                    vsp -= 1
+                    value = (value_stack[vsp] and value) if op == _ANDJF else (value_stack[vsp] or value)
+                    if not value:
+                        pc = code_arg[pc]
+                    else:
+                        pc += 1
+                continue
+            post = op >> 4
+            op = op & 15
             if op < 6:
                 axis = op // 2
                 direction = -1 if op % 2 == 0 else 1  # '+' turns clockwise: the angle decreases
                 ns, ne, nw = s, e, w
                 if axis == 0:
                     ns += direction
+                    np_ = p + direction * stride0
                 elif axis == 1:
                     ne += direction
+                    np_ = p + direction * shape2
                 else:
                     nw += direction
+                    np_ = p + direction
                 hit = False
                 inc = False
                 dec = False
@@ -295,7 +378,7 @@ def _run_into(prog, flags, tip, distance, start, limits, trace, slips, noise, ws
                 if ns < 0 or ne < 0 or nw < 0 or ns >= shape0 or ne >= shape1 or nw >= shape2:
                     last_out = True
                 else:
-                    there = flags[ns, ne, nw]
+                    there = flat[np_]
                     # the edge between the two poses, kept at its lower end
                     low = here if direction > 0 else there
                     if (there & COLLIDE_BIT) or (low >> (EDGE_SHIFT + axis)) & 1:
@@ -310,13 +393,14 @@ def _run_into(prog, flags, tip, distance, start, limits, trace, slips, noise, ws
                         if n_slips > 0 and slips[command % n_slips]:
                             pass  # a slip: the servo does not move; no contact, so no PAIN
                         else:
-                            nx, ny = tip[ns, ne, nw, 0], tip[ns, ne, nw, 1]
+                            nx, ny = pose[np_, 0], pose[np_, 1]
                             sum_distance += np.sqrt((nx - tx) ** 2 + (ny - ty) ** 2)
                             tx, ty = nx, ny
                             s, e, w = ns, ne, nw
+                            p = np_
                             here = there
                             moves += 1
-                            d_new = distance[s, e, w]
+                            d_new = pose[p, 2]
                             if n_noise > 0:
                                 r_new = d_new + noise[(command + 1) % n_noise]
                                 inc = r_new > r_here
@@ -349,29 +433,34 @@ def _run_into(prog, flags, tip, distance, start, limits, trace, slips, noise, ws
                 value = inc
             elif op == _DEC:
                 value = dec
-            elif op == _OUT:
+            else:  # _OUT
                 value = last_out
-            elif op == _JT:
+            # the control fused into the terminal (_compile)
+            if post == _POST_NONE:
+                pc += 1
+            elif post == _POST_JT:
                 if value:
                     pc = code_arg[pc]
-                    continue
-            elif op == _JF:
+                else:
+                    pc += 1
+            elif post == _POST_JF:
                 if not value:
                     pc = code_arg[pc]
-                    continue
-            elif op == _JMP:
+                else:
+                    pc += 1
+            elif post == _POST_JMP:
                 pc = code_arg[pc]
-                continue
-            elif op == _PUSH:
+            elif post == _POST_PUSH:
                 value_stack[vsp] = value
                 vsp += 1
-            elif op == _AND:
+                pc += 1
+            else:  # _POST_ANDJF, _POST_ORJF
                 vsp -= 1
-                value = value_stack[vsp] and value
-            else:  # _OR
-                vsp -= 1
-                value = value_stack[vsp] or value
-            pc += 1
+                value = (value_stack[vsp] and value) if post == _POST_ANDJF else (value_stack[vsp] or value)
+                if not value:
+                    pc = code_arg[pc]
+                else:
+                    pc += 1
         if done or dead:
             break
         if not every_move:  # the paper's criteria, tested between evaluations
@@ -440,6 +529,7 @@ def _run_into(prog, flags, tip, distance, start, limits, trace, slips, noise, ws
                     dead = True
                     break
         s, e, w, pain = history[last, 0], history[last, 1], history[last, 2], history[last, 3]
+        p = (s * shape1 + e) * shape2 + w
         evaluations = t
         break
     if recording:  # the state the run ended in (the cycle shortcut is off when recording, so every row is filled)
@@ -449,16 +539,16 @@ def _run_into(prog, flags, tip, distance, start, limits, trace, slips, noise, ws
     result[REACHED] = 1.0 if done else 0.0
     result[DEAD] = 1.0 if dead else 0.0
     result[EVALUATIONS] = evaluations
-    result[FINAL_DISTANCE] = distance[s, e, w]
+    result[FINAL_DISTANCE] = pose[p, 2]
     result[SUM_DISTANCE] = sum_distance
-    result[NOT_SEE] = 0.0 if flags[s, e, w] & SEE_BIT else 1.0
+    result[NOT_SEE] = 0.0 if flat[p] & SEE_BIT else 1.0
     result[PAIN] = pain
     result[MOVES] = moves
     result[CONTACTS] = contacts
 
 
 @njit(cache=True)
-def _run_many(codes, offsets, flags, tip, distance, start, limits):
+def _run_many(codes, offsets, flags, geo, start, limits):
     """(N, OUTCOME_SIZE): the N programs ``codes[offsets[k]:offsets[k + 1]]``, one after another."""
     count = offsets.shape[0] - 1
     results = np.empty((count, OUTCOME_SIZE))
@@ -467,12 +557,12 @@ def _run_many(codes, offsets, flags, tip, distance, start, limits):
     no_noise = np.zeros(0)
     ws = _workspace(_largest(offsets), limits[0])
     for k in range(count):
-        _run_into(codes[offsets[k] : offsets[k + 1]], flags, tip, distance, start, limits, no_trace, no_slips, no_noise, ws, results[k])
+        _run_into(codes[offsets[k] : offsets[k + 1]], flags, geo, start, limits, no_trace, no_slips, no_noise, ws, results[k])
     return results
 
 
 @njit(cache=True)
-def _run_episodes(codes, offsets, flags, tip, distance, starts, limits, slips, noise):
+def _run_episodes(codes, offsets, flags, geo, starts, limits, slips, noise):
     """(N, K, OUTCOME_SIZE): every program on every episode; ``flags`` (K, S, E, W)."""
     count = offsets.shape[0] - 1
     episodes = starts.shape[0]
@@ -482,7 +572,7 @@ def _run_episodes(codes, offsets, flags, tip, distance, starts, limits, slips, n
     for k in range(count):
         a, b = offsets[k], offsets[k + 1]
         for j in range(episodes):
-            _run_into(codes[a:b], flags[j], tip, distance, starts[j], limits, no_trace, slips[j], noise[j], ws, results[k, j])
+            _run_into(codes[a:b], flags[j], geo, starts[j], limits, no_trace, slips[j], noise[j], ws, results[k, j])
     return results
 
 
@@ -528,7 +618,7 @@ class Simulator:
         )
         self._start = np.array(world.initial, dtype=np.int64)
         w = world
-        self._arrays = (pack_flags(w), np.nan_to_num(w.tip, nan=-1e6), np.where(np.isfinite(w.distance), w.distance, 1e6))
+        self._arrays = (pack_flags(w), pose_geometry(w))
 
     def run(self, program: np.ndarray, start=None, trace: bool = True, episode: Episodes | None = None) -> Outcome:
         """One program's run; with ``trace`` the poses it visited (degrees).
@@ -550,7 +640,7 @@ class Simulator:
                 raise ValueError(f"run traces one episode; got {len(episode)} (pass episodes[k])")
             self._check_streams([program], episode)
             flags = self.flags_for_margin(float(episode.margins[0]), episode.reach_margin)
-            vector = _run(program, flags, self._arrays[1], self._arrays[2], episode.starts[0], self._limits, buffer, episode.slips[0], episode.noise[0])
+            vector = _run(program, flags, self._arrays[1], episode.starts[0], self._limits, buffer, episode.slips[0], episode.noise[0])
         trajectory = ()
         if trace:
             moves = int(vector[MOVES])
@@ -615,7 +705,7 @@ class Simulator:
         lengths = np.array([len(p) for p in programs])
         offsets = np.concatenate([[0], np.cumsum(lengths)]).astype(np.int64)
         flags = np.stack([self.flags_for_margin(float(m), episodes.reach_margin) for m in episodes.margins])
-        return _run_episodes(codes, offsets, flags, self._arrays[1], self._arrays[2], episodes.starts, self._limits, episodes.slips, episodes.noise)
+        return _run_episodes(codes, offsets, flags, self._arrays[1], episodes.starts, self._limits, episodes.slips, episodes.noise)
 
 
 def flatten(programs: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
