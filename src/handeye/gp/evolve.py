@@ -240,7 +240,7 @@ def evolve(
     initial_distance = simulator.world.initial_distance
     result = RunResult(seed=int(sequence.entropy) if isinstance(sequence.entropy, int) else 0, config=config, perturbation=perturbation, semantics=semantics)
     least, most = semantics.initial_sizes
-    codes, offsets = flatten(operators.initial_population(rng, config.population, least, most))
+    codes, offsets = operators.initial_flat(rng, config.population, least, most)
     known_costs: np.ndarray | None = None  # the elite's costs carry over: runs are deterministic
     for generation in range(config.generations):
         sizes = np.diff(offsets)

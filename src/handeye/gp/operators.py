@@ -63,6 +63,18 @@ def _grow_batch(uniform, function_pick, terminal_pick, max_depth, function_proba
     return kept
 
 
+def _grown_batch(rng: np.random.Generator, wanted: int, min_size: int, max_size: int, max_depth: int, function_probability: float):
+    """One bulk draw from ``rng`` and the trees grown from it: (trees back to back, lengths, how many)."""
+    n = max(8 * max_size, 4 * max_size * wanted)  # about twice what the kept trees need
+    uniform = rng.random(n)
+    function_pick = rng.integers(0, N_FUNCTIONS, n).astype(np.int8)
+    terminal_pick = rng.integers(0, N_TERMINALS, n).astype(np.int8)
+    out = np.empty(wanted * max_size, np.int8)
+    lengths = np.empty(wanted, np.int64)
+    kept = _grow_batch(uniform, function_pick, terminal_pick, max_depth, function_probability, min_size, max_size, wanted, out, lengths)
+    return out, lengths, kept
+
+
 def grow_many(rng: np.random.Generator, count: int, min_size: int, max_size: int, max_depth: int = 5, function_probability: float = 0.6) -> list[np.ndarray]:
     """``count`` random trees by Koza's grow method (the root always a function,
     then functions with ``function_probability`` above the depth limit), kept
@@ -70,14 +82,7 @@ def grow_many(rng: np.random.Generator, count: int, min_size: int, max_size: int
     drawn from ``rng`` in bulk, so the trees depend on its seed alone."""
     trees: list[np.ndarray] = []
     while len(trees) < count:
-        wanted = count - len(trees)
-        n = max(8 * max_size, 4 * max_size * wanted)  # about twice what the kept trees need
-        uniform = rng.random(n)
-        function_pick = rng.integers(0, N_FUNCTIONS, n).astype(np.int8)
-        terminal_pick = rng.integers(0, N_TERMINALS, n).astype(np.int8)
-        out = np.empty(wanted * max_size, np.int8)
-        lengths = np.empty(wanted, np.int64)
-        kept = _grow_batch(uniform, function_pick, terminal_pick, max_depth, function_probability, min_size, max_size, wanted, out, lengths)
+        out, lengths, kept = _grown_batch(rng, count - len(trees), min_size, max_size, max_depth, function_probability)
         offsets = np.concatenate([[0], np.cumsum(lengths[:kept])])
         trees.extend(out[offsets[k] : offsets[k + 1]].copy() for k in range(kept))
     return trees
@@ -93,17 +98,81 @@ def random_program(rng: np.random.Generator, min_size: int = 40, max_size: int =
 
 def initial_population(rng: np.random.Generator, size: int, min_size: int = 40, max_size: int = 100) -> list[np.ndarray]:
     """``size`` distinct random programs ("We check that there is no duplication")."""
+    codes, offsets = initial_flat(rng, size, min_size, max_size)
+    return [codes[offsets[k] : offsets[k + 1]].copy() for k in range(size)]
+
+
+@njit(cache=True)
+def _tree_hash(tree):
+    """FNV-1a over a program's symbols and its length (a key for :func:`_accept_distinct`)."""
+    h = np.uint64(14695981039346656037)
+    for symbol in tree:
+        h = (h ^ np.uint64(symbol + 1)) * np.uint64(1099511628211)
+    return (h ^ np.uint64(tree.shape[0])) * np.uint64(1099511628211)
+
+
+@njit(cache=True)
+def _accept_distinct(trees, lengths, kept, codes, offsets, count, table, hashes):
+    """Append to the flat population ``codes``/``offsets`` (``count`` programs so far) each
+    of the ``kept`` grown ``trees`` (back to back, ``lengths``) that is not already in
+    it, in order, until it is full; returns the new count. ``table``: an open-addressing
+    hash set of population indices (-1 free), ``hashes`` their keys."""
+    mask = table.shape[0] - 1
+    start = 0
+    wanted = offsets.shape[0] - 1
+    for k in range(kept):
+        tree = trees[start : start + lengths[k]]
+        start += lengths[k]
+        if count >= wanted:
+            break
+        h = _tree_hash(tree)
+        slot = np.int64(h & np.uint64(mask))
+        duplicate = False
+        while table[slot] >= 0:
+            j = table[slot]
+            if hashes[j] == h and offsets[j + 1] - offsets[j] == tree.shape[0]:
+                same = True
+                for i in range(tree.shape[0]):
+                    if codes[offsets[j] + i] != tree[i]:
+                        same = False
+                        break
+                if same:
+                    duplicate = True
+                    break
+            slot = (slot + 1) & mask
+        if duplicate:
+            continue
+        table[slot] = count
+        hashes[count] = h
+        codes[offsets[count] : offsets[count] + tree.shape[0]] = tree
+        offsets[count + 1] = offsets[count] + tree.shape[0]
+        count += 1
+    return count
+
+
+def initial_flat(rng: np.random.Generator, size: int, min_size: int = 40, max_size: int = 100) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`initial_population` as one flat batch (codes, offsets), drawn from ``rng``
+    number for number as the list is: grown as :func:`grow_many` grows them (in bulk
+    batches until the shortfall is made up), duplicates dropped in order, then grown
+    again for what they left short."""
     if min_size > max_size:
         raise ValueError("min_size must not exceed max_size")
-    seen: set[bytes] = set()
-    population: list[np.ndarray] = []
-    while len(population) < size:
-        for program in grow_many(rng, size - len(population), min_size, max_size):
-            key = program.tobytes()
-            if key not in seen:
-                seen.add(key)
-                population.append(program)
-    return population
+    codes = np.empty(size * max_size, np.int8)
+    offsets = np.zeros(size + 1, np.int64)
+    slots = 1
+    while slots < 2 * size:
+        slots *= 2
+    table = np.full(slots, -1, np.int64)
+    hashes = np.zeros(size, np.uint64)
+    count = 0
+    while count < size:
+        short = size - count
+        grown = 0  # grow_many(rng, short, ...): batches until ``short`` trees are grown, duplicates or not
+        while grown < short:
+            trees, lengths, kept = _grown_batch(rng, short - grown, min_size, max_size, 5, 0.6)
+            grown += kept
+            count = _accept_distinct(trees, lengths, kept, codes, offsets, count, table, hashes)
+    return codes[: offsets[size]], offsets
 
 
 def _crossover_point(rng: np.random.Generator, program: np.ndarray) -> int:

@@ -23,7 +23,7 @@ import numpy as np
 from handeye.gp import operators
 from handeye.gp.evolve import GPConfig, RunResult, ranking, record_generation
 from handeye.gp.fitness import cost
-from handeye.simulator.execute import Simulator, flatten
+from handeye.simulator.execute import Simulator
 
 
 def random_search(simulator: Simulator, config: GPConfig = GPConfig(), seed: int | np.random.SeedSequence = 0, on_generation=None) -> RunResult:
@@ -39,7 +39,7 @@ def random_search(simulator: Simulator, config: GPConfig = GPConfig(), seed: int
     least, most = semantics.initial_sizes
     result = RunResult(seed=int(sequence.entropy) if isinstance(sequence.entropy, int) else 0, config=config, semantics=semantics)
     for block in range(config.generations):
-        codes, offsets = flatten(operators.initial_population(rng, config.population, least, most))
+        codes, offsets = operators.initial_flat(rng, config.population, least, most)
         outcomes = simulator.run_flat(codes, offsets)
         costs = cost(outcomes, initial_distance, semantics.fitness)
         solved = simulator.solved(outcomes)
