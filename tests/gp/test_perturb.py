@@ -186,6 +186,21 @@ def test_unknown_poses_never_collide_at_any_margin():
     assert flags[0, 0, 0] & OUT_BIT and not flags[0, 0, 0] & COLLIDE_BIT
 
 
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(seed=st.integers(0, 2**32 - 1), margin=st.floats(0.0, 4.0), reach_margin=st.sampled_from([0.0, 0.3, 1.0, 2.5]))
+def test_the_simulators_compiled_margin_flags_are_the_reference_flags(seed, margin, reach_margin):
+    """Simulator.flags_for_margin (execute.MarginFlags, one compiled pass) equals perturb.flags_for_margin bit for bit,
+    on worlds with clearances near every limit, NaN (unknown) poses and a target several poses wide."""
+    rng = np.random.default_rng(seed)
+    shape = (5, 6, 7)
+    known = rng.random(shape) > 0.1
+    near = HALF_WIDTH + rng.choice([0.0, margin, 0.5, 1.0, 2.0, 4.0], size=shape) + rng.choice([-1e-6, 0.0, 1e-6], size=shape)
+    clearance = {tuple(int(v) for v in idx): float(near[tuple(idx)]) for idx in np.argwhere(rng.random(shape) < 0.5)}
+    edges = {(axis,) + tuple(int(v) for v in idx): float(near[tuple(idx)] + 0.25 * axis) for axis in range(3) for idx in np.argwhere(rng.random(shape) < 0.3)}
+    w = grid_world(shape=shape, start=(2, 3, 3), target=(25.0, 30.0), radius=12.0, clearance=clearance, edge_clearance=edges, known=known)
+    assert np.array_equal(Simulator(w).flags_for_margin(margin, reach_margin), flags_for_margin(w, margin, reach_margin))
+
+
 # -- slips and noise -------------------------------------------------------------------
 
 

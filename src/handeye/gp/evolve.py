@@ -45,7 +45,7 @@ from handeye.gp import operators
 from handeye.gp.fitness import cost
 from handeye.program import to_sexpr
 from handeye.semantics import DEFAULT, Semantics
-from handeye.simulator.execute import OUTCOME_SIZE, Simulator, flatten, motion_commands_bound
+from handeye.simulator.execute import OUTCOME_SIZE, Simulator, flatten, motion_commands_bound_flat
 from handeye.simulator.perturb import Episodes, Perturbation, sample_episodes
 
 
@@ -152,7 +152,12 @@ def episode_costs(outcomes: np.ndarray, initial_distances: np.ndarray, formula: 
 def evaluate_episodes(simulator: Simulator, population: list[np.ndarray], episodes: Episodes, formula: str = "text"):
     """Every program run on every episode: (N,) robust costs, (N,) solved in
     every episode (under the simulator's semantics), and the (N, K, OUTCOME_SIZE) outcomes."""
-    outcomes = simulator.run_episodes(population, episodes)
+    return evaluate_episodes_flat(simulator, *flatten(population), episodes, formula)
+
+
+def evaluate_episodes_flat(simulator: Simulator, codes: np.ndarray, offsets: np.ndarray, episodes: Episodes, formula: str = "text"):
+    """:func:`evaluate_episodes` of the programs ``codes[offsets[k]:offsets[k + 1]]``."""
+    outcomes = simulator.run_episodes_flat(codes, offsets, episodes)
     starts = simulator.world.distance[tuple(episodes.starts.T)]
     return episode_costs(outcomes, starts, formula), simulator.solved(outcomes).all(axis=1), outcomes
 
@@ -160,8 +165,13 @@ def evaluate_episodes(simulator: Simulator, population: list[np.ndarray], episod
 def evaluate_robust(simulator: Simulator, population: list[np.ndarray], perturbation: Perturbation, rng: np.random.Generator, formula: str = "text"):
     """Fresh episodes from ``rng`` (streams long enough for every program),
     and :func:`evaluate_episodes` on them: (costs, reached, outcomes, episodes)."""
-    episodes = sample_episodes(simulator.world, perturbation, rng, commands=motion_commands_bound(population, simulator.limits))
-    return (*evaluate_episodes(simulator, population, episodes, formula), episodes)
+    return evaluate_robust_flat(simulator, *flatten(population), perturbation, rng, formula)
+
+
+def evaluate_robust_flat(simulator: Simulator, codes: np.ndarray, offsets: np.ndarray, perturbation: Perturbation, rng: np.random.Generator, formula: str = "text"):
+    """:func:`evaluate_robust` of the programs ``codes[offsets[k]:offsets[k + 1]]``."""
+    episodes = sample_episodes(simulator.world, perturbation, rng, commands=motion_commands_bound_flat(codes, offsets, simulator.limits))
+    return (*evaluate_episodes_flat(simulator, codes, offsets, episodes, formula), episodes)
 
 
 def ranking(costs: np.ndarray, sizes: np.ndarray, semantics: Semantics) -> np.ndarray:
@@ -247,8 +257,7 @@ def evolve(
         robust_now = perturbation is not None and generation >= perturbation.exact_generations
         order = None
         if robust_now:
-            population = [codes[offsets[k] : offsets[k + 1]] for k in range(len(sizes))]
-            costs, reached, outcomes, _ = evaluate_robust(simulator, population, perturbation, rng, formula)
+            costs, reached, outcomes, _ = evaluate_robust_flat(simulator, codes, offsets, perturbation, rng, formula)
             order = robust_ranking(costs, sizes, simulator.solved(outcomes).sum(axis=1), perturbation.ranking, semantics)
         elif known_costs is None:
             outcomes = simulator.run_flat(codes, offsets)

@@ -84,6 +84,60 @@ def pack_flags(world: SimWorld) -> np.ndarray:
     return flags
 
 
+@njit(cache=True)
+def _margin_flags(fixed, collide, known, clearance, blocked, edge_clearance, reached, distance, limit, reach_limit, out):
+    """:func:`handeye.simulator.perturb.flags_for_margin` in one pass over flat arrays:
+    ``fixed`` the out and see bits, ``limit`` half the width plus the margin [px],
+    ``reach_limit`` the target's radius less the reach margin (NaN: no reach margin)."""
+    use_reach = not np.isnan(reach_limit)
+    for i in range(fixed.shape[0]):
+        f = fixed[i]
+        if collide[i] or (known[i] and np.float64(clearance[i]) <= limit):
+            f |= COLLIDE_BIT
+        if reached[i] and (not use_reach or distance[i] <= reach_limit):
+            f |= REACHED_BIT
+        for axis in range(3):
+            if blocked[axis, i] or np.float64(edge_clearance[axis, i]) <= limit:
+                f |= 1 << (EDGE_SHIFT + axis)
+        out[i] = f
+
+
+class MarginFlags:
+    """A world's packed flags at any collision and reach margin, as
+    :func:`handeye.simulator.perturb.flags_for_margin` packs them (equal to
+    it bit for bit), from flat copies of the world's arrays made once:
+    robust evolution asks for K of them every generation."""
+
+    def __init__(self, world: SimWorld):
+        self.world = world
+        self.shape = world.shape
+        self._exact = world.distance.dtype == np.float64  # else numpy compares in the distance's own precision: the reference is used
+        n = int(np.prod(world.shape))
+        self._fixed = (world.out.astype(np.uint8) * OUT_BIT | world.see.astype(np.uint8) * SEE_BIT).reshape(n)
+        self._collide = np.ascontiguousarray(world.collide).reshape(n)
+        self._known = np.ascontiguousarray(world.known).reshape(n)
+        self._clearance = np.ascontiguousarray(world.clearance).reshape(n)
+        self._blocked = np.ascontiguousarray(world.blocked_edge).reshape(3, n)
+        self._edge_clearance = np.ascontiguousarray(world.edge_clearance).reshape(3, n)
+        self._reached = np.ascontiguousarray(world.reached).reshape(n)
+        self._distance = np.ascontiguousarray(world.distance).reshape(n)
+        self._half_width = float(world.half_width)
+        self._radius = float(world.target_radius)
+
+    def __call__(self, margin: float, reach_margin: float = 0.0) -> np.ndarray:
+        if not margin >= 0:
+            raise ValueError(f"margin must be >= 0, got {margin!r}")
+        if not reach_margin >= 0:
+            raise ValueError(f"reach_margin must be >= 0, got {reach_margin!r}")
+        if not self._exact:
+            return flags_for_margin(self.world, margin, reach_margin)
+        out = np.empty(self._fixed.shape[0], np.uint8)
+        reach_limit = self._radius - float(reach_margin) if reach_margin > 0 else np.nan
+        _margin_flags(self._fixed, self._collide, self._known, self._clearance, self._blocked, self._edge_clearance, self._reached, self._distance,
+                      self._half_width + float(margin), reach_limit, out)
+        return out.reshape(self.shape)
+
+
 def pose_geometry(world: SimWorld) -> np.ndarray:
     """(S, E, W, 3) float64: each pose's fingertip x, y [px] and its distance to
     the target [px], side by side so that a move reads one cache line (unknown
@@ -619,6 +673,7 @@ class Simulator:
         self._start = np.array(world.initial, dtype=np.int64)
         w = world
         self._arrays = (pack_flags(w), pose_geometry(w))
+        self._margin_flags: MarginFlags | None = None  # made on the first call of flags_for_margin
 
     def run(self, program: np.ndarray, start=None, trace: bool = True, episode: Episodes | None = None) -> Outcome:
         """One program's run; with ``trace`` the poses it visited (degrees).
@@ -638,7 +693,7 @@ class Simulator:
                 raise ValueError("give a start or an episode (which has its own start), not both")
             if len(episode) != 1:
                 raise ValueError(f"run traces one episode; got {len(episode)} (pass episodes[k])")
-            self._check_streams([program], episode)
+            self._check_streams(*flatten([program]), episode)
             flags = self.flags_for_margin(float(episode.margins[0]), episode.reach_margin)
             vector = _run(program, flags, self._arrays[1], episode.starts[0], self._limits, buffer, episode.slips[0], episode.noise[0])
         trajectory = ()
@@ -682,16 +737,18 @@ class Simulator:
         ``reach_margin`` px inside its rim (the exact ones at 0 and 0)."""
         if margin == 0.0 and reach_margin == 0.0:
             return self._arrays[0]
-        return flags_for_margin(self.world, margin, reach_margin)
+        if self._margin_flags is None:
+            self._margin_flags = MarginFlags(self.world)
+        return self._margin_flags(margin, reach_margin)
 
-    def _check_streams(self, programs, episodes: Episodes) -> None:
+    def _check_streams(self, codes: np.ndarray, offsets: np.ndarray, episodes: Episodes) -> None:
         """Refuse episodes that start off the lattice or whose streams are too short for a program."""
         if np.any(episodes.starts < 0) or np.any(episodes.starts >= np.array(self.world.shape)):
             raise ValueError(f"episode starts must be lattice indices within {self.world.shape}")
         capacity = episodes.commands
         if capacity is None:
             return
-        motions = max(int(np.sum(np.asarray(p) < 6)) for p in programs)
+        motions = _most_motions(codes, offsets)
         needed = self.limits.max_evaluations * motions
         if needed > capacity:
             raise ValueError(
@@ -700,12 +757,26 @@ class Simulator:
 
     def run_episodes(self, programs: list[np.ndarray], episodes: Episodes) -> np.ndarray:
         """(N, K, OUTCOME_SIZE) outcome vectors of N programs on K episodes, in one compiled loop."""
-        self._check_streams(programs, episodes)
-        codes = np.concatenate(programs).astype(np.int8)
-        lengths = np.array([len(p) for p in programs])
-        offsets = np.concatenate([[0], np.cumsum(lengths)]).astype(np.int64)
+        return self.run_episodes_flat(*flatten(programs), episodes)
+
+    def run_episodes_flat(self, codes: np.ndarray, offsets: np.ndarray, episodes: Episodes) -> np.ndarray:
+        """:meth:`run_episodes` of the programs ``codes[offsets[k]:offsets[k + 1]]``."""
+        self._check_streams(codes, offsets, episodes)
         flags = np.stack([self.flags_for_margin(float(m), episodes.reach_margin) for m in episodes.margins])
         return _run_episodes(codes, offsets, flags, self._arrays[1], episodes.starts, self._limits, episodes.slips, episodes.noise)
+
+
+@njit(cache=True)
+def _most_motions(codes, offsets):
+    """The most motion terminals (opcodes 0 to 5) in any program of a flat batch (0 for none)."""
+    most = 0
+    for k in range(offsets.shape[0] - 1):
+        count = 0
+        for i in range(offsets[k], offsets[k + 1]):
+            if codes[i] < 6:
+                count += 1
+        most = max(most, count)
+    return most
 
 
 def flatten(programs: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
@@ -727,5 +798,11 @@ def solved(outcomes: np.ndarray, semantics: Semantics = DEFAULT) -> np.ndarray:
 def motion_commands_bound(programs, limits: RunLimits = RunLimits()) -> int:
     """The most motion commands any of ``programs`` can issue in one run: the
     length the episodes' streams need (at least 1)."""
-    motions = max((int(np.sum(np.asarray(p) < 6)) for p in programs), default=0)
-    return max(1, limits.max_evaluations * motions)
+    if not len(programs):
+        return 1
+    return motion_commands_bound_flat(*flatten(programs), limits)
+
+
+def motion_commands_bound_flat(codes: np.ndarray, offsets: np.ndarray, limits: RunLimits = RunLimits()) -> int:
+    """:func:`motion_commands_bound` of the programs ``codes[offsets[k]:offsets[k + 1]]``."""
+    return max(1, limits.max_evaluations * int(_most_motions(codes, offsets)))
