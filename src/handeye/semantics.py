@@ -46,6 +46,7 @@ from dataclasses import asdict, dataclass, fields, replace
 TERMINATIONS = ("evaluation", "move")
 SOLUTIONS = ("strict", "lenient")
 CONDITIONS = ("eager", "short-circuit")
+SMALLEST_PROGRAM = 4  # symbols in the smallest grown program, (if-not a b c)
 SIZE_PRESSURES = ("none", "lexicographic")
 FITNESSES = ("text", "printed")
 
@@ -75,6 +76,8 @@ class Semantics:
             raise SemanticsError(f"semantics: initial_sizes must be two whole numbers (least, most), got {sizes!r}")
         if not 1 <= sizes[0] <= sizes[1]:
             raise SemanticsError(f"semantics: initial_sizes must satisfy 1 <= least <= most, got {tuple(sizes)}")
+        if sizes[1] < SMALLEST_PROGRAM:
+            raise SemanticsError(f"semantics: initial_sizes' most must be at least {SMALLEST_PROGRAM} (a grown program's root is a function: the smallest is an if-not and three terminals), got {tuple(sizes)}")
         object.__setattr__(self, "initial_sizes", (int(sizes[0]), int(sizes[1])))
 
     @property

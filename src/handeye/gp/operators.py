@@ -23,18 +23,20 @@ INTERNAL_CROSSOVER = 0.9  # Koza (1992): crossover points are functions 90% of t
 
 
 @njit(cache=True)
-def _grow_batch(uniform, function_pick, terminal_pick, max_depth, function_probability, min_size, max_size, wanted, out, lengths):
-    """Grow trees from pre-drawn random numbers until ``wanted`` of them have
-    ``min_size`` to ``max_size`` symbols; returns how many were kept."""
-    cursor = 0
+def _grow_into(rng, max_depth, function_probability, min_size, max_size, wanted, out, lengths):
+    """Grow trees until ``wanted`` of them have ``min_size`` to ``max_size``
+    symbols, back to back into ``out`` (their sizes into ``lengths``), drawing
+    from the generator ``rng`` one uniform number u per symbol: the root is a
+    function, a node at ``max_depth`` a terminal, any other a function when
+    u < ``function_probability``; the same u, rescaled to [0, 1) within its
+    branch, picks which function or terminal. A tree that passes ``max_size``
+    is abandoned as it grows."""
     kept = 0
     position = 0
     stack = np.empty(4 * max_size + 8, np.int64)
     tree = np.empty(max_size + 1, np.int8)
-    n_random = uniform.shape[0]
-    while kept < wanted and cursor < n_random - 4 * max_size:
+    while kept < wanted:
         size = 0
-        top = 0
         stack[0] = 1
         top = 1
         too_big = False
@@ -44,48 +46,50 @@ def _grow_batch(uniform, function_pick, terminal_pick, max_depth, function_proba
             if size >= max_size:
                 too_big = True
                 break
-            if depth == 1 or (depth < max_depth and uniform[cursor] < function_probability):
-                code = FIRST_FUNCTION + function_pick[cursor]
+            u = rng.random()
+            if depth == 1:
+                function = True
+            elif depth < max_depth:
+                function = u < function_probability
+                u = u / function_probability if function else (u - function_probability) / (1.0 - function_probability)
+            else:
+                function = False
+            if function:
+                code = FIRST_FUNCTION + min(int(u * N_FUNCTIONS), N_FUNCTIONS - 1)
                 tree[size] = code
                 for _ in range(ARITY[code]):
                     stack[top] = depth + 1
                     top += 1
             else:
-                tree[size] = terminal_pick[cursor]
+                tree[size] = min(int(u * N_TERMINALS), N_TERMINALS - 1)
             size += 1
-            cursor += 1
         if too_big or size < min_size:
             continue
         out[position : position + size] = tree[:size]
         lengths[kept] = size
         position += size
         kept += 1
-    return kept
 
 
-def _grown_batch(rng: np.random.Generator, wanted: int, min_size: int, max_size: int, max_depth: int, function_probability: float):
-    """One bulk draw from ``rng`` and the trees grown from it: (trees back to back, lengths, how many)."""
-    n = max(8 * max_size, 4 * max_size * wanted)  # about twice what the kept trees need
-    uniform = rng.random(n)
-    function_pick = rng.integers(0, N_FUNCTIONS, n).astype(np.int8)
-    terminal_pick = rng.integers(0, N_TERMINALS, n).astype(np.int8)
+def _grown(rng: np.random.Generator, wanted: int, min_size: int, max_size: int, max_depth: int, function_probability: float):
+    """``wanted`` trees grown from ``rng``: (trees back to back, their lengths)."""
     out = np.empty(wanted * max_size, np.int8)
     lengths = np.empty(wanted, np.int64)
-    kept = _grow_batch(uniform, function_pick, terminal_pick, max_depth, function_probability, min_size, max_size, wanted, out, lengths)
-    return out, lengths, kept
+    _grow_into(rng, max_depth, function_probability, min_size, max_size, wanted, out, lengths)
+    return out, lengths
 
 
 def grow_many(rng: np.random.Generator, count: int, min_size: int, max_size: int, max_depth: int = 5, function_probability: float = 0.6) -> list[np.ndarray]:
     """``count`` random trees by Koza's grow method (the root always a function,
     then functions with ``function_probability`` above the depth limit), kept
-    when they have ``min_size`` to ``max_size`` symbols. The random numbers are
-    drawn from ``rng`` in bulk, so the trees depend on its seed alone."""
-    trees: list[np.ndarray] = []
-    while len(trees) < count:
-        out, lengths, kept = _grown_batch(rng, count - len(trees), min_size, max_size, max_depth, function_probability)
-        offsets = np.concatenate([[0], np.cumsum(lengths[:kept])])
-        trees.extend(out[offsets[k] : offsets[k + 1]].copy() for k in range(kept))
-    return trees
+    when they have ``min_size`` to ``max_size`` symbols. Each symbol takes one
+    number from ``rng`` as it grows (:func:`_grow_into`), so the trees depend
+    on its seed alone."""
+    if min_size > max_size:
+        raise ValueError("min_size must not exceed max_size")
+    out, lengths = _grown(rng, count, min_size, max_size, max_depth, function_probability)
+    offsets = np.concatenate([[0], np.cumsum(lengths)])
+    return [out[offsets[k] : offsets[k + 1]].copy() for k in range(count)]
 
 
 def random_program(rng: np.random.Generator, min_size: int = 40, max_size: int = 100, max_depth: int = 5) -> np.ndarray:
@@ -151,10 +155,9 @@ def _accept_distinct(trees, lengths, kept, codes, offsets, count, table, hashes)
 
 
 def initial_flat(rng: np.random.Generator, size: int, min_size: int = 40, max_size: int = 100) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`initial_population` as one flat batch (codes, offsets), drawn from ``rng``
-    number for number as the list is: grown as :func:`grow_many` grows them (in bulk
-    batches until the shortfall is made up), duplicates dropped in order, then grown
-    again for what they left short."""
+    """:func:`initial_population` as one flat batch (codes, offsets): trees grown as
+    :func:`grow_many` grows them, duplicates dropped in order, then grown again for
+    what they left short."""
     if min_size > max_size:
         raise ValueError("min_size must not exceed max_size")
     codes = np.empty(size * max_size, np.int8)
@@ -166,12 +169,8 @@ def initial_flat(rng: np.random.Generator, size: int, min_size: int = 40, max_si
     hashes = np.zeros(size, np.uint64)
     count = 0
     while count < size:
-        short = size - count
-        grown = 0  # grow_many(rng, short, ...): batches until ``short`` trees are grown, duplicates or not
-        while grown < short:
-            trees, lengths, kept = _grown_batch(rng, short - grown, min_size, max_size, 5, 0.6)
-            grown += kept
-            count = _accept_distinct(trees, lengths, kept, codes, offsets, count, table, hashes)
+        trees, lengths = _grown(rng, size - count, min_size, max_size, 5, 0.6)
+        count = _accept_distinct(trees, lengths, lengths.shape[0], codes, offsets, count, table, hashes)
     return codes[: offsets[size]], offsets
 
 
