@@ -142,10 +142,10 @@ def test_backdrop_matches_the_reference(scenes, name):
     for level in reference.lit:
         np.testing.assert_array_equal(fast.lit[level], reference.lit[level])
     assert len(fast.noise) == len(reference.noise) == 9
-    for (p, n), (rp, rn) in zip(fast.noise, reference.noise):
-        assert p.dtype == n.dtype == np.uint8
-        np.testing.assert_array_equal(p, rp)
-        np.testing.assert_array_equal(n, rn)
+    for level, (rp, rn) in zip(fast.noise, reference.noise):  # one signed level for the reference's positive and negative parts
+        assert level.dtype == np.int8 and level.shape == rp.shape
+        assert not (rp.astype(bool) & rn.astype(bool)).any()
+        np.testing.assert_array_equal(level, rp.astype(np.int16) - rn.astype(np.int16))
 
 
 def _random_polygon(rng: np.random.Generator) -> np.ndarray:

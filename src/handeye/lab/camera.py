@@ -217,21 +217,6 @@ class Camera:
         """Draw the arm in place: orange links, blue joint markers on top, a blue triangular tip."""
         _fill_arm(image, self.arm_polygons(joints, arm))
 
-    def _add_noise(self, out: np.ndarray, backdrop: "Backdrop", rng: np.random.Generator) -> np.ndarray:
-        # Sensor noise is drawn once per robot into a pool larger than the frame
-        # and cut at a random offset each frame: the same Gaussian statistics at
-        # a fraction of the cost of fresh normals for every pixel. The frame's
-        # lighting offset rides on the noise, N(0, sd) quantised to sd / 2
-        # (9 levels from -2 sd to +2 sd), each level a pool of its own.
-        if not backdrop.noise:
-            return out
-        h, w = self.shape
-        positive, negative = backdrop.noise[_level(rng) + 4]
-        dy, dx = rng.integers(0, _NOISE_MARGIN, size=2)
-        cv2.add(out, positive[dy : dy + h, dx : dx + w], dst=out)
-        cv2.subtract(out, negative[dy : dy + h, dx : dx + w], dst=out)
-        return out
-
     def backdrop(self, scene: Scene, rng: np.random.Generator | None = None) -> "Backdrop":
         """What stays the same from frame to frame of a scene, computed once:
         the bench lit at each gain level, and the sensor's noise pool (drawn
@@ -244,10 +229,9 @@ class Camera:
             rng = rng if rng is not None else np.random.default_rng(0)
             field = rng.normal(0, p.noise, size=(h + _NOISE_MARGIN, w + _NOISE_MARGIN, 3)) if p.noise else np.zeros((h + _NOISE_MARGIN, w + _NOISE_MARGIN, 3))
             offsets = p.offset_jitter * np.linspace(-2.0, 2.0, 9)
-            positive = np.empty((len(offsets),) + field.shape, dtype=np.uint8)
-            negative = np.empty_like(positive)
-            _noise_levels(field.reshape(-1), offsets, positive.reshape(len(offsets), -1), negative.reshape(len(offsets), -1))
-            noise = [(positive[k], negative[k]) for k in range(len(offsets))]
+            levels = np.empty((len(offsets),) + field.shape, dtype=np.int8)
+            _noise_levels(field.reshape(-1), offsets, levels.reshape(len(offsets), -1))
+            noise = list(levels)
         return Backdrop(plain, lit, noise)
 
     def _lit_bench(self, scene: Scene) -> tuple[np.ndarray, dict]:
@@ -287,13 +271,25 @@ class Camera:
         backdrop = backdrop or self.backdrop(scene, rng)
         level = _level(rng) if self.params.gain_jitter else 0
         gain = 1.0 + self.params.gain_jitter * level / 2.0
-        frame = backdrop.lit[level].copy()
+        lit = backdrop.lit[level]
         pixels, (x0, y0, x1, y1), _ = self._arm_outline(np.asarray(joints, dtype=np.float64), scene.arm, to_box=True)
         if x1 > x0 and y1 > y0:
             box = backdrop.plain[y0:y1, x0:x1].copy()
             _fill_arm(box, [pixels[part] for part in self._arm_template(scene.arm)[5]])
-            frame[y0:y1, x0:x1] = cv2.multiply(box, self._vignette[y0:y1, x0:x1], scale=gain / 255)
-        return self._add_noise(frame, backdrop, rng)
+            box = cv2.multiply(box, self._vignette[y0:y1, x0:x1], scale=gain / 255)
+        else:
+            box = lit[:0, :0]
+        if not backdrop.noise:
+            frame = lit.copy()
+            frame[y0 : y0 + box.shape[0], x0 : x0 + box.shape[1]] = box
+            return frame
+        # the lit bench with the arm's box in it, and the noise, in one pass (what copying the bench,
+        # pasting the box, then cv2.add and cv2.subtract of the noise's positive and negative parts gave)
+        noise = backdrop.noise[_level(rng) + 4]
+        dy, dx = rng.integers(0, _NOISE_MARGIN, size=2)
+        frame = np.empty_like(lit)
+        _noisy_frame(lit, box, x0, y0, noise, int(dy), int(dx), frame)
+        return frame
 
 
 @functools.lru_cache(maxsize=8)
@@ -308,7 +304,8 @@ def shared_camera(params: CameraParams) -> Camera:
 @dataclass(frozen=True)
 class Backdrop:
     """A scene's bench with obstacles and target, plain and lit at each gain
-    level, and the sensor noise pool: (positive, negative) parts per offset level."""
+    level, and the sensor noise pool: per offset level, the signed noise (int8)
+    added to a frame, saturating."""
 
     plain: np.ndarray
     lit: dict
@@ -346,19 +343,54 @@ def _fill_coverage(image: np.ndarray, polygon: np.ndarray, colour) -> None:
 
 
 @njit(cache=True)
-def _noise_levels(field, offsets, positive, negative):
+def _noise_levels(field, offsets, levels):
     """The noise pool's levels in one pass: for each offset k, the field plus
-    the offset rounded half to even and clipped to +-127, its positive part in
-    ``positive[k]`` and its negative part in ``negative[k]``. What
-    ``np.clip(np.round(field + offset), -127, 127)`` and its two
-    ``np.maximum(..., 0)`` gave, in a tenth of the time."""
+    the offset rounded half to even and clipped to +-127, in ``levels[k]``
+    (int8). What ``np.clip(np.round(field + offset), -127, 127)`` gave."""
     for k in range(offsets.shape[0]):
         offset = offsets[k]
-        up, down = positive[k], negative[k]
+        out = levels[k]
         for i in range(field.shape[0]):
-            level = np.int32(min(max(np.rint(field[i] + offset), -127.0), 127.0))
-            up[i] = np.uint8(max(level, 0))
-            down[i] = np.uint8(max(-level, 0))
+            out[i] = np.int8(min(max(np.rint(field[i] + offset), -127.0), 127.0))
+
+
+def _noisy_frame(lit: np.ndarray, box: np.ndarray, x0: int, y0: int, noise: np.ndarray, dy: int, dx: int, out: np.ndarray) -> None:
+    """``out``: the lit bench ``lit`` (H, W, 3) with ``box`` (the lit arm's box) at (x0, y0), plus the
+    noise pool's level ``noise`` cut at (dy, dx), saturating to [0, 255]. Adding a level's positive part
+    and subtracting its negative part with saturation (cv2.add then cv2.subtract) is this one saturating
+    sum, since one of the two parts is 0. ``out`` may be ``lit`` itself (with an empty box)."""
+    h, w = lit.shape[:2]
+    _noisy_rows(lit.reshape(h, 3 * w), box.reshape(box.shape[0], 3 * box.shape[1]), 3 * x0, y0, noise.reshape(noise.shape[0], -1), dy, 3 * dx, out.reshape(h, 3 * w))
+
+
+@njit(cache=True)
+def _noisy_rows(lit, box, a, y0, noise, dy, dx, out):
+    """:func:`_noisy_frame` on rows of interleaved channels: ``box`` covers columns a to a + its width, rows
+    y0 on. (In 16-bit lanes throughout, which the compiler vectorises: a Python int would widen them to 64.)"""
+    h, n = lit.shape
+    bh, bn = box.shape
+    for y in range(h):
+        inside = y0 <= y < y0 + bh and bn > 0
+        start = a if inside else n
+        end = a + bn if inside else n
+        grain = noise[y + dy, dx : dx + n]
+        _saturating_sum(lit[y, :start], grain[:start], out[y, :start])
+        if inside:
+            _saturating_sum(box[y - y0], grain[start:end], out[y, start:end])
+        _saturating_sum(lit[y, end:], grain[end:], out[y, end:])
+
+
+@njit(cache=True, inline="always")
+def _saturating_sum(source, grain, out):
+    """out = source + grain (uint8 plus int8), clipped to [0, 255]."""
+    zero, top = np.int16(0), np.int16(255)
+    for i in range(out.shape[0]):
+        v = np.int16(np.int16(source[i]) + np.int16(grain[i]))
+        if v < zero:
+            v = zero
+        if v > top:
+            v = top
+        out[i] = np.uint8(v)
 
 
 @njit(cache=True)
