@@ -96,6 +96,7 @@ class RobotController:
     def _look(self) -> np.ndarray | None:
         """The joints in a new frame, or None if the arm is at the border or unreadable."""
         frame = self.robot.capture()
+        shape = frame.shape
         try:
             joints = locate_joints(frame, self.vision)
         except VisionError:
@@ -104,9 +105,11 @@ class RobotController:
             self.on_pose(tuple(self.robot.commanded), None if joints is None else joints.copy())
         if joints is None:
             return None
-        h, w = frame.shape[:2]
-        if (joints < VIEW_MARGIN).any() or (joints[:, 0] > w - 1 - VIEW_MARGIN).any() or (joints[:, 1] > h - 1 - VIEW_MARGIN).any():
-            return None
+        h, w = shape[:2]
+        right, bottom = w - 1 - VIEW_MARGIN, h - 1 - VIEW_MARGIN
+        for x, y in joints.tolist():
+            if x < VIEW_MARGIN or y < VIEW_MARGIN or x > right or y > bottom:
+                return None
         return joints
 
     def motion(self, name: str) -> bool:
@@ -164,7 +167,8 @@ def run_on_robot(robot: Robot, program: np.ndarray, limits: RunLimits = RunLimit
     """Run a program on a robot standing at its initial pose; ``on_pose(pose, joints or None)`` after every step that moved;
     the target reached when the fingertip is seen ``reach_margin`` px inside its rim; ``semantics``: the simulator's readings."""
     program = np.asarray(program, dtype=np.int8)
-    ends = subtree_ends(program)
+    ends = subtree_ends(program).tolist()
+    codes = program.tolist()
     controller = RobotController(robot, limits, on_pose, reach_margin, semantics)
     eager = semantics.eager
 
@@ -192,7 +196,7 @@ def run_on_robot(robot: Robot, program: np.ndarray, limits: RunLimits = RunLimit
         value = False
         while stack:
             i, phase, first = stack.pop()
-            code = int(program[i])
+            code = codes[i]
             if code < FIRST_FUNCTION:
                 value = terminal(code)
                 continue
@@ -201,8 +205,8 @@ def run_on_robot(robot: Robot, program: np.ndarray, limits: RunLimits = RunLimit
                 stack.append((i, 1, False))
                 stack.append((c0, 0, False))
                 continue
-            c1 = int(ends[c0])
-            c2 = int(ends[c1])
+            c1 = ends[c0]
+            c2 = ends[c1]
             if code == IF_NOT:  # the second argument if the test is false
                 stack.append((c2 if value else c1, 0, False))
             elif eager:
@@ -211,12 +215,12 @@ def run_on_robot(robot: Robot, program: np.ndarray, limits: RunLimits = RunLimit
                     stack.append((c1, 0, False))
                 else:
                     test = (first or value) if code == IF_OR else (first and value)
-                    stack.append((c2 if test else int(ends[c2]), 0, False))
+                    stack.append((c2 if test else ends[c2], 0, False))
             elif phase == 1 and value != (code == IF_OR):  # if-and's first true, if-or's first false: ask the second
                 stack.append((i, 2, False))
                 stack.append((c1, 0, False))
             else:  # the first decided (phase 1), or the second's value decides (phase 2)
-                stack.append((c2 if value else int(ends[c2]), 0, False))
+                stack.append((c2 if value else ends[c2], 0, False))
         return value
 
     def state() -> tuple:

@@ -47,6 +47,7 @@ class LabRobot:
         self._edges, self._edge_offsets = world.obstacle_edges(scene.obstacle_arrays())
         self._links = np.asarray(scene.arm.links, dtype=np.float64)
         self._half_width = scene.arm.link_width / 2
+        self._clear_limit = self._half_width + world.CLEAR_MARGIN
         self._backdrop = self.camera.backdrop(scene, self._camera_rng)
         self._commanded = np.zeros(3)
         self._actual = np.zeros(3)
@@ -60,7 +61,7 @@ class LabRobot:
 
     @property
     def commanded(self) -> tuple[float, float, float]:
-        return tuple(float(a) for a in self._commanded)  # type: ignore[return-value]
+        return tuple(self._commanded.tolist())  # type: ignore[return-value]
 
     def reset(self, pose) -> None:
         pose = lattice_pose(pose, self.joint_ranges)
@@ -74,32 +75,32 @@ class LabRobot:
     def step(self, joint: Joint, direction: int) -> StepResult:
         if direction not in (-1, 1):
             raise RobotError(f"direction must be +1 or -1, got {direction!r}")
-        joint = Joint(joint)
+        j = int(Joint(joint))
         self.moves += 1
         target = self._commanded.copy()
-        target[joint] += direction * STEP_DEGREES
-        low, high = self.joint_ranges[joint]
-        if not low - 1e-9 <= target[joint] <= high + 1e-9:
+        target[j] += direction * STEP_DEGREES
+        low, high = self.scene.arm.ranges[j]
+        if not low - 1e-9 <= target[j] <= high + 1e-9:
             return StepResult(moved=False, commanded=self.commanded, at_limit=True)
-        reached = self._servo.reached(target, joint, direction)
+        reached = self._servo.reached(target, j, direction)
         if len(self._obstacles):
-            start = self._actual[joint]
-            count = max(1, int(np.ceil(abs(reached - start) / SUBSTEP_DEGREES)))
+            start = float(self._actual[j])
+            count = max(1, math.ceil(abs(reached - start) / SUBSTEP_DEGREES))
             # most motions pass far from every obstacle: a compiled test vouches for those, and
             # shapely settles the rest exactly as before (tests/lab/test_lab_fast_path.py)
-            if not world.clear_along(self._actual, int(joint), start, reached - start, count, self._links, self._edges, self._edge_offsets, self._half_width + world.CLEAR_MARGIN):
+            if not world.clear_along(self._actual, j, start, reached - start, count, self._links, self._edges, self._edge_offsets, self._clear_limit):
                 path = np.repeat(self._actual[None, :], count, axis=0)
-                path[:, joint] = start + (reached - start) * np.arange(1, count + 1) / count
+                path[:, j] = start + (reached - start) * np.arange(1, count + 1) / count
                 joints = self.scene.arm.joints(path)
                 touching = world.colliding(joints, self._obstacles, self._half_width)
                 if touching.any():
                     first = int(np.argmax(touching))
                     hits = world.contacts(joints[first], self._obstacles, self._half_width)
                     return StepResult(moved=False, commanded=self.commanded, contacts=hits)
-        self._servo.last_direction[joint] = direction
+        self._servo.last_direction[j] = direction
         self._commanded = target
-        self._actual[joint] = reached
-        return StepResult(moved=True, commanded=self.commanded)
+        self._actual[j] = reached
+        return StepResult(moved=True, commanded=tuple(target.tolist()))
 
     def capture(self) -> np.ndarray:
         return self.camera.render(self.scene, self.true_joints(), self._camera_rng, self._backdrop)
