@@ -248,17 +248,19 @@ def obstacle_mask(image: np.ndarray, params: VisionParams = LAB_VISION) -> np.nd
     return cv2.morphologyEx(dark, cv2.MORPH_OPEN, np.ones((2, 2), np.uint8)).astype(bool)
 
 
-def _weighted_centroid(image: np.ndarray, x: int, y: int, w: int, h: int, params: VisionParams = LAB_VISION) -> np.ndarray:
+def _weighted_centroid(image: np.ndarray, x: int, y: int, w: int, h: int, params: VisionParams = LAB_VISION, corner: tuple[int, int] = (0, 0)) -> np.ndarray:
     """Sub-pixel centre of a marker: the centroid of its blueness (B - R) over
     its box, with a 2 px margin for the anti-aliased rim (with an HSV marker
-    range: the centroid of the box's in-range pixels)."""
+    range: the centroid of the box's in-range pixels). The box is in frame
+    coordinates; ``image`` is the frame, or its window with corner ``corner``."""
     y0, x0 = max(y - 2, 0), max(x - 2, 0)
+    ox, oy = corner
     if params.marker_hsv is not None:
-        roi = image[y0 : y + h + 2, x0 : x + w + 2]
+        roi = image[y0 - oy : y + h + 2 - oy, x0 - ox : x + w + 2 - ox]
         mm = cv2.moments(marker_binary(roi, params).astype(np.float32))
         m00, m10, m01 = mm["m00"], mm["m10"], mm["m01"]
     else:
-        m00, m10, m01 = _blueness_moments(image, x0, y0, x + w + 2, y + h + 2, MARKER_THRESHOLD // 2)
+        m00, m10, m01 = _blueness_moments(image, x0 - ox, y0 - oy, x + w + 2 - ox, y + h + 2 - oy, MARKER_THRESHOLD // 2)
     if m00 <= 1e-9:  # a blob the binary mask kept but too faint to weigh (seen in a live frame): its box's centre
         return np.array([x + (w - 1) / 2.0, y + (h - 1) / 2.0])
     return np.array([x0 + m10 / m00, y0 + m01 / m00])
@@ -298,9 +300,129 @@ def locate_joints(image: np.ndarray, params: VisionParams = LAB_VISION) -> np.nd
     triangular one.
     """
     image = _check_frame(image)
-    height, width = image.shape[:2]
-    binary = marker_binary(image, params)
-    contours, _ = cv2.findContours(binary, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    return _locate(image, (0, 0), image.shape, params)
+
+
+#: [px] how much of the frame around the arm's box a window read in place of the frame holds
+#: (:func:`locate_joints_window`): the markers' weighed boxes reach 2 px beyond their blobs.
+WINDOW_MARGIN = 2
+
+
+def marker_candidates(low: np.ndarray, high: np.ndarray, params: VisionParams = LAB_VISION) -> np.ndarray | None:
+    """(2, N) int64, the xs then the ys: the pixels whose channels, somewhere between ``low`` and ``high``
+    ((H, W, 3) uint8, pixel by pixel), could pass for a marker's by the lab's rule; every other pixel
+    between its bounds is no marker pixel. None with an HSV marker range (no such test)."""
+    if params.marker_hsv is not None:
+        return None
+    could = (high[:, :, 0] >= MARKER_LOW[0]) & (low[:, :, 0] <= MARKER_HIGH[0])
+    for c in (1, 2):
+        could &= (high[:, :, c] >= MARKER_LOW[c]) & (low[:, :, c] <= MARKER_HIGH[c])
+    ys, xs = np.nonzero(could)
+    return np.ascontiguousarray(np.stack([xs, ys]).astype(np.int64))
+
+
+class _OutsideWindow(Exception):
+    """A reading would need pixels outside the window: the whole frame is read instead."""
+
+
+def locate_joints_window(exposure, candidates: np.ndarray, params: VisionParams = LAB_VISION) -> np.ndarray:
+    """:func:`locate_joints` of the frame an ``exposure`` stands for (a lab robot's, which renders only what
+    is asked of it: its ``window(margin)`` around the box ``arm_box`` the arm is drawn in, its ``pixels(xs,
+    ys)``, its whole ``frame()``), reading as little of it as gives the same joints to the bit, or the same
+    refusal (tests/vision/test_vision_fast_path.py holds the two equal).
+
+    ``candidates`` (:func:`marker_candidates` of the bounds its pixels keep outside the arm's box) are the
+    only pixels there that could be a marker's. The window holds the arm's box and :data:`WINDOW_MARGIN`
+    px around it; the candidates outside it are read. Those that are marker pixels (noise on an
+    obstacle's grey rim can make one) must each be alone, no marker pixel among its 8 neighbours: each is
+    then a contour of its own, of area 0.5 px, too small to be a blob, enclosing nothing and touching no
+    other; the frame's other contours are those of the window, in the same raster order, offset back to
+    the frame. A marker's weighing reads its blob's box and 2 px around, inside the window. When any of
+    this fails, the frame's whole marker mask is made of the window's and the marker pixels outside it,
+    and its contours searched; a weighing that would read outside the window has the whole frame read."""
+    height, width = exposure.shape
+    window, (ox, oy) = exposure.window(WINDOW_MARGIN)
+    window = _check_frame(window)
+    h, w = window.shape[:2]
+    binary = marker_binary(window, params) if h and w else None
+    if candidates.shape[1]:
+        xs, ys = candidates[0], candidates[1]
+        hits, lone = _strays(xs, ys, exposure.pixels(xs, ys), MARKER_LOW, MARKER_HIGH, binary if binary is not None else _NO_MASK, ox, oy, width, height)
+        if len(hits):
+            if not (params.min_marker_area > 0.5 and lone):
+                # marker pixels outside the window that touch others: the frame's whole marker mask is the
+                # window's and those pixels, and its contours are searched in full
+                mask = np.zeros((height, width), dtype=np.uint8)
+                if binary is not None:
+                    mask[oy : oy + h, ox : ox + w] = binary
+                mask[ys[hits], xs[hits]] = 255
+                try:
+                    return _locate(window, (ox, oy), (height, width), params, binary=mask, binary_corner=(0, 0))
+                except _OutsideWindow:
+                    return locate_joints(exposure.frame(), params)
+    if binary is None:  # no part of the arm in view, and no marker blob anywhere
+        raise VisionError("arm", "no joint markers in the frame")
+    try:
+        return _locate(window, (ox, oy), (height, width), params, binary=binary, binary_corner=(ox, oy))
+    except _OutsideWindow:
+        return locate_joints(exposure.frame(), params)
+
+
+_NO_MASK = np.zeros((0, 0), dtype=np.uint8)
+
+
+@njit(cache=True)
+def _strays(xs, ys, values, low, high, binary, ox, oy, width, height):
+    """Of the candidate pixels (xs, ys) with BGR ``values``, the indices of those outside the window (its
+    marker mask ``binary``, corner (ox, oy)) that are marker pixels (in the box [low, high] on every
+    channel), and whether each of them is alone (:func:`_alone`)."""
+    h, w = binary.shape
+    hits = []
+    for i in range(xs.shape[0]):
+        x, y = xs[i], ys[i]
+        if ox <= x < ox + w and oy <= y < oy + h:
+            continue
+        inside = True
+        for c in range(3):
+            inside = inside and low[c] <= values[i, c] <= high[c]
+        if inside:
+            hits.append(i)
+    chosen = np.array(hits, dtype=np.int64) if len(hits) else np.empty(0, dtype=np.int64)
+    lone = _alone(xs[chosen], ys[chosen], binary, ox, oy, width, height) if len(hits) else True
+    return chosen, lone
+
+
+@njit(cache=True)
+def _alone(xs, ys, binary, ox, oy, width, height):
+    """Whether no marker pixel is among the 8 neighbours of any of the marker pixels (xs, ys) outside the
+    window (its mask ``binary``, corner (ox, oy)) of a frame of (width, height) whose marker pixels outside
+    the window are those alone."""
+    h, w = binary.shape
+    for i in range(xs.shape[0]):
+        for dy in range(-1, 2):
+            for dx in range(-1, 2):
+                x, y = xs[i] + dx, ys[i] + dy
+                if (dx == 0 and dy == 0) or x < 0 or y < 0 or x >= width or y >= height:
+                    continue
+                if ox <= x < ox + w and oy <= y < oy + h:
+                    if binary[y - oy, x - ox]:
+                        return False
+                else:
+                    for j in range(xs.shape[0]):
+                        if xs[j] == x and ys[j] == y:
+                            return False
+    return True
+
+
+def _locate(image: np.ndarray, corner: tuple[int, int], shape, params: VisionParams, binary: np.ndarray | None = None, binary_corner: tuple[int, int] = (0, 0)) -> np.ndarray:
+    """:func:`locate_joints` of the frame of ``shape``, or of its window ``image`` with corner ``corner``
+    given a marker mask ``binary`` (with corner ``binary_corner``) whose contours are the frame's but
+    for lone pixels (:class:`_OutsideWindow` when a marker's weighing would read outside the window)."""
+    height, width = shape[:2]
+    window = binary is not None
+    if binary is None:
+        binary = marker_binary(image, params)
+    contours, _ = cv2.findContours(binary, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE, offset=binary_corner)
     blobs = []
     for contour in contours:
         x, y, w, h = cv2.boundingRect(contour)
@@ -315,17 +437,19 @@ def locate_joints(image: np.ndarray, params: VisionParams = LAB_VISION) -> np.nd
     for contour, x, y, w, h, area in blobs:
         if x == 0 or y == 0 or x + w >= width or y + h >= height:
             raise VisionError("joints", "a joint marker touches the image border (part of the arm is out of view)")
+        if window and (max(x - 2, 0) < corner[0] or max(y - 2, 0) < corner[1] or min(x + w + 2, width) > corner[0] + image.shape[1] or min(y + h + 2, height) > corner[1] + image.shape[0]):
+            raise _OutsideWindow
         (_, _), radius = cv2.minEnclosingCircle(contour)
         fills.append(area / (np.pi * (radius + 0.5) ** 2))
-        centres.append(_weighted_centroid(image, x, y, w, h, params))
+        centres.append(_weighted_centroid(image, x, y, w, h, params, corner))
     fills = np.asarray(fills)
     order = np.argsort(fills)
     if not (fills[order[0]] < TRIANGLE_FILL <= fills[order[1]]):
         raise VisionError("fingertip", f"no single triangular marker (fill ratios {np.round(np.sort(fills), 2).tolist()})")
     fingertip = centres[order[0]]
     discs = [centres[i] for i in order[1:]]
-    corner = np.array([0.0, height - 1.0])
-    shoulder = min(discs, key=lambda c: float(np.hypot(c[0] - corner[0], c[1] - corner[1])))
+    bottom_left = np.array([0.0, height - 1.0])
+    shoulder = min(discs, key=lambda c: float(np.hypot(c[0] - bottom_left[0], c[1] - bottom_left[1])))
     rest = [c for c in discs if c is not shoulder]
     wrist = min(rest, key=lambda c: float(np.hypot(c[0] - fingertip[0], c[1] - fingertip[1])))
     elbow = rest[0] if rest[1] is wrist else rest[1]

@@ -224,3 +224,72 @@ def test_steps_match_the_reference_robot(scenes, ideal):
             np.testing.assert_array_equal(fast.true_angles, reference.true_angles)
             contacts += bool(result.contacts)
     assert contacts > 30
+
+
+@pytest.mark.parametrize("camera_name", sorted(CAMERAS))
+def test_exposures_are_the_frames_capture_gives(scenes, camera_name):
+    """A robot's exposure stands for its capture: of two robots of the same seed at the same true angles
+    (anywhere, the arm partly or wholly out of view included), one exposing and one capturing frame after
+    frame, the exposure's whole frame is the capture's, its window around the arm (at several margins) is
+    the frame's own pixels there, with the arm's box inside it, single pixels anywhere are the frame's,
+    and the frame's pixels outside the arm's box lie within the robot's background bounds."""
+    params = CAMERAS[camera_name]
+    rng = np.random.default_rng(21 + sorted(CAMERAS).index(camera_name))
+    cut = 0
+    for name in BUILTIN:
+        scene = scenes[name]
+        exposing, capturing = LabRobot(scene, params, seed=6), LabRobot(scene, params, seed=6)
+        assert exposing.exposes
+        low, high = exposing.background_bounds()
+        assert not low.flags.writeable and not high.flags.writeable and (low <= high).all()
+        for angles in _random_angles(rng, scene.arm, 60):
+            exposing._actual, capturing._actual = angles.copy(), angles.copy()
+            exposure = exposing.exposure()
+            frame = capturing.capture()
+            assert exposure.shape == frame.shape[:2]
+            np.testing.assert_array_equal(exposure.frame(), frame)
+            x0, y0, x1, y1 = exposure.arm_box
+            for margin in (0, 2, 7):
+                window, (wx, wy) = exposure.window(margin)
+                if x1 <= x0:
+                    assert window.shape == (0, 0, 3)
+                    continue
+                assert wx <= x0 and wy <= y0 and x1 <= wx + window.shape[1] and y1 <= wy + window.shape[0]
+                np.testing.assert_array_equal(window, frame[wy : wy + window.shape[0], wx : wx + window.shape[1]])
+            cut += x1 > x0 and (x0 == 0 or y0 == 0 or x1 == frame.shape[1] or y1 == frame.shape[0])
+            xs, ys = rng.integers(0, frame.shape[1], 300), rng.integers(0, frame.shape[0], 300)
+            np.testing.assert_array_equal(exposure.pixels(xs, ys), frame[ys, xs])
+            outside = np.ones(frame.shape[:2], bool)
+            outside[y0:y1, x0:x1] = False
+            assert (frame[outside] >= low[outside]).all() and (frame[outside] <= high[outside]).all()
+    assert cut >= 10, "the sample should include arms cut by the frame's edge"
+    if camera_name == "lab":
+        np.testing.assert_array_equal(exposing.capture(), capturing.capture())  # the streams went on alike
+
+
+def test_an_exposure_with_the_arm_out_of_view(scenes):
+    """A camera looking away from the arm: the exposure's arm box and window are empty, its frame and pixels
+    are the capture's."""
+    params = replace(CameraParams(), position=(900.0, 900.0, 700.0), look_at=(900.0, 920.0))
+    exposing, capturing = LabRobot(scenes["problem1"], params, seed=2), LabRobot(scenes["problem1"], params, seed=2)
+    for _ in range(3):
+        exposure, frame = exposing.exposure(), capturing.capture()
+        x0, y0, x1, y1 = exposure.arm_box
+        assert x1 <= x0 and exposure.window(2)[0].shape == (0, 0, 3)
+        np.testing.assert_array_equal(exposure.frame(), frame)
+        np.testing.assert_array_equal(exposure.pixels([0, 319, 5], [0, 239, 200]), frame[[0, 239, 200], [0, 319, 5]])
+
+
+def test_a_changed_capture_is_not_exposed(scenes):
+    """A robot whose capture is not the lab's own (a subclass's, a patched one) says its exposures do not
+    stand for it."""
+
+    class Blank(LabRobot):
+        def capture(self):
+            return np.zeros((240, 320, 3), np.uint8)
+
+    scene = scenes["problem1"]
+    assert LabRobot(scene).exposes and not Blank(scene).exposes
+    patched = LabRobot(scene)
+    patched.capture = lambda: np.zeros((240, 320, 3), np.uint8)
+    assert not patched.exposes

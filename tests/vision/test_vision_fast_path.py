@@ -143,3 +143,119 @@ def test_crafted_frames_read_the_same(markers, outcome):
         assert _assert_same_reading(image) == (outcome is None)
         if outcome is not None:
             assert _read(reference, image)[0] == outcome
+
+
+class _FramedExposure:
+    """An exposure (what a lab robot's ``exposure()`` gives) cut from a whole frame, the arm's box given."""
+
+    def __init__(self, frame: np.ndarray, box: tuple[int, int, int, int]):
+        self._frame, self.arm_box, self.shape, self.whole = frame, box, frame.shape[:2], 0
+
+    def window(self, margin):
+        x0, y0, x1, y1 = self.arm_box
+        if x1 <= x0 or y1 <= y0:
+            return self._frame[:0, :0].copy(), (0, 0)
+        h, w = self.shape
+        wx0, wy0, wx1, wy1 = max(x0 - margin, 0), max(y0 - margin, 0), min(x1 + margin, w), min(y1 + margin, h)
+        return self._frame[wy0:wy1, wx0:wx1].copy(), (wx0, wy0)
+
+    def pixels(self, xs, ys):
+        return self._frame[np.asarray(ys), np.asarray(xs)]
+
+    def frame(self):
+        self.whole += 1
+        return self._frame.copy()
+
+
+def _same_windowed_reading(exposure, candidates, frame):
+    try:
+        got = vision.locate_joints_window(exposure, candidates)
+    except vision.VisionError as exc:
+        got = (exc.missing, str(exc))
+    expected = _read(reference, frame)
+    if isinstance(expected, tuple):
+        assert got == expected
+    else:
+        assert isinstance(got, np.ndarray) and got.dtype == np.float64
+        np.testing.assert_array_equal(got.view(np.int64), expected.view(np.int64))
+    return not isinstance(expected, tuple)
+
+
+@pytest.mark.parametrize("name", BUILTIN)
+def test_windowed_reading_of_lab_exposures_matches_the_reference(name):
+    """On 400 exposures per problem (the arm at random angles; obstacles' grey rims, noised, often give
+    marker-coloured pixels outside the window, lone or touching), vision reading the window and the
+    candidate pixels outside it gives the reference's joints of the whole frame to the bit, or its refusal."""
+    rng = np.random.default_rng(30 + BUILTIN.index(name))
+    scene = load_scene(name)
+    read = kinds = 0
+    seen = {"lone": 0, "touching": 0}
+    for seed in range(4):
+        robot = LabRobot(scene, seed=seed)
+        low, high = robot.background_bounds()
+        candidates = vision.marker_candidates(low, high)
+        assert candidates is not None and candidates.shape[1]  # the obstacles' rims
+        lo = np.array([r[0] for r in scene.arm.ranges]) - 20.0
+        hi = np.array([r[1] for r in scene.arm.ranges]) + 20.0
+        for angles in rng.uniform(lo, hi, size=(100, 3)):
+            robot._actual = angles
+            exposure = robot.exposure()
+            frame = exposure.frame()
+            read += _same_windowed_reading(exposure, candidates, frame)
+            x0, y0, x1, y1 = exposure.arm_box
+            mask = vision.marker_binary(frame) > 0
+            mask[max(y0 - 2, 0) : y1 + 2, max(x0 - 2, 0) : x1 + 2] = False
+            if mask.any():
+                padded = np.pad(mask, 1)
+                around = sum(np.roll(np.roll(padded, dy, 0), dx, 1) for dy in (-1, 0, 1) for dx in (-1, 0, 1) if dy or dx)[1:-1, 1:-1]
+                seen["touching" if (around[mask] > 0).any() else "lone"] += 1
+    assert 60 <= read <= 360
+    assert seen["lone"] >= 20 and seen["touching"] >= 5, seen
+
+
+def test_windowed_reading_of_crafted_frames():
+    """Crafted frames, every pixel outside the arm's box a candidate: blue specks outside the window, lone,
+    in pairs, touching a marker across the window's edge, or a blob of their own; the arm partly out of
+    view; no arm in view. Each reads as the whole frame does; only a blob outside the window (its weighing
+    reads outside it) has the whole frame read."""
+    arm = DISCS + [TIP]
+    box = (28, 108, 270, 213)  # around the markers, 3 px to spare
+
+    def candidates_outside(b):
+        x0, y0, x1, y1 = b
+        ys, xs = np.nonzero(np.ones((240, 320), bool))
+        keep = ~((xs >= x0) & (xs < x1) & (ys >= y0) & (ys < y1))
+        return np.ascontiguousarray(np.stack([xs[keep], ys[keep]]).astype(np.int64))
+
+    cases = []
+    plain = _crafted(arm)
+    cases.append(("plain", plain, box, 0))
+    lone = plain.copy()
+    for x, y in [(5, 5), (300, 20), (100, 50), (310, 230), (0, 0), (319, 239)]:
+        lone[y, x] = MARKER
+    cases.append(("lone specks", lone, box, 0))
+    pairs = lone.copy()
+    pairs[60, 200:202] = MARKER
+    pairs[30, 30] = pairs[31, 31] = MARKER
+    cases.append(("specks in pairs", pairs, box, 0))
+    edge = plain.copy()
+    cv2.circle(edge, (40, 200), 6, MARKER, -1, cv2.LINE_AA)
+    tight = (34, 194, 270, 213)  # the shoulder's disc reaches the window's left edge (margin 2)
+    edge[200, 31] = MARKER  # outside the window, touching the disc's blob through x = 32, 33
+    edge[200, 32:34] = MARKER
+    cases.append(("touching across the edge", edge, tight, 1))
+    blob = plain.copy()
+    cv2.circle(blob, (300, 40), 4, MARKER, -1)
+    cases.append(("a blob outside", blob, box, 1))
+    cut = _crafted([("disc", (40, 236), MARKER)] + DISCS[1:] + [TIP])
+    cases.append(("arm cut by the edge", cut, (28, 108, 270, 240), 0))
+    none = _crafted([])
+    cases.append(("no arm", none, (0, 0, 0, 0), 0))
+    none_specks = none.copy()
+    none_specks[10, 10] = none_specks[100, 200] = MARKER
+    cases.append(("no arm, specks", none_specks, (0, 0, 0, 0), 0))
+    for label, frame, b, whole in cases:
+        exposure = _FramedExposure(frame, b)
+        _same_windowed_reading(exposure, candidates_outside(b), frame)
+        assert exposure.whole <= whole, label
+    assert _same_windowed_reading(_FramedExposure(plain, box), candidates_outside(box), plain)

@@ -97,6 +97,8 @@ class Camera:
         self._dist = np.asarray(params.distortion, dtype=np.float64)
         self._vignette = self._vignette_field()
         self._benches: dict = {}  # scene -> its bench, plain and lit (see _lit_bench)
+        self._bench_ranges: dict = {}  # id of a bench's lit images -> (them, their least and greatest values; see _bench_range)
+        self._bounds: dict = {}  # (id of a bench's least values, a noise range) -> (them, background_bounds)
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -232,6 +234,8 @@ class Camera:
             levels = np.empty((len(offsets),) + field.shape, dtype=np.int8)
             _noise_levels(field.reshape(-1), offsets, levels.reshape(len(offsets), -1))
             noise = list(levels)
+            ends = (levels[0], levels[-1])  # a pixel's level grows with the offset: its extremes are at the ends
+            return Backdrop(plain, lit, noise, (int(min(e.min() for e in ends)), int(max(e.max() for e in ends))))
         return Backdrop(plain, lit, noise)
 
     def _lit_bench(self, scene: Scene) -> tuple[np.ndarray, dict]:
@@ -269,6 +273,12 @@ class Camera:
         """
         rng = rng if rng is not None else np.random.default_rng(0)
         backdrop = backdrop or self.backdrop(scene, rng)
+        return self.expose(scene, joints, rng, backdrop).frame()
+
+    def expose(self, scene: Scene, joints: np.ndarray, rng: np.random.Generator, backdrop: "Backdrop") -> "Exposure":
+        """The frame :meth:`render` gives, as an :class:`Exposure` that renders only the parts of it asked
+        for: all of it is decided here (the same draws from ``rng`` as :meth:`render`, so the frames after
+        it are the same too), and the arm's box is drawn and lit."""
         level = _level(rng) if self.params.gain_jitter else 0
         gain = 1.0 + self.params.gain_jitter * level / 2.0
         lit = backdrop.lit[level]
@@ -278,18 +288,43 @@ class Camera:
             _fill_arm(box, [pixels[part] for part in self._arm_template(scene.arm)[5]])
             box = cv2.multiply(box, self._vignette[y0:y1, x0:x1], scale=gain / 255)
         else:
-            box = lit[:0, :0]
+            box, x0, y0 = lit[:0, :0], 0, 0
         if not backdrop.noise:
-            frame = lit.copy()
-            frame[y0 : y0 + box.shape[0], x0 : x0 + box.shape[1]] = box
-            return frame
-        # the lit bench with the arm's box in it, and the noise, in one pass (what copying the bench,
-        # pasting the box, then cv2.add and cv2.subtract of the noise's positive and negative parts gave)
+            return Exposure(lit, box, x0, y0, None, 0, 0)
         noise = backdrop.noise[_level(rng) + 4]
         dy, dx = rng.integers(0, _NOISE_MARGIN, size=2)
-        frame = np.empty_like(lit)
-        _noisy_frame(lit, box, x0, y0, noise, int(dy), int(dx), frame)
-        return frame
+        return Exposure(lit, box, x0, y0, noise, int(dy), int(dx))
+
+    def background_bounds(self, scene: Scene, backdrop: "Backdrop") -> tuple[np.ndarray, np.ndarray]:
+        """(low, high), (H, W, 3) uint8, read-only: the least and the greatest value each pixel of a frame
+        of ``scene`` with ``backdrop``'s noise can take outside the box the arm is drawn in
+        (:attr:`Exposure.arm_box`): the bench lit at any gain level plus any value of the noise pool,
+        saturated. Kept for the last few (bench, noise range) pairs: robots share them."""
+        low, high = self._bench_range(scene)
+        key = (id(low), backdrop.noise_range)
+        found = self._bounds.get(key)
+        if found is None or found[0] is not low:
+            least, most = backdrop.noise_range
+            bounds = (np.clip(low.astype(np.int16) + least, 0, 255).astype(np.uint8), np.clip(high.astype(np.int16) + most, 0, 255).astype(np.uint8))
+            for image in bounds:
+                image.flags.writeable = False
+            found = (low, bounds)
+            if len(self._bounds) >= 32:
+                self._bounds.pop(next(iter(self._bounds)))
+            self._bounds[key] = found
+        return found[1]
+
+    def _bench_range(self, scene: Scene) -> tuple[np.ndarray, np.ndarray]:
+        """The scene's lit bench, least and greatest over the gain levels, pixel by pixel (kept with the bench)."""
+        plain, lit = self._lit_bench(scene)
+        ranges = self._bench_ranges.get(id(lit))
+        if ranges is None or ranges[0] is not lit:
+            levels = np.stack(list(lit.values()))
+            ranges = (lit, levels.min(axis=0), levels.max(axis=0))
+            if len(self._bench_ranges) >= 8:
+                self._bench_ranges.pop(next(iter(self._bench_ranges)))
+            self._bench_ranges[id(lit)] = ranges
+        return ranges[1], ranges[2]
 
 
 @functools.lru_cache(maxsize=8)
@@ -310,6 +345,69 @@ class Backdrop:
     plain: np.ndarray
     lit: dict
     noise: list
+    noise_range: tuple[int, int] = (0, 0)  # the least and the greatest value in the noise pool
+
+
+_NO_NOISE = np.zeros((1, 1, 3), dtype=np.int8)
+
+
+class Exposure:
+    """One camera frame, decided (its lighting, its noise, the arm drawn and lit in its box) but rendered
+    only in the parts asked for: the whole :meth:`frame`, a :meth:`window` around the arm, or single
+    :meth:`pixels`. Each part is the frame's own, to the bit: every pixel is the bench lit at the frame's
+    gain (the arm's box in place of it where the arm is drawn) plus the frame's cut of the noise pool,
+    saturated; nothing it reads changes after it is made."""
+
+    def __init__(self, lit: np.ndarray, box: np.ndarray, x0: int, y0: int, noise: np.ndarray | None, dy: int, dx: int):
+        self._lit, self._box, self._x0, self._y0 = lit, box, x0, y0
+        self._noise, self._dy, self._dx = noise, dy, dx
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        """The frame's (H, W)."""
+        return self._lit.shape[0], self._lit.shape[1]
+
+    @property
+    def arm_box(self) -> tuple[int, int, int, int]:
+        """(x0, y0, x1, y1): the box the arm is drawn in (empty when no part of it is in view); outside it
+        the frame is the bench lit and noised (:meth:`Camera.background_bounds`)."""
+        return self._x0, self._y0, self._x0 + self._box.shape[1], self._y0 + self._box.shape[0]
+
+    def frame(self) -> np.ndarray:
+        """The whole frame, (H, W, 3) uint8 BGR (rendered anew at each call)."""
+        h, w = self.shape
+        return self._render(0, 0, w, h)
+
+    def window(self, margin: int) -> tuple[np.ndarray, tuple[int, int]]:
+        """The frame's window around :attr:`arm_box`, ``margin`` px wider on every side within the frame
+        (empty when the box is), and its corner (x, y) in the frame."""
+        x0, y0, x1, y1 = self.arm_box
+        if x1 <= x0 or y1 <= y0:
+            return self._lit[:0, :0].copy(), (0, 0)
+        h, w = self.shape
+        wx0, wy0, wx1, wy1 = max(x0 - margin, 0), max(y0 - margin, 0), min(x1 + margin, w), min(y1 + margin, h)
+        return self._render(wx0, wy0, wx1, wy1), (wx0, wy0)
+
+    def pixels(self, xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
+        """(N, 3) uint8: the frame's pixels at (xs, ys) (integer frame coordinates, inside it)."""
+        xs = np.ascontiguousarray(xs, dtype=np.int64)
+        ys = np.ascontiguousarray(ys, dtype=np.int64)
+        out = np.empty((len(xs), 3), dtype=np.uint8)
+        noise = self._noise if self._noise is not None else _NO_NOISE
+        _noisy_pixels(self._lit, self._box, self._x0, self._y0, noise, self._dy, self._dx, self._noise is not None, xs, ys, out)
+        return out
+
+    def _render(self, wx0: int, wy0: int, wx1: int, wy1: int) -> np.ndarray:
+        x0, y0, x1, y1 = self.arm_box
+        if self._noise is None:
+            out = self._lit[wy0:wy1, wx0:wx1].copy()
+            out[y0 - wy0 : y1 - wy0, x0 - wx0 : x1 - wx0] = self._box
+            return out
+        # the lit bench with the arm's box in it, and the noise, in one pass (what copying the bench,
+        # pasting the box, then cv2.add and cv2.subtract of the noise's positive and negative parts gave)
+        out = np.empty((wy1 - wy0, wx1 - wx0, 3), dtype=np.uint8)
+        _noisy_frame(self._lit, self._box, x0, y0, self._noise, self._dy, self._dx, out, wx0, wy0)
+        return out
 
 
 def _level(rng: np.random.Generator) -> int:
@@ -354,30 +452,38 @@ def _noise_levels(field, offsets, levels):
             out[i] = np.int8(min(max(np.rint(field[i] + offset), -127.0), 127.0))
 
 
-def _noisy_frame(lit: np.ndarray, box: np.ndarray, x0: int, y0: int, noise: np.ndarray, dy: int, dx: int, out: np.ndarray) -> None:
-    """``out``: the lit bench ``lit`` (H, W, 3) with ``box`` (the lit arm's box) at (x0, y0), plus the
-    noise pool's level ``noise`` cut at (dy, dx), saturating to [0, 255]. Adding a level's positive part
-    and subtracting its negative part with saturation (cv2.add then cv2.subtract) is this one saturating
-    sum, since one of the two parts is 0. ``out`` may be ``lit`` itself (with an empty box)."""
+def _noisy_frame(lit: np.ndarray, box: np.ndarray, x0: int, y0: int, noise: np.ndarray, dy: int, dx: int, out: np.ndarray, wx: int = 0, wy: int = 0) -> None:
+    """``out``: the window at (wx, wy) of the lit bench ``lit`` (H, W, 3) with ``box`` (the lit arm's box,
+    inside the window) at (x0, y0), plus the noise pool's level ``noise`` cut at (dy, dx), saturating to
+    [0, 255]. Adding a level's positive part and subtracting its negative part with saturation (cv2.add
+    then cv2.subtract) is this one saturating sum, since one of the two parts is 0."""
     h, w = lit.shape[:2]
-    _noisy_rows(lit.reshape(h, 3 * w), box.reshape(box.shape[0], 3 * box.shape[1]), 3 * x0, y0, noise.reshape(noise.shape[0], -1), dy, 3 * dx, out.reshape(h, 3 * w))
+    bh, bw = box.shape[:2]
+    oh, ow = out.shape[:2]
+    if bh and bw and not (wx <= x0 and x0 + bw <= wx + ow and wy <= y0 and y0 + bh <= wy + oh):
+        raise ValueError("the arm's box must lie inside the window")
+    _noisy_rows(lit.reshape(h, 3 * w), box.reshape(bh, 3 * bw), 3 * x0, y0, noise.reshape(noise.shape[0], -1), dy, 3 * dx, out.reshape(oh, 3 * ow), 3 * wx, wy)
 
 
 @njit(cache=True)
-def _noisy_rows(lit, box, a, y0, noise, dy, dx, out):
+def _noisy_rows(lit, box, a, y0, noise, dy, dx, out, wa, wy):
     """:func:`_noisy_frame` on rows of interleaved channels: ``box`` covers columns a to a + its width, rows
-    y0 on. (In 16-bit lanes throughout, which the compiler vectorises: a Python int would widen them to 64.)"""
-    h, n = lit.shape
+    y0 on; ``out`` columns wa on, rows wy on. (In 16-bit lanes throughout, which the compiler vectorises:
+    a Python int would widen them to 64.)"""
+    oh, n = out.shape
     bh, bn = box.shape
-    for y in range(h):
+    for r in range(oh):
+        y = wy + r
         inside = y0 <= y < y0 + bh and bn > 0
-        start = a if inside else n
-        end = a + bn if inside else n
-        grain = noise[y + dy, dx : dx + n]
-        _saturating_sum(lit[y, :start], grain[:start], out[y, :start])
+        start = a - wa if inside else n
+        end = start + bn if inside else n
+        grain = noise[y + dy, dx + wa : dx + wa + n]
+        source = lit[y, wa : wa + n]
+        row = out[r]
+        _saturating_sum(source[:start], grain[:start], row[:start])
         if inside:
-            _saturating_sum(box[y - y0], grain[start:end], out[y, start:end])
-        _saturating_sum(lit[y, end:], grain[end:], out[y, end:])
+            _saturating_sum(box[y - y0], grain[start:end], row[start:end])
+        _saturating_sum(source[end:], grain[end:], row[end:])
 
 
 @njit(cache=True, inline="always")
@@ -391,6 +497,20 @@ def _saturating_sum(source, grain, out):
         if v > top:
             v = top
         out[i] = np.uint8(v)
+
+
+@njit(cache=True)
+def _noisy_pixels(lit, box, x0, y0, noise, dy, dx, noisy, xs, ys, out):
+    """:func:`_noisy_frame`'s pixels at (xs[i], ys[i]) into out[i]."""
+    bh, bw = box.shape[0], box.shape[1]
+    for i in range(xs.shape[0]):
+        x, y = xs[i], ys[i]
+        inside = x0 <= x < x0 + bw and y0 <= y < y0 + bh
+        for c in range(3):
+            v = np.int16(box[y - y0, x - x0, c]) if inside else np.int16(lit[y, x, c])
+            if noisy:
+                v = np.int16(v + np.int16(noise[y + dy, x + dx, c]))
+            out[i, c] = np.uint8(min(max(v, np.int16(0)), np.int16(255)))
 
 
 @njit(cache=True)

@@ -14,7 +14,7 @@ import numpy as np
 
 from handeye.lab import world
 from handeye.lab.arm import ServoParams, ServoState
-from handeye.lab.camera import Camera, CameraParams, shared_camera
+from handeye.lab.camera import Camera, CameraParams, Exposure, shared_camera
 from handeye.lab.scene import Scene
 from handeye.robot import STEP_DEGREES, Joint, RobotError, StepResult, lattice_pose
 
@@ -104,6 +104,27 @@ class LabRobot:
 
     def capture(self) -> np.ndarray:
         return self.camera.render(self.scene, self.true_joints(), self._camera_rng, self._backdrop)
+
+    _lab_capture = capture
+
+    # -- optional, outside the Robot protocol: a frame rendered only where it is read ---------
+    @property
+    def exposes(self) -> bool:
+        """Whether :meth:`exposure` stands for :meth:`capture`: unless capture is changed, by a subclass
+        or a patch (a test's camera that blanks frames or watches them), in which case use capture."""
+        return type(self).capture is LabRobot._lab_capture and "capture" not in vars(self)
+
+    def exposure(self) -> Exposure:
+        """The next camera frame as an :class:`handeye.lab.camera.Exposure`, which renders only the parts
+        of it asked for (the whole frame, the window around the arm, single pixels): when :attr:`exposes`,
+        it stands for :meth:`capture` (the same frame, and the same frames after it)."""
+        return self.camera.expose(self.scene, self.true_joints(), self._camera_rng, self._backdrop)
+
+    def background_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """(low, high), (H, W, 3) uint8: the least and greatest value each pixel of this robot's frames
+        can take outside the box the arm is drawn in (the lit bench with its obstacles and target, and
+        any of the sensor's noise)."""
+        return self.camera.background_bounds(self.scene, self._backdrop)
 
     # -- ground truth, for grading only -------------------------------------
     @property
