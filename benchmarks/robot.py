@@ -8,7 +8,10 @@ Three figures per built-in problem, all CPU time of this one process
 - ``step_us``: one robot step that moved, then a frame captured and the
   joints located in it (``LabRobot.step`` + ``capture`` + ``locate_joints``),
   over a random walk of ``--steps`` motion commands from the scene's initial
-  pose;
+  pose; ``window_step_us``: the same walk as the robot trials read it, the
+  frame exposed and read only where it matters (``LabRobot.step`` +
+  ``exposure`` + ``locate_joints_window``), its readings checked equal to the
+  whole frames';
 - ``robot_ms``: a fresh lab robot (what every trial starts with), and
   ``observe_ms``: the controller's first look (target, obstacles, joints);
 - ``trial_ms``: ``run_on_robot`` of ``--programs`` random programs (40 to 100
@@ -45,8 +48,10 @@ def walk(scene, steps: int, digest) -> dict:
     names = sorted(MOTIONS)
     moved = unreadable = 0
     spent = 0.0
+    commands = []
     for _ in range(steps):
         joint, direction = MOTIONS[names[rng.integers(len(names))]]
+        commands.append((joint, direction))
         started = time.process_time()
         result = robot.step(joint, direction)
         if result.moved:
@@ -63,7 +68,40 @@ def walk(scene, steps: int, digest) -> dict:
             digest.update(b"unreadable")
         else:
             digest.update(joints.tobytes())
-    return {"steps_moved": moved, "unreadable": unreadable, "step_us": round(spent / max(moved, 1) * 1e6, 1)}
+    return {"steps_moved": moved, "unreadable": unreadable, "step_us": round(spent / max(moved, 1) * 1e6, 1)} | window_walk(scene, commands)
+
+
+def window_walk(scene, commands) -> dict:
+    """The walk again on a twin robot read through its exposures (if it has them), each reading checked
+    against the whole frame's from a third twin."""
+    robot = Rig().robot(scene, seed=np.random.SeedSequence([5, 1]))
+    if not getattr(robot, "exposes", False):
+        return {}
+    from handeye.vision import locate_joints_window, marker_candidates
+
+    twin = Rig().robot(scene, seed=np.random.SeedSequence([5, 1]))
+    candidates = marker_candidates(*robot.background_bounds())
+    spent = 0.0
+    moved = 0
+    for joint, direction in commands:
+        started = time.process_time()
+        result = robot.step(joint, direction)
+        if result.moved:
+            try:
+                joints = locate_joints_window(robot.exposure(), candidates)
+            except VisionError as exc:
+                joints = str(exc)
+        spent += time.process_time() - started
+        twin.step(joint, direction)
+        if not result.moved:
+            continue
+        moved += 1
+        try:
+            whole = locate_joints(twin.capture())
+        except VisionError as exc:
+            whole = str(exc)
+        assert (joints == whole) if isinstance(whole, str) else np.array_equal(joints.view(np.int64), whole.view(np.int64)), "a windowed reading differs"
+    return {"window_step_us": round(spent / max(moved, 1) * 1e6, 1)}
 
 
 def trials(scene, programs: int, digest) -> dict:
@@ -114,6 +152,8 @@ def main() -> None:
         scene = load_scene(name)
         out[name] = walk(scene, args.steps, digest) | trials(scene, args.programs, digest)
     out["step_us_mean"] = round(float(np.mean([out[n]["step_us"] for n in BUILTIN])), 1)
+    if all("window_step_us" in out[n] for n in BUILTIN):
+        out["window_step_us_mean"] = round(float(np.mean([out[n]["window_step_us"] for n in BUILTIN])), 1)
     out["digest"] = digest.hexdigest()[:16]
     print(json.dumps(out))
 

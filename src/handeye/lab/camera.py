@@ -234,7 +234,7 @@ class Camera:
             levels = np.empty((len(offsets),) + field.shape, dtype=np.int8)
             _noise_levels(field.reshape(-1), offsets, levels.reshape(len(offsets), -1))
             noise = list(levels)
-            ends = (levels[0], levels[-1])  # a pixel's level grows with the offset: its extremes are at the ends
+            ends = (levels[0], levels[-1])  # a pixel's level is monotone in the offset: its extremes are at the ends
             return Backdrop(plain, lit, noise, (int(min(e.min() for e in ends)), int(max(e.max() for e in ends))))
         return Backdrop(plain, lit, noise)
 
