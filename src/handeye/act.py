@@ -42,7 +42,7 @@ from handeye.robot import MOTIONS, Robot
 from handeye.semantics import DEFAULT, Semantics
 from handeye.simulator.execute import RunLimits
 from handeye.simulator.world import VIEW_MARGIN, clearance_map, sight_clear
-from handeye.vision import VisionError, locate_joints, observe, vision_of
+from handeye.vision import VisionError, locate_joints, locate_joints_window, marker_candidates, observe, vision_of
 
 
 @dataclass
@@ -66,6 +66,22 @@ class RobotRun:
 
 class _Stop(Exception):
     pass
+
+
+_CANDIDATES: dict = {}  # (ids of a robot's background bounds, vision parameters) -> (the bounds, their marker candidates)
+
+
+def _candidates(bounds: tuple[np.ndarray, np.ndarray], params) -> np.ndarray | None:
+    """:func:`handeye.vision.marker_candidates` of a robot's background bounds, kept for the last few
+    (robots of a scene share their bounds; the bounds are kept with them, so an id is not reused)."""
+    key = (id(bounds[0]), id(bounds[1]), params)
+    found = _CANDIDATES.get(key)
+    if found is None or found[0][0] is not bounds[0] or found[0][1] is not bounds[1]:
+        found = (bounds, marker_candidates(bounds[0], bounds[1], params))
+        if len(_CANDIDATES) >= 16:
+            _CANDIDATES.pop(next(iter(_CANDIDATES)))
+        _CANDIDATES[key] = found
+    return found[1]
 
 
 class RobotController:
@@ -92,21 +108,35 @@ class RobotController:
         self.reached = self.distance <= self.reach_radius
         self.moves = self.commands = self.contacts = 0
         self.trajectory = [tuple(robot.commanded)]
+        # a robot whose frames can be rendered only where they are read (the lab's exposures): vision reads
+        # the window around the arm and the few pixels outside it that could pass for a marker's, with the
+        # same readings as from the whole frame (handeye.vision.locate_joints_window)
+        self.candidates = None
+        if getattr(robot, "exposes", False):
+            self.candidates = _candidates(robot.background_bounds(), self.vision)
 
     def _look(self) -> np.ndarray | None:
         """The joints in a new frame, or None if the arm is at the border or unreadable."""
-        frame = self.robot.capture()
         try:
-            joints = locate_joints(frame, self.vision)
+            if self.candidates is not None:
+                exposure = self.robot.exposure()
+                shape = exposure.shape
+                joints = locate_joints_window(exposure, self.candidates, self.vision)
+            else:
+                frame = self.robot.capture()
+                shape = frame.shape
+                joints = locate_joints(frame, self.vision)
         except VisionError:
             joints = None
         if self.on_pose is not None:
             self.on_pose(tuple(self.robot.commanded), None if joints is None else joints.copy())
         if joints is None:
             return None
-        h, w = frame.shape[:2]
-        if (joints < VIEW_MARGIN).any() or (joints[:, 0] > w - 1 - VIEW_MARGIN).any() or (joints[:, 1] > h - 1 - VIEW_MARGIN).any():
-            return None
+        h, w = shape[:2]
+        right, bottom = w - 1 - VIEW_MARGIN, h - 1 - VIEW_MARGIN
+        for x, y in joints.tolist():
+            if x < VIEW_MARGIN or y < VIEW_MARGIN or x > right or y > bottom:
+                return None
         return joints
 
     def motion(self, name: str) -> bool:
@@ -164,7 +194,8 @@ def run_on_robot(robot: Robot, program: np.ndarray, limits: RunLimits = RunLimit
     """Run a program on a robot standing at its initial pose; ``on_pose(pose, joints or None)`` after every step that moved;
     the target reached when the fingertip is seen ``reach_margin`` px inside its rim; ``semantics``: the simulator's readings."""
     program = np.asarray(program, dtype=np.int8)
-    ends = subtree_ends(program)
+    ends = subtree_ends(program).tolist()
+    codes = program.tolist()
     controller = RobotController(robot, limits, on_pose, reach_margin, semantics)
     eager = semantics.eager
 
@@ -192,7 +223,7 @@ def run_on_robot(robot: Robot, program: np.ndarray, limits: RunLimits = RunLimit
         value = False
         while stack:
             i, phase, first = stack.pop()
-            code = int(program[i])
+            code = codes[i]
             if code < FIRST_FUNCTION:
                 value = terminal(code)
                 continue
@@ -201,8 +232,8 @@ def run_on_robot(robot: Robot, program: np.ndarray, limits: RunLimits = RunLimit
                 stack.append((i, 1, False))
                 stack.append((c0, 0, False))
                 continue
-            c1 = int(ends[c0])
-            c2 = int(ends[c1])
+            c1 = ends[c0]
+            c2 = ends[c1]
             if code == IF_NOT:  # the second argument if the test is false
                 stack.append((c2 if value else c1, 0, False))
             elif eager:
@@ -211,12 +242,12 @@ def run_on_robot(robot: Robot, program: np.ndarray, limits: RunLimits = RunLimit
                     stack.append((c1, 0, False))
                 else:
                     test = (first or value) if code == IF_OR else (first and value)
-                    stack.append((c2 if test else int(ends[c2]), 0, False))
+                    stack.append((c2 if test else ends[c2], 0, False))
             elif phase == 1 and value != (code == IF_OR):  # if-and's first true, if-or's first false: ask the second
                 stack.append((i, 2, False))
                 stack.append((c1, 0, False))
             else:  # the first decided (phase 1), or the second's value decides (phase 2)
-                stack.append((c2 if value else int(ends[c2]), 0, False))
+                stack.append((c2 if value else ends[c2], 0, False))
         return value
 
     def state() -> tuple:
