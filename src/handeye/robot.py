@@ -145,6 +145,19 @@ class RobotProxy:
         """The wrapped robot's optional vision parameters (a real rig's, tuned to its bench), or None."""
         return getattr(self.robot, "vision", None)
 
+    # optional, outside the protocol: the lab's frames rendered only where they are read (see handeye.lab.robot)
+    @property
+    def exposes(self) -> bool:
+        """Whether :meth:`exposure` stands for :meth:`capture`: the wrapped robot's does, and this proxy
+        leaves capture as it is (a proxy that changes or watches frames overrides capture)."""
+        return type(self).capture is RobotProxy.capture and "capture" not in vars(self) and bool(getattr(self.robot, "exposes", False))
+
+    def exposure(self):
+        return self.robot.exposure()
+
+    def background_bounds(self):
+        return self.robot.background_bounds()
+
 
 def apply_motion(robot: Robot, command: str) -> StepResult:
     """Send one of the paper's motion terminals (``s+``, ``e-``, ...) to a robot."""

@@ -1,6 +1,6 @@
 """The robot controller reads a lab robot's frames only where they matter (its exposures: the window
 around the arm, the few pixels outside it that could pass for a marker's); the runs are the same as
-when it reads every whole frame (a robot behind a proxy, which has no exposures)."""
+when it reads every whole frame (a robot behind a proxy that overrides capture, which has no exposures)."""
 
 from __future__ import annotations
 
@@ -14,6 +14,13 @@ from handeye.lab.scene import BUILTIN, load_scene
 from handeye.robot import RobotProxy
 from handeye.semantics import Semantics
 from handeye.vision import VisionError
+
+
+class _WholeFrames(RobotProxy):
+    """A proxy that takes every frame whole (it overrides capture, so it has no exposures)."""
+
+    def capture(self):
+        return self.robot.capture()
 
 
 def _run(robot, program, **kwargs):
@@ -36,9 +43,10 @@ def test_windowed_runs_equal_whole_frame_runs(name):
     for k in range(12):
         program = random_program(rng)
         kwargs = {"semantics": Semantics(termination="move") if k % 2 else Semantics(), "reach_margin": 1.5 * (k % 3 == 2)}
-        lab, proxied = LabRobot(scene, seed=k), RobotProxy(LabRobot(scene, seed=k))
+        lab, proxied = LabRobot(scene, seed=k), _WholeFrames(LabRobot(scene, seed=k))
         assert RobotController(LabRobot(scene, seed=k)).candidates is not None
-        assert RobotController(RobotProxy(LabRobot(scene, seed=k))).candidates is None
+        assert RobotController(RobotProxy(LabRobot(scene, seed=k))).candidates is not None  # a plain proxy forwards the exposures
+        assert RobotController(_WholeFrames(LabRobot(scene, seed=k))).candidates is None
         if k % 3 == 1:
             start = tuple(float(a + 5 * rng.integers(-2, 3)) for a in scene.initial)
             try:
