@@ -37,6 +37,7 @@ generation, so the best cost need not fall monotonically.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
@@ -214,12 +215,53 @@ def record_generation(result: RunResult, generation: int, codes, offsets, costs,
     return record
 
 
+POOL_STREAM = 29  # the spawn key of a run's stream for drawing from a pool (SeedSequence(entropy, spawn_key=(29,)))
+
+
+def check_pool(pool: Sequence[np.ndarray], pool_draws: int, config: GPConfig) -> None:
+    """A pool and its draws as :func:`evolve` takes them, else a ValueError naming the parameter."""
+    if isinstance(pool_draws, bool) or not isinstance(pool_draws, (int, np.integer)) or pool_draws < 0:
+        raise ValueError(f"pool_draws must be an integer of at least 0, got {pool_draws!r}")
+    room = config.population - config.elite
+    if pool_draws > room:
+        raise ValueError(f"pool_draws ({pool_draws}) must not exceed the population less its elite ({config.population} - {config.elite} = {room})")
+    for k, program in enumerate(pool):
+        if program.ndim != 1 or not 1 <= program.size <= config.max_size:
+            raise ValueError(f"pool program {k} must be a flat program of 1 to max_size ({config.max_size}) symbols, got shape {program.shape}")
+
+
+def pool_draw(pool: Sequence[np.ndarray], draws: int, seed: int | np.random.SeedSequence) -> list[np.ndarray]:
+    """The ``min(draws, len(pool))`` programs a run of ``seed`` takes from ``pool``: drawn without replacement, in
+    the order drawn, by a generator of the run's seed's own stream (spawn key :data:`POOL_STREAM`), so the draw
+    depends on the seed and the pool alone and leaves the run's other draws as they are."""
+    sequence = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
+    rng = np.random.default_rng(np.random.SeedSequence(sequence.entropy, spawn_key=(*sequence.spawn_key, POOL_STREAM)))
+    count = min(int(draws), len(pool))
+    return [pool[int(k)] for k in rng.choice(len(pool), size=count, replace=False)] if count else []
+
+
+def seeded_population(codes: np.ndarray, offsets: np.ndarray, programs: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """A flat population with its last ``len(programs)`` programs replaced by ``programs``, in their order."""
+    if not programs:
+        return codes, offsets
+    keep = len(offsets) - 1 - len(programs)
+    if keep < 0:
+        raise ValueError(f"{len(programs)} programs do not fit a population of {len(offsets) - 1}")
+    sizes = np.concatenate([np.diff(offsets[: keep + 1]), [len(p) for p in programs]]).astype(np.int64)
+    out_offsets = np.zeros(len(sizes) + 1, np.int64)
+    np.cumsum(sizes, out=out_offsets[1:])
+    out = np.concatenate([codes[: offsets[keep]], *[np.asarray(p, np.int8) for p in programs]])
+    return out, out_offsets
+
+
 def evolve(
     simulator: Simulator,
     config: GPConfig = GPConfig(),
     seed: int | np.random.SeedSequence = 0,
     on_generation=None,
     perturbation: Perturbation | None = None,
+    pool: Sequence[np.ndarray] = (),
+    pool_draws: int = 0,
 ) -> RunResult:
     """One GP run in a simulator; ``on_generation(Generation)`` after each generation.
 
@@ -228,11 +270,23 @@ def evolve(
     the fitness formula among them. ``perturbation``: evolve under
     uncertainty (see the module's docstring); None, the paper's exact runs,
     bit for bit as without it.
+
+    ``pool`` and ``pool_draws``: a seeded start (beyond the paper;
+    docs/semantics.md, "A seeded start"). ``min(pool_draws, len(pool))``
+    programs of ``pool`` (in practice the solutions of paper-style runs),
+    drawn without replacement by a stream of the run's own seed kept apart
+    from its other draws (:func:`pool_draw`), take the place of the last
+    programs of the population at the first generation on episodes
+    (generation ``perturbation.exact_generations``; generation 0 without a
+    perturbation) and are evaluated and selected with it. With
+    ``pool_draws=0`` the run is the one without a pool, bit for bit.
     """
     if perturbation is not None and not isinstance(perturbation, Perturbation):
         raise TypeError(f"perturbation must be a Perturbation or None, got {type(perturbation).__name__}")
     if perturbation is not None and perturbation.exact_generations >= config.generations:
         raise ValueError(f"a paper-style start of {perturbation.exact_generations} exact generations leaves none of the {config.generations} under perturbation")
+    pool = [np.asarray(p, dtype=np.int8) for p in pool]
+    check_pool(pool, pool_draws, config)
     semantics = simulator.semantics
     formula = semantics.fitness
     sequence = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
@@ -242,7 +296,10 @@ def evolve(
     least, most = semantics.initial_sizes
     codes, offsets = flatten(operators.initial_population(rng, config.population, least, most))
     known_costs: np.ndarray | None = None  # the elite's costs carry over: runs are deterministic
+    seeded_at = perturbation.exact_generations if perturbation is not None else 0
     for generation in range(config.generations):
+        if generation == seeded_at and pool and pool_draws:
+            codes, offsets = seeded_population(codes, offsets, pool_draw(pool, pool_draws, sequence))  # every program evaluated anew here
         sizes = np.diff(offsets)
         robust_now = perturbation is not None and generation >= perturbation.exact_generations
         order = None
