@@ -12,6 +12,10 @@ robust block, the gains and the seconds of each part.
 
     .venv/bin/python benchmarks/robust.py table --generations 30 --ranking solved --exact 10 --out table.json
 
+With ``--pool-draws N`` the robust runs have a seeded start: N programs each, drawn by the run's seed from the distinct best
+solutions of ``--pool-runs`` (1000) paper-style runs (Table 1 at scale's; the paper's runs are their first), and the
+paper-style seconds are those of all of them.
+
 Both use 2 worker processes; their seconds grow when other jobs share the cores.
 """
 
@@ -75,10 +79,17 @@ def sweep(args) -> None:
               f"solved {np.mean([r['fresh_strict'] for r in group]):.2f}; {np.mean([r['seconds'] for r in group]):.1f} s per run")
 
 
-def _gp_run(name: str, generations: int, perturbation, run: int) -> dict:
+_POOLS: dict = {}
+
+
+def _gp_run(name: str, generations: int, perturbation, run: int, pool: tuple = (), pool_draws: int = 0) -> dict:
+    from handeye.program import parse
     from handeye.study.experiment import run_one
 
-    return run_one(_simulator(name), GPConfig(generations=generations), 0, run, perturbation)
+    if pool and pool not in _POOLS:
+        _POOLS.clear()
+        _POOLS[pool] = [parse(p) for p in pool]
+    return run_one(_simulator(name), GPConfig(generations=generations), 0, run, perturbation, pool=_POOLS.get(pool, ()), pool_draws=pool_draws)
 
 
 def table(args) -> None:
@@ -88,16 +99,21 @@ def table(args) -> None:
     from handeye.study.robust import gains, style_margin, trial_programs
     from handeye.study.transfer import select_programs
 
+    from handeye.study.experiment import solution_pool
+
     perturbation = replace(Perturbation(), ranking=args.ranking, exact_generations=args.exact)
-    results = {"robust_generations": args.generations, "perturbation": perturbation.to_json(), "problems": {}}
+    results = {"robust_generations": args.generations, "perturbation": perturbation.to_json(), "pool_draws": args.pool_draws, "pool_runs": args.pool_runs, "problems": {}}
     rows, gain_rows = [], []
     with ProcessPoolExecutor(args.workers) as pool:
         for name in args.problems.split(","):
             n = RUNS[name]
             t0 = time.perf_counter()
-            paper = list(pool.map(_gp_run, [name] * n, [10] * n, [None] * n, range(n)))
+            scale = max(n, args.pool_runs) if args.pool_draws else n  # Table 1 at scale's runs: the paper's n are the first
+            at_scale = list(pool.map(_gp_run, [name] * scale, [10] * scale, [None] * scale, range(scale), chunksize=max(1, scale // 40)))
+            paper = at_scale[:n]
+            seed_pool = tuple(solution_pool(at_scale)) if args.pool_draws else ()
             t1 = time.perf_counter()
-            robust = list(pool.map(_gp_run, [name] * n, [args.generations] * n, [perturbation] * n, range(n)))
+            robust = list(pool.map(_gp_run, [name] * n, [args.generations] * n, [perturbation] * n, range(n), [seed_pool] * n, [args.pool_draws] * n))
             t2 = time.perf_counter()
             styles = {}
             for style, records, generations in (("paper", paper, 10), ("control", paper, 10), ("robust", robust, args.generations)):
@@ -109,8 +125,10 @@ def table(args) -> None:
                              **{k: transfer[k] for k in ("programs", "starts", "trials", "successes", "rate", "interval", "reach_margin")}})
             t3 = time.perf_counter()
             gain_rows.append({"problem": name, **gains(styles)})
-            results["problems"][name] = {"styles": styles, "gains": gain_rows[-1], "seconds": {"paper_gp": t1 - t0, "robust_gp": t2 - t1, "transfer": t3 - t2},
-                                         "robust_solved_generations": [r["solved_generation"] for r in robust]}
+            results["problems"][name] = {"styles": styles, "gains": gain_rows[-1], "seconds": {"paper_gp": t1 - t0, "robust_gp": t2 - t1, "transfer": t3 - t2}, "pool": len(seed_pool),
+                                         "robust_solved_generations": [r["solved_generation"] for r in robust],
+                                         "robust_programs": [text for _, text in select_programs(robust, 5)],
+                                         "robust_programs_in_pool": sum(text in seed_pool for _, text in select_programs(robust, 5))}
             print(name, "seconds", {k: round(v, 1) for k, v in results["problems"][name]["seconds"].items()}, flush=True)
             with open(args.out, "w") as f:
                 json.dump(results, f, indent=1)
@@ -128,6 +146,8 @@ def main() -> None:
     t.add_argument("--generations", type=int, default=30)
     t.add_argument("--ranking", default="solved")
     t.add_argument("--exact", type=int, default=10)
+    t.add_argument("--pool-draws", type=int, default=0, help="a seeded start: programs each robust run draws from the pool (0: none)")
+    t.add_argument("--pool-runs", type=int, default=1000, help="with --pool-draws: paper-style runs whose distinct best solutions are the pool (Table 1 at scale's)")
     t.add_argument("--out", default="robust-table.json")
     for p in (s, t):
         p.add_argument("--problems", default="problem1,problem2,problem3")

@@ -447,6 +447,32 @@ def _perturbation(robust: bool, episodes: int, slip: float, margin: float, noise
         raise fail(f"--robust: {exc}")
 
 
+def _read_pool(path: Path | None, draws: int, robust: bool) -> list:
+    """``evolve --pool FILE``: its programs (one S-expression a line), checked with --pool-draws and --robust."""
+    from handeye.program import ProgramError, parse
+
+    if path is None:
+        if draws:
+            raise fail("--pool-draws needs --pool FILE (the programs to draw from)")
+        return []
+    if not robust:
+        raise fail("--pool: a seeded start is robust evolution's (add --robust)")
+    try:
+        lines = path.read_text(encoding="utf-8").splitlines()
+    except OSError as exc:
+        raise fail(f"--pool {path}: cannot read it: {exc.strerror or exc}")
+    programs = []
+    for number, line in enumerate(lines, 1):
+        if line.strip() and not line.lstrip().startswith("#"):
+            try:
+                programs.append(parse(line, source=f"{path}:{number}"))
+            except ProgramError as exc:
+                raise fail(f"--pool {path}, line {number}: {exc}")
+    if not programs:
+        raise fail(f"--pool {path}: holds no program")
+    return programs
+
+
 def _default_program_path(ctx: typer.Context, prepared, seed: int) -> Path:
     """evolved/SCENE-seedN-DIGEST.sexp: DIGEST hashes the world (made from the scene's image, the table and the
     kinematics) and every option of the command but -o and --json (population, generations, fitness, the robust
@@ -512,6 +538,8 @@ def evolve_command(
     reach_margin: float = typer.Option(1.0, "--reach-margin", help="With --robust: the target counts as reached only this far inside its rim [px] (run such programs on the robot with the same --reach-margin)."),
     ranking: str = typer.Option("solved", "--ranking", help="With --robust: solved (rank by episodes solved, then mean cost) or cost (by mean cost alone, the first rule)."),
     exact_generations: int = typer.Option(0, "--exact-generations", min=0, help="With --robust: the first N generations are the paper's exact run (a paper-style start), the rest on episodes."),
+    pool_file: Optional[Path] = typer.Option(None, "--pool", help="With --robust: a seeded start's pool, a text file of programs, one S-expression a line (e.g. the solutions of paper-style runs; blank lines and lines starting with # skipped)."),
+    pool_draws: int = typer.Option(0, "--pool-draws", min=0, help="With --pool: programs drawn from the pool by the run's seed into the first generation on episodes, in place of its last ones."),
     semantics_text: str = typer.Option("default", "--semantics", help=SEMANTICS_HELP),
     as_json: bool = typer.Option(False, "--json", help="Print one JSON object."),
     rig_spec: Optional[str] = typer.Option(None, "--rig", help="Photograph the bench of a real arm (its rig file, or replay:recording.npz) instead of the lab's; SCENE is then the bench's label (or a picture)."),
@@ -533,6 +561,14 @@ def evolve_command(
     perturbation = _perturbation(robust, episodes, slip, margin, noise, reach_margin, ranking, exact_generations)
     if perturbation is not None and perturbation.exact_generations >= generations:
         raise fail(f"--exact-generations {exact_generations} leaves none of the {generations} generations to robust evolution")
+    pool = _read_pool(pool_file, pool_draws, robust)
+    if pool:
+        from handeye.gp.evolve import check_pool
+
+        try:
+            check_pool(pool, pool_draws, config)
+        except ValueError as exc:
+            raise fail(f"--pool-draws: {exc}")
     if output is not None:
         _check_output(output, what="the program file")  # before the run, not after it
     if rig_spec is not None:
@@ -555,7 +591,7 @@ def evolve_command(
             out.print(f"generation {g.generation:2d}  best {g.best_cost:9.1f}  mean of best {config.elite} {g.mean_cost_top:9.1f}  size {g.best_size:4d}  {'solution' if g.solved else '-'}", highlight=False)
 
     try:
-        result = evolve(simulator, config, seed=seed, on_generation=show, perturbation=perturbation)
+        result = evolve(simulator, config, seed=seed, on_generation=show, perturbation=perturbation, pool=pool, pool_draws=pool_draws)
     except KeyboardInterrupt:
         _save_interrupted(simulator, done, path, as_json)
         raise typer.Exit(130)
@@ -579,6 +615,7 @@ def evolve_command(
             "semantics": semantics.to_json(),
             "trajectory": [list(p) for p in best.trajectory],
             "perturbation": perturbation.to_json() if perturbation else None,
+            "pool": {"programs": len(pool), "draws": pool_draws} if pool and pool_draws else None,
             "saved": str(path),
         }, indent=2))
         return
@@ -806,6 +843,7 @@ def reproduce_command(
     table2_trials: int = typer.Option(20, "--table2-trials", min=1, help="Table 2: robot trials per program, each on a fresh robot from the scene's start."),
     robust_programs: int = typer.Option(5, "--robust-programs", min=1, help="Programs per problem and style taken to the robot from perturbed starts."),
     online_seeds: int = typer.Option(3, "--online-seeds", min=1, help="Seeds of the online learner per problem."),
+    pool_draws: int = typer.Option(100, "--pool-draws", min=0, help="Robust evolution's seeded start: programs each robust run draws from the distinct solutions of the paper-style runs at scale (0: none, a paper-style start alone)."),
     scale_runs: int = typer.Option(1000, "--scale-runs", min=1, help="Table 1 at scale: GP and random-search runs per problem under the default reading (the paper's runs are the first of them)."),
     semantics_text: str = typer.Option("default", "--semantics", help=SEMANTICS_HELP),
     ablation_file: Optional[Path] = typer.Option(None, "--ablation", help="An ablation.json of `handeye ablate` to show in the report (default: OUT/ablation.json if `ablate --out OUT` ran there)."),
@@ -824,7 +862,7 @@ def reproduce_command(
         raise fail(f"--ablation {ablation_file}: no such file (an ablation.json written by `handeye ablate`)")
     try:
         check_folder(out_dir)
-        beyond = None if paper_only else Beyond(perturbation=replace(Beyond().perturbation, episodes=episodes), trials=trials, programs=robust_programs, online_seeds=online_seeds)
+        beyond = None if paper_only else Beyond(perturbation=replace(Beyond().perturbation, episodes=episodes), trials=trials, programs=robust_programs, online_seeds=online_seeds, pool_draws=pool_draws)
     except (ReproduceError, ValueError) as exc:
         raise fail(str(exc))
     _open_results(out_dir).close()

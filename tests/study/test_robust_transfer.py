@@ -1,6 +1,7 @@
 """Robust transfer (perturbed starts on the lab's robot), the planners against GP, and `evolve --robust`."""
 
 import json
+from dataclasses import replace
 import os
 import subprocess
 import sys
@@ -88,6 +89,26 @@ def test_evolve_robust_cli(lab_table, tmp_path):
         assert bad.returncode == 2 and word in bad.stderr and "Traceback" not in bad.stderr, bad.stderr
 
 
+def test_evolve_robust_cli_takes_a_seeded_start(lab_table, tmp_path):
+    """--pool FILE --pool-draws N: a seeded start, deterministic by seed; bad pools and draws refused with a message."""
+    _, path = lab_table
+    env = {**os.environ, "HANDEYE_CACHE": str(path.parent.parent)}
+    cli = lambda *a: subprocess.run([sys.executable, "-m", "handeye.cli", "evolve", "problem1", "--population", "40", "--generations", "3", "--robust", "--episodes", "2",
+                                     "--exact-generations", "1", *a], capture_output=True, text=True, env=env)
+    pool = tmp_path / "pool.txt"
+    pool.write_text("# two programs\n(if-not see? s- e+)\n\n(if-and s+ e+ w+ s+)\n")
+    runs = [cli("--pool", str(pool), "--pool-draws", "2", "--json", "-o", str(tmp_path / f"seeded{k}.sexp")) for k in range(2)]
+    assert all(r.returncode == 0 for r in runs), runs[0].stderr
+    data = [json.loads(r.stdout) for r in runs]
+    assert data[0]["pool"] == {"programs": 2, "draws": 2} and data[0]["generations"] == data[1]["generations"]
+    bad_line = tmp_path / "bad.txt"
+    bad_line.write_text("(if-not see? s-)\n")
+    for args, word in ((("--pool-draws", "2"), "--pool"), (("--pool", str(bad_line), "--pool-draws", "1"), "line 1"),
+                       (("--pool", str(pool), "--pool-draws", "40"), "pool_draws"), (("--pool", str(tmp_path / "none.txt")), "cannot read")):
+        bad = cli(*args, "-o", str(tmp_path / "bad.sexp"))
+        assert bad.returncode == 2 and word in bad.stderr and "Traceback" not in bad.stderr, bad.stderr
+
+
 # -- issue 13: the control style, the gains and the 95% verdicts --------------------------------
 
 
@@ -143,7 +164,7 @@ def test_the_control_runs_the_paper_programs_under_the_robust_margin(monkeypatch
     calls, experiments = [], []
     paper = [{"run": 0, "solved_generation": 3, "best_solution": "s+"}]
     robust = [{"run": 0, "solved_generation": 12, "best_solution": "e+"}]
-    monkeypatch.setattr(reproduce, "run_experiment", lambda world, db, name, scene, **kw: experiments.append((name, kw["config"], kw["perturbation"])) or robust)
+    monkeypatch.setattr(reproduce, "run_experiment", lambda world, db, name, scene, **kw: experiments.append((name, kw["config"], kw["perturbation"], kw["seed_pool"], kw["pool_draws"])) or robust)
     monkeypatch.setattr(reproduce, "_robust_trials", lambda scene, chosen, **kw: calls.append((chosen, kw["reach_margin"], kw["seed"])) or {"trials": 0})
     monkeypatch.setattr(reproduce, "summarise", lambda recs, config: {"statistics": {"generations": config.generations}})
     monkeypatch.setattr(reproduce, "_online_study", lambda *a, **k: {})
@@ -160,7 +181,12 @@ def test_the_control_runs_the_paper_programs_under_the_robust_margin(monkeypatch
             pass
 
     beyond = reproduce.Beyond(online_seeds=1)
-    out = reproduce._beyond("problem1", Prepared(), paper, None, 1, 5, reproduce.GPConfig(), 1, None, None, beyond, lambda m: None, None, reproduce.DEFAULT, None, Clock())
+    scale = paper + [{"run": 1, "solved_generation": None, "best_solution": None}, {"run": 2, "solved_generation": 5, "best_solution": "w+"}, {"run": 3, "solved_generation": 1, "best_solution": "s+"}]
+    out = reproduce._beyond("problem1", Prepared(), paper, None, 1, 5, reproduce.GPConfig(), 1, None, None, beyond, lambda m: None, None, reproduce.DEFAULT, None, Clock(), scale_records=scale)
+    assert experiments[0][3:] == (["s+", "w+"], beyond.pool_draws)  # the seeded start's pool: the distinct solutions at scale, in run order
+    reproduce._beyond("problem1", Prepared(), paper, None, 1, 5, reproduce.GPConfig(), 1, None, None, replace(beyond, pool_draws=0), lambda m: None, None, reproduce.DEFAULT, None, Clock(), scale_records=scale)
+    assert experiments[-1][3:] == ([], 0)  # the earlier rule: no pool
+    del calls[3:]
     assert list(out["robust"]) == ["paper", "control", "robust"]
     margin = beyond.perturbation.reach_margin
     assert calls == [([(0, "s+")], 0.0, 5), ([(0, "s+")], margin, 5), ([(0, "e+")], margin, 5)]

@@ -15,6 +15,7 @@ written to the database at once; Ctrl-C stops the workers and raises
 
 from __future__ import annotations
 
+import hashlib
 import math
 import signal
 import threading
@@ -23,13 +24,14 @@ from contextlib import contextmanager
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import asdict
 from multiprocessing import get_context
+from collections.abc import Sequence
 from typing import Callable
 
 import numpy as np
 
-from handeye.gp.evolve import GPConfig, evolve
+from handeye.gp.evolve import GPConfig, check_pool, evolve
 from handeye.gp.random_search import random_search
-from handeye.program import to_sexpr
+from handeye.program import parse, to_sexpr
 from handeye.semantics import DEFAULT, Semantics
 from handeye.simulator.execute import Simulator
 from handeye.simulator.perturb import Perturbation
@@ -58,15 +60,17 @@ def _simulator(world: SimWorld, semantics: Semantics) -> Simulator:
     return sims[key]
 
 
-def run_one(simulator: Simulator, config: GPConfig, seed: int, run: int, perturbation: Perturbation | None = None, method: str = "gp") -> dict:
+def run_one(simulator: Simulator, config: GPConfig, seed: int, run: int, perturbation: Perturbation | None = None, method: str = "gp",
+            pool: Sequence = (), pool_draws: int = 0) -> dict:
     """One seeded run as a plain record (what the database stores): GP (with
-    a ``perturbation``, robust evolution) or random search."""
+    a ``perturbation``, robust evolution; with ``pool`` and ``pool_draws``, a
+    seeded start, see :func:`handeye.gp.evolve.evolve`) or random search."""
     started = time.perf_counter()
     sequence = np.random.SeedSequence([seed, run])
     if method == "random":
         result = random_search(simulator, config, seed=sequence)
     else:
-        result = evolve(simulator, config, seed=sequence, perturbation=perturbation)
+        result = evolve(simulator, config, seed=sequence, perturbation=perturbation, pool=_parsed(pool), pool_draws=pool_draws)
     return {
         "run": run,
         "seed": [seed, run],
@@ -87,14 +91,41 @@ def _init_worker(worlds: list[SimWorld]) -> None:
         _WORKER["worlds"][world.source_hash] = world
 
 
-def _run_chunk(world_key: str, semantics: Semantics, config: GPConfig, seed: int, runs: list[int], perturbation: Perturbation | None, method: str) -> list[dict]:
+def _parsed(pool: Sequence) -> list[np.ndarray]:
+    """A pool's programs as arrays (S-expressions parsed)."""
+    return [parse(p) if isinstance(p, str) else np.asarray(p, np.int8) for p in pool]
+
+
+def solution_pool(records: list[dict]) -> list[str]:
+    """The distinct best solutions of an experiment's solved runs, in run order (each the first time it appears):
+    the pool of a seeded start."""
+    seen: dict[str, None] = {}
+    for r in sorted(records, key=lambda r: r["run"]):
+        if r.get("solved_generation") is not None and r.get("best_solution"):
+            seen.setdefault(r["best_solution"], None)
+    return list(seen)
+
+
+def pool_identity(pool: Sequence[str], pool_draws: int) -> dict | None:
+    """How a seeded start enters an experiment's identity (None without one): the draws, the pool's size and a
+    digest of its programs' text, in order."""
+    if not pool_draws or not pool:
+        return None
+    digest = hashlib.sha256("\n".join(pool).encode()).hexdigest()[:16]
+    return {"draws": int(pool_draws), "programs": len(pool), "digest": digest}
+
+
+def _run_chunk(world_key: str, semantics: Semantics, config: GPConfig, seed: int, runs: list[int], perturbation: Perturbation | None, method: str,
+               pool: Sequence[str] = (), pool_draws: int = 0) -> list[dict]:
     simulator = _simulator(_WORKER["worlds"][world_key], semantics)
-    return [run_one(simulator, config, seed, k, perturbation, method) for k in runs]
+    programs = _parsed(pool)
+    return [run_one(simulator, config, seed, k, perturbation, method, programs, pool_draws) for k in runs]
 
 
-def _run_with_world(world: SimWorld, semantics: Semantics, config: GPConfig, seed: int, run: int, perturbation: Perturbation | None = None, method: str = "gp") -> dict:
+def _run_with_world(world: SimWorld, semantics: Semantics, config: GPConfig, seed: int, run: int, perturbation: Perturbation | None = None, method: str = "gp",
+                    pool: Sequence[str] = (), pool_draws: int = 0) -> dict:
     """A run on a Dask worker: the world comes scattered, the simulator is made here."""
-    return run_one(_simulator(world, semantics), config, seed, run, perturbation, method)
+    return run_one(_simulator(world, semantics), config, seed, run, perturbation, method, pool, pool_draws)
 
 
 class RunPool:
@@ -184,6 +215,8 @@ def run_experiment(
     semantics: Semantics = DEFAULT,
     method: str = "gp",
     pool: RunPool | None = None,
+    seed_pool: Sequence[str] = (),
+    pool_draws: int = 0,
 ) -> list[dict]:
     """Run the runs not yet in ``results`` and return the first ``runs`` runs, in order.
 
@@ -194,16 +227,25 @@ def run_experiment(
     cluster; with ``pool`` to that :class:`RunPool`; else to ``workers``
     local processes (none when 1). ``method``: ``"gp"`` or ``"random"``
     (random search at GP's cost). With a ``perturbation`` the runs are robust
-    evolution. The method, configuration, semantics, perturbation and seed
+    evolution; with ``seed_pool`` (programs as S-expressions) and
+    ``pool_draws`` too, each run a seeded start (:func:`handeye.gp.evolve.evolve`'s
+    ``pool``, ``pool_draws``). The method, configuration, semantics,
+    perturbation (with the seeded start's :func:`pool_identity`) and seed
     identify the experiment in the database.
     """
     if method not in METHODS:
         raise ValueError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
     if method == "random" and perturbation is not None:
         raise ValueError("random search has no robust variant")
+    seed_pool = [str(p) for p in seed_pool]
+    if pool_draws and perturbation is None:
+        raise ValueError("pool_draws: a seeded start is robust evolution's (give a perturbation)")
+    check_pool(_parsed(seed_pool), pool_draws, config)
+    identity = pool_identity(seed_pool, pool_draws)
+    chunk_pool = tuple(seed_pool) if identity else ()
     experiment = results.experiment(
         name, scene, world.kinematics, asdict(config), seed, world.source_hash,
-        method=method, semantics=semantics.to_json(), perturbation=None if perturbation is None else perturbation.to_json(),
+        method=method, semantics=semantics.to_json(), perturbation=None if perturbation is None else perturbation.to_json() | ({"seed_pool": identity} if identity else {}),
     )
     finished = results.finished_runs(experiment)
     todo = [k for k in range(runs) if k not in finished]
@@ -217,7 +259,7 @@ def run_experiment(
             client = dask if isinstance(dask, Client) else Client(dask)
             try:
                 scattered = client.scatter(world, broadcast=True)
-                futures = {client.submit(_run_with_world, scattered, semantics, config, seed, k, perturbation, method, pure=False): k for k in todo}
+                futures = {client.submit(_run_with_world, scattered, semantics, config, seed, k, perturbation, method, chunk_pool, pool_draws, pure=False): k for k in todo}
                 for future in as_completed(futures):
                     results.add_run(experiment, futures[future], future.result())
                     done += 1
@@ -229,8 +271,9 @@ def run_experiment(
         elif todo and pool is None and workers <= 1:
             simulator = Simulator(world, semantics=semantics)
             size = chunk_size(len(todo), 1)
+            programs = _parsed(chunk_pool)
             for i in range(0, len(todo), size):
-                batch = [run_one(simulator, config, seed, k, perturbation, method) for k in todo[i : i + size]]
+                batch = [run_one(simulator, config, seed, k, perturbation, method, programs, pool_draws) for k in todo[i : i + size]]
                 results.add_runs(experiment, batch)
                 done += len(batch)
                 if progress:
@@ -247,7 +290,7 @@ def run_experiment(
                 if progress:
                     progress(done, runs)
 
-            drain(active, own, lambda: {active.submit(world, semantics, config, seed, todo[i : i + size], perturbation, method): None for i in range(0, len(todo), size)}, keep)
+            drain(active, own, lambda: {active.submit(world, semantics, config, seed, todo[i : i + size], perturbation, method, chunk_pool, pool_draws): None for i in range(0, len(todo), size)}, keep)
     except KeyboardInterrupt:
         raise Interrupted(len(results.finished_runs(experiment) & set(range(runs))), runs) from None
     return results.runs(experiment, limit=runs)

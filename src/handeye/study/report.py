@@ -248,7 +248,7 @@ reach rule (paper), the same programs under the robust reach margin (control), r
 "at least 95%" holds where the interval's lower bound is at least 95%, does not hold where its upper bound is below, and is inconclusive otherwise.
 Effort: Koza's, as in Table 1, with "solved" meaning all episodes reached for the robust runs.
 Robust runs: {results['beyond'].get('robust_generations', 10)} generations, of which the first {pert.get('exact_generations', 0)} are the paper's exact run (a paper-style start);
-ranked {'by the number of episodes solved, then by mean cost' if pert.get('ranking', 'cost') == 'solved' else 'by mean cost'}.</p>
+ranked {'by the number of episodes solved, then by mean cost' if pert.get('ranking', 'cost') == 'solved' else 'by mean cost'}{_seeded_text(results['beyond'])}.</p>
 <table><tr><th>problem</th><th>style</th><th>runs solved</th><th>effort (Koza)</th><th>programs</th><th>starts</th><th>successes</th><th>robot success</th><th>95% interval</th><th>at least 95% (Wilson)</th><th>failures seen as a reach (rim misses)</th></tr>{rows_r}</table>
 {gains_html}
 <p>A rim miss: the robot's own vision saw the fingertip on the target and the program stopped, but the real fingertip is just outside the target's radius
@@ -270,6 +270,15 @@ replayed (moves; a program also loops, senses and stops on its own), and OMPL's 
 (path length as total joint travel over 5 degrees; {results['beyond']['plan_repeats']} runs each, {results['beyond']['plan_time_limit']:g} s limit). GP's time is one run's, 4000 programs.</p>
 <table><tr><th>problem</th><th>BFS optimum (moves)</th><th>BFS seconds</th><th>GP solved</th><th>GP moves (median, best)</th><th>GP / optimum</th><th>GP seconds per run</th>
 <th>RRT-Connect found</th><th>steps</th><th>seconds</th><th>PRM found</th><th>steps</th><th>seconds</th></tr>{rows_p}</table>"""
+
+
+def _seeded_text(beyond: dict) -> str:
+    """The robust runs' seeded start, if they had one, in words."""
+    draws = beyond.get("pool_draws", 0)
+    if not draws:
+        return ""
+    return (f"; a seeded start: each run's first generation on episodes took {draws} programs, drawn by the run's seed, from the distinct best solutions "
+            "of the paper-style runs at scale (Table 1 at scale's), so the robust runs share one pool and are not independent: their effort is not comparable to Table 1's")
 
 
 def _fmt(v, digits=2):

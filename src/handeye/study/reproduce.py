@@ -32,7 +32,7 @@ from handeye.study.ablation import effort_summary, random_semantics
 from handeye.study.accuracy import accuracy
 from handeye.study.differential import gap_summary as _gap_summary
 from handeye.study.differential import ideal_gap
-from handeye.study.experiment import RunPool, drain, run_experiment, summarise
+from handeye.study.experiment import RunPool, drain, run_experiment, solution_pool, summarise
 from handeye.study.online import online_study as _online_study
 from handeye.study.robust import style_margin
 from handeye.study.robust import trial_programs as _robust_trials
@@ -58,6 +58,9 @@ class Beyond:
     trials: int = 50  # perturbed starts per program on the robot
     programs: int = 5  # programs per problem and style taken to the robot
     robust_generations: int = 30  # robust evolution's generations, the exact ones included
+    # a seeded start (docs/semantics.md, "A seeded start"): each robust run's first generation on episodes takes this many
+    # programs, drawn by the run's seed, from the distinct best solutions of the paper-style runs at scale; 0, none (the earlier rule)
+    pool_draws: int = 100
     online_seeds: int = 3
     online_cycles: int = 20
     plan_repeats: int = 10  # runs of each sampling planner
@@ -67,6 +70,8 @@ class Beyond:
         for name in ("trials", "programs", "robust_generations", "online_seeds", "online_cycles", "plan_repeats"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be at least 1, got {getattr(self, name)}")
+        if isinstance(self.pool_draws, bool) or not isinstance(self.pool_draws, int) or self.pool_draws < 0:
+            raise ValueError(f"pool_draws must be an integer of at least 0, got {self.pool_draws!r}")
         if self.perturbation.exact_generations >= self.robust_generations:
             raise ValueError(f"robust_generations ({self.robust_generations}) must exceed the perturbation's exact_generations ({self.perturbation.exact_generations})")
         if self.plan_time_limit <= 0:
@@ -220,7 +225,8 @@ def _reproduce(out_dir, results_db, rig, table, built, config, problems, prepare
         }
         clock.lap(f"{name}: ideal-robot gap")
         if beyond is not None:
-            problems_out[name]["beyond"] = _beyond(name, prepared, records, results_db, runs, seed, config, workers, dask, rig, beyond, status, progress_factory, semantics, pool, clock)
+            problems_out[name]["beyond"] = _beyond(name, prepared, records, results_db, runs, seed, config, workers, dask, rig, beyond, status, progress_factory, semantics, pool, clock,
+                                                   scale_records=all_records)
         filmed = [p["first"] | {"run": p["run"], "program": p["program"], "film": p["film"]} for p in transfers["table"]["per_program"]]  # trial 0 of each program
         viewer.append(problem_data(name, prepared.world, prepared.image, prepared.table.all_joints(), records, filmed, summary["statistics"]))
         for t in transfers.values():  # the films live in the viewer, not in results.json
@@ -327,13 +333,17 @@ def _load_ablation(path: Path) -> dict | None:
         return None
 
 
-def _beyond(name, prepared, records, results_db, runs, seed, config, workers, dask, rig, beyond: Beyond, status, progress_factory, semantics, pool, clock) -> dict:
-    """Robust evolution and transfer from perturbed starts, online learning, and the planners, on one problem."""
+def _beyond(name, prepared, records, results_db, runs, seed, config, workers, dask, rig, beyond: Beyond, status, progress_factory, semantics, pool, clock, scale_records=None) -> dict:
+    """Robust evolution and transfer from perturbed starts, online learning, and the planners, on one problem.
+    ``scale_records``: the paper-style runs at scale, whose distinct best solutions are a seeded start's pool
+    (``beyond.pool_draws``); by default ``records``."""
     # each robot-side stage reloaded from the results database when it finished before (see _stored)
     trial_programs, compare_planners = _stored(results_db, "robust transfer", _robust_trials), _stored(results_db, "planners", _compare_planners)
     bar = progress_factory(f"{name} (robust): GP runs") if progress_factory else None
     robust_config = replace(config, generations=beyond.robust_generations)
-    robust = run_experiment(prepared.world, results_db, f"{name}/robust", name, runs=runs, seed=seed, config=robust_config, workers=workers, progress=bar, dask=dask, perturbation=beyond.perturbation, semantics=semantics, pool=pool)
+    seed_pool = solution_pool(records if scale_records is None else scale_records) if beyond.pool_draws else []
+    robust = run_experiment(prepared.world, results_db, f"{name}/robust", name, runs=runs, seed=seed, config=robust_config, workers=workers, progress=bar, dask=dask, perturbation=beyond.perturbation, semantics=semantics, pool=pool,
+                            seed_pool=seed_pool, pool_draws=beyond.pool_draws)
     clock.lap(f"{name}: robust GP runs")
     scene = load_scene(name)
     status(f"{name}: paper-style and robust programs on the robot from perturbed starts")
