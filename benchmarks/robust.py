@@ -6,6 +6,9 @@ contact, reached without contact). One line of JSON per run; a summary at the en
 
     .venv/bin/python benchmarks/robust.py sweep --variants cost/0,solved/0,solved/10,cost/10 --generations 30 --out sweep.jsonl
 
+A variant ranking/exact/N has a seeded start of N pool draws (the pool: the distinct best solutions of ``--pool-runs``
+paper-style runs, 1000 as Table 1 at scale's), e.g. ``--variants solved/10/40,solved/10/100,solved/10/200``.
+
 ``table``: reproduce's robust stage called directly: paper-style runs (10 generations) and robust runs, then
 paper, control and robust programs (5 each) on the lab's robot from 50 perturbed starts; prints the README's
 robust block, the gains and the seconds of each part.
@@ -38,6 +41,7 @@ from handeye.study.worlds import prepare
 
 RUNS = {"problem1": 20, "problem2": 20, "problem3": 40}
 _SIMULATORS: dict = {}
+_POOLS: dict = {}  # a seeded start's pool, parsed once per worker
 
 
 def _simulator(name: str) -> Simulator:
@@ -46,24 +50,37 @@ def _simulator(name: str) -> Simulator:
     return _SIMULATORS[name]
 
 
-def _sweep_run(name: str, ranking: str, exact: int, generations: int, run: int) -> dict:
+def _sweep_run(name: str, ranking: str, exact: int, generations: int, run: int, pool: tuple = (), draws: int = 0) -> dict:
+    from handeye.program import parse
+
     sim = _simulator(name)
+    if pool and pool not in _POOLS:
+        _POOLS.clear()
+        _POOLS[pool] = [parse(p) for p in pool]
     started = time.perf_counter()
-    result = evolve(sim, GPConfig(generations=generations), seed=np.random.SeedSequence([0, run]), perturbation=replace(Perturbation(), ranking=ranking, exact_generations=exact))
+    result = evolve(sim, GPConfig(generations=generations), seed=np.random.SeedSequence([0, run]), perturbation=replace(Perturbation(), ranking=ranking, exact_generations=exact),
+                    pool=_POOLS.get(pool, ()) if draws else (), pool_draws=draws)
     program = result.best_solution if result.best_solution is not None else result.best_program
     episodes = sample_episodes(sim.world, Perturbation(episodes=200), np.random.default_rng([7, run]), commands=motion_commands_bound([program]))
     out = sim.run_episodes([program], episodes)[0]
     reach, contact = out[:, REACHED] > 0, out[:, CONTACTS] > 0
-    return {"problem": name, "variant": f"{ranking}/exact{exact}", "run": run, "solved_generation": result.solved_generation, "generations": generations,
+    return {"problem": name, "variant": f"{ranking}/exact{exact}" + (f"/draws{draws}" if draws else ""), "run": run, "solved_generation": result.solved_generation, "generations": generations,
             "fresh_reach": float(reach.mean()), "fresh_contact": float(contact.mean()), "fresh_strict": float((reach & ~contact).mean()),
             "seconds": time.perf_counter() - started}
 
 
 def sweep(args) -> None:
-    variants = [(v.split("/")[0], int(v.split("/")[1])) for v in args.variants.split(",")]
-    jobs = [(n, r, e, args.generations, k) for n in args.problems.split(",") for r, e in variants for k in range(RUNS[n])]
+    from handeye.study.experiment import solution_pool
+
+    variants = [(v.split("/")[0], int(v.split("/")[1]), int(v.split("/")[2]) if v.count("/") == 2 else 0) for v in args.variants.split(",")]
     rows = []
     with ProcessPoolExecutor(args.workers) as pool, open(args.out, "w") as f:
+        pools = {}
+        for n in args.problems.split(","):
+            if any(d for _, _, d in variants):  # a seeded start's pool: the distinct solutions of the paper-style runs at scale
+                m = args.pool_runs
+                pools[n] = tuple(solution_pool(list(pool.map(_gp_run, [n] * m, [10] * m, [None] * m, range(m), chunksize=max(1, m // 40)))))
+        jobs = [(n, r, e, args.generations, k, pools.get(n, ()) if d else (), d) for n in args.problems.split(",") for r, e, d in variants for k in range(RUNS[n])]
         for row in pool.map(_sweep_run, *zip(*jobs)):
             rows.append(row)
             f.write(json.dumps(row) + "\n")
@@ -72,14 +89,11 @@ def sweep(args) -> None:
     for row in rows:
         groups[(row["problem"], row["variant"])].append(row)
     for (name, variant), group in groups.items():
-        marks = [g for g in (9, 19, 29, 39, 49, 59) if g < args.generations]
+        marks = [g for g in (9, 19, 24, 29, 39, 49, 59) if g < args.generations]
         solved = [sum(r["solved_generation"] is not None and r["solved_generation"] <= g for r in group) for g in marks]
         print(name, variant, " ".join(f"gen {g}: {s}/{len(group)}" for g, s in zip(marks, solved)),
               f"best programs on fresh episodes: reach {np.mean([r['fresh_reach'] for r in group]):.2f} contact {np.mean([r['fresh_contact'] for r in group]):.2f} "
               f"solved {np.mean([r['fresh_strict'] for r in group]):.2f}; {np.mean([r['seconds'] for r in group]):.1f} s per run")
-
-
-_POOLS: dict = {}
 
 
 def _gp_run(name: str, generations: int, perturbation, run: int, pool: tuple = (), pool_draws: int = 0) -> dict:
@@ -139,8 +153,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     sub = parser.add_subparsers(dest="command", required=True)
     s = sub.add_parser("sweep")
-    s.add_argument("--variants", default="cost/0,solved/0,solved/10,cost/10", help="ranking/exact_generations, comma-separated")
+    s.add_argument("--variants", default="cost/0,solved/0,solved/10,cost/10", help="ranking/exact_generations[/pool draws], comma-separated")
     s.add_argument("--generations", type=int, default=30)
+    s.add_argument("--pool-runs", type=int, default=1000, help="for variants ranking/exact/draws: paper-style runs whose distinct best solutions are the pool")
     s.add_argument("--out", default="robust-sweep.jsonl")
     t = sub.add_parser("table")
     t.add_argument("--generations", type=int, default=30)

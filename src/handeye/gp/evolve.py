@@ -31,6 +31,9 @@ ranks by the number of episodes solved, then by that cost
 alone: :func:`robust_ranking`). With ``Perturbation.exact_generations`` N,
 generations 0 to N-1 are the paper's exact run, draw for draw the paper-style
 run of the same seed, and count no robust solution (a paper-style start).
+With a ``pool`` and ``pool_draws`` (a seeded start), programs drawn from the
+pool by the run's seed take the last places of the first generation on
+episodes (:func:`pool_draw`, :func:`seeded_population`).
 Fresh episodes make the elite's costs change from generation to
 generation, so the best cost need not fall monotonically.
 """
