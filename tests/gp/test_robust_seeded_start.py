@@ -151,7 +151,12 @@ def test_a_seeded_experiment_is_its_own_and_does_not_depend_on_the_workers(tmp_p
 def test_beyond_refuses_bad_pool_draws_and_defaults_to_a_seeded_start():
     from handeye.study.reproduce import Beyond
 
+    import inspect
+
+    from handeye.cli import reproduce_command
+
     assert Beyond().pool_draws == 100 and Beyond(pool_draws=0).pool_draws == 0
+    assert inspect.signature(reproduce_command).parameters["pool_draws"].default.default == Beyond().pool_draws  # reproduce --pool-draws
     for bad in (-1, 2.5, True):
         with pytest.raises(ValueError, match="pool_draws"):
             Beyond(pool_draws=bad)
