@@ -481,6 +481,11 @@ def _default_program_path(ctx: typer.Context, prepared, seed: int) -> Path:
     import hashlib
 
     options = {k: v for k, v in ctx.params.items() if k not in ("output", "as_json")}
+    if options.get("pool_file") is not None:  # a seeded start's pool by its programs, not by its file's name
+        try:
+            options["pool_file"] = hashlib.sha256(Path(options["pool_file"]).read_bytes()).hexdigest()
+        except OSError:
+            pass
     settings = {"world": prepared.world.source_hash, "options": options}
     digest = hashlib.sha256(json.dumps(settings, sort_keys=True, default=str).encode()).hexdigest()[:8]
     return Path("evolved") / f"{prepared.name}-seed{seed}-{digest}.sexp"
@@ -591,7 +596,8 @@ def evolve_command(
             out.print(f"generation {g.generation:2d}  best {g.best_cost:9.1f}  mean of best {config.elite} {g.mean_cost_top:9.1f}  size {g.best_size:4d}  {'solution' if g.solved else '-'}", highlight=False)
 
     try:
-        result = evolve(simulator, config, seed=seed, on_generation=show, perturbation=perturbation, pool=pool, pool_draws=pool_draws)
+        seeded = {"pool": pool, "pool_draws": pool_draws} if pool else {}  # a seeded start (--pool)
+        result = evolve(simulator, config, seed=seed, on_generation=show, perturbation=perturbation, **seeded)
     except KeyboardInterrupt:
         _save_interrupted(simulator, done, path, as_json)
         raise typer.Exit(130)
