@@ -29,17 +29,17 @@ def open_world():
 def populations(sim, config, seed, perturbation, **kw):
     """The run's result and the populations its generations on episodes were evaluated on (as S-expressions)."""
     seen = []
-    real = evolve_module.evaluate_robust
+    real = evolve_module.evaluate_robust_flat
 
-    def spy(simulator, population, *args, **kwargs):
-        seen.append([to_sexpr(p) for p in population])
-        return real(simulator, population, *args, **kwargs)
+    def spy(simulator, codes, offsets, *args, **kwargs):
+        seen.append([to_sexpr(codes[offsets[k] : offsets[k + 1]]) for k in range(len(offsets) - 1)])
+        return real(simulator, codes, offsets, *args, **kwargs)
 
-    evolve_module.evaluate_robust = spy
+    evolve_module.evaluate_robust_flat = spy
     try:
         result = evolve(sim, config, seed=seed, perturbation=perturbation, **kw)
     finally:
-        evolve_module.evaluate_robust = real
+        evolve_module.evaluate_robust_flat = real
     return result, seen
 
 
