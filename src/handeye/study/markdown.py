@@ -134,7 +134,10 @@ def blocks(results: dict) -> dict[str, str]:
     bt = results.get("beyond_tables") or {}
     if bt.get("robust"):
         robust_margin = ((results.get("beyond") or {}).get("perturbation") or {}).get("reach_margin")
-        rows = [[t["problem"], t["style"], _margin(t, robust_margin), f"{t['solved']} / {t['runs']}", _n(t["effort_koza"]), str(t["programs"]), f"{t['successes']} / {t['trials']}", _pct(t["rate"]),
+        # robust runs from a seeded start share one pool of paper-style solutions: their Koza effort is not comparable
+        seeded = bool((results.get("beyond") or {}).get("pool_draws"))
+        effort = lambda t: _n(t["effort_koza"]) + (" (seeded: not comparable)" if seeded and t["style"] == "robust" and t["effort_koza"] is not None else "")
+        rows = [[t["problem"], t["style"], _margin(t, robust_margin), f"{t['solved']} / {t['runs']}", effort(t), str(t["programs"]), f"{t['successes']} / {t['trials']}", _pct(t["rate"]),
                  _ci(t.get("interval"), True), target_verdict(t["successes"], t["trials"]) + ("" if t["trials"] else " (no trials)")] for t in bt["robust"]]
         out["robust"] = _table(["robust transfer", "style", "reach rule", "runs solved", "effort, Koza", "programs", "robot successes", "rate", "95% Wilson", "at least 95%"], rows)
         if bt.get("robust_gains"):
