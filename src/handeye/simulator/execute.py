@@ -51,9 +51,9 @@ from handeye.simulator.world import SimWorld
 _HIT, _SEE, _INC, _DEC, _OUT = 6, 7, 8, 9, 10
 # the linear code a program tree is compiled to before its run: the terminals'
 # own opcodes, and jumps on the value register, and a stack for eager conditions
-_JT, _JF, _JMP, _PUSH, _ANDJF, _ORJF = 112, 113, 114, 115, 116, 117
-_CONTROL = 112  # opcodes below: a terminal (op & 15) with the control that follows it fused in (op >> 4, the _POST_ codes)
+# an instruction is ``terminal + 16 * post``: a terminal's opcode (or _NOP, none) and the control that follows it
 _POST_NONE, _POST_JT, _POST_JF, _POST_JMP, _POST_PUSH, _POST_ANDJF, _POST_ORJF = 0, 1, 2, 3, 4, 5, 6
+_NOP = 15  # no terminal: the instruction is its control alone
 
 # outcome vector layout (CONTACTS: motion commands refused by contact)
 REACHED, DEAD, EVALUATIONS, FINAL_DISTANCE, SUM_DISTANCE, NOT_SEE, PAIN, MOVES, CONTACTS = range(9)
@@ -149,6 +149,18 @@ def pose_geometry(world: SimWorld) -> np.ndarray:
 
 
 @njit(cache=True)
+def _control(code_op, length, terminal, post):
+    """Emit the control ``post`` (a _POST_ code): fused into the terminal just compiled
+    (at ``length - 1``) when ``terminal``, else as an instruction of its own (_NOP's).
+    Returns (where it is, the new length)."""
+    if terminal:
+        code_op[length - 1] += 16 * post
+        return length - 1, length
+    code_op[length] = _NOP + 16 * post
+    return length, length + 1
+
+
+@njit(cache=True)
 def _compile(prog, eager, code_op, code_arg, node, phase, patch1, patch2):
     """The prefix tree ``prog`` as linear code with jumps; returns its length.
 
@@ -159,10 +171,12 @@ def _compile(prog, eager, code_op, code_arg, node, phase, patch1, patch2):
     value register after the code of an expression is the expression's value,
     as in the tree walk.
 
-    A control instruction that follows a terminal argument is fused into the
-    terminal's (``op + 16 * post``, the ``_POST_`` codes): no jump can land
-    between them, since a jump lands only at the start of a branch or just
-    past an ``if-`` expression. The code then takes fewer dispatches.
+    An instruction is a terminal and the control after it (``terminal + 16 *
+    post``, the ``_POST_`` codes; :func:`_control`): a control that follows a
+    terminal argument is fused into the terminal's instruction, since no jump
+    can land between them (a jump lands only at the start of a branch or just
+    past an ``if-`` expression); any other stands alone, with _NOP for its
+    terminal. The code then takes fewer dispatches.
 
     One pass over the prefix symbols: an argument's code follows its
     predecessor's, so the next argument is always the next unread symbol
@@ -188,22 +202,10 @@ def _compile(prog, eager, code_op, code_arg, node, phase, patch1, patch2):
             if ph == 0:
                 nxt = True
             elif ph == 1:
-                if terminal:
-                    code_op[length - 1] += 16 * _POST_JT
-                    patch1[sp] = length - 1
-                else:
-                    code_op[length] = _JT
-                    patch1[sp] = length
-                    length += 1
+                patch1[sp], length = _control(code_op, length, terminal, _POST_JT)
                 nxt = True
             elif ph == 2:
-                if terminal:
-                    code_op[length - 1] += 16 * _POST_JMP
-                    patch2[sp] = length - 1
-                else:
-                    code_op[length] = _JMP
-                    patch2[sp] = length
-                    length += 1
+                patch2[sp], length = _control(code_op, length, terminal, _POST_JMP)
                 code_arg[patch1[sp]] = length
                 nxt = True
             else:
@@ -213,48 +215,20 @@ def _compile(prog, eager, code_op, code_arg, node, phase, patch1, patch2):
                 nxt = True
             elif ph == 1:
                 if eager:
-                    if terminal:
-                        code_op[length - 1] += 16 * _POST_PUSH
-                    else:
-                        code_op[length] = _PUSH
-                        length += 1
+                    _, length = _control(code_op, length, terminal, _POST_PUSH)
                 else:
-                    if terminal:
-                        code_op[length - 1] += 16 * (_POST_JF if op == IF_AND else _POST_JT)
-                        patch1[sp] = length - 1
-                    else:
-                        code_op[length] = _JF if op == IF_AND else _JT
-                        patch1[sp] = length
-                        length += 1
+                    patch1[sp], length = _control(code_op, length, terminal, _POST_JF if op == IF_AND else _POST_JT)
                 nxt = True
             elif ph == 2:
                 if eager:
-                    if terminal:
-                        code_op[length - 1] += 16 * (_POST_ANDJF if op == IF_AND else _POST_ORJF)
-                        patch1[sp] = length - 1
-                    else:
-                        code_op[length] = _ANDJF if op == IF_AND else _ORJF
-                        patch1[sp] = length
-                        length += 1
+                    patch1[sp], length = _control(code_op, length, terminal, _POST_ANDJF if op == IF_AND else _POST_ORJF)
                 else:
-                    if terminal:
-                        code_op[length - 1] += 16 * _POST_JF
-                        patch2[sp] = length - 1
-                    else:
-                        code_op[length] = _JF
-                        patch2[sp] = length
-                        length += 1
+                    patch2[sp], length = _control(code_op, length, terminal, _POST_JF)
                     if op == IF_OR:
                         code_arg[patch1[sp]] = length  # a was true: on to c
                 nxt = True
             elif ph == 3:
-                if terminal:
-                    code_op[length - 1] += 16 * _POST_JMP
-                    jump = length - 1
-                else:
-                    code_op[length] = _JMP
-                    jump = length
-                    length += 1
+                jump, length = _control(code_op, length, terminal, _POST_JMP)
                 if eager:
                     code_arg[patch1[sp]] = length
                 else:
@@ -384,34 +358,11 @@ def _run_into(prog, flags, geo, start, limits, trace, slips, noise, ws, result):
         value = False
         while pc < length:
             op = code_op[pc]
-            if op >= _CONTROL:
-                if op == _JT:
-                    if value:
-                        pc = code_arg[pc]
-                    else:
-                        pc += 1
-                elif op == _JF:
-                    if not value:
-                        pc = code_arg[pc]
-                    else:
-                        pc += 1
-                elif op == _JMP:
-                    pc = code_arg[pc]
-                elif op == _PUSH:
-                    value_stack[vsp] = value
-                    vsp += 1
-                    pc += 1
-                else:  # _ANDJF, _ORJF
-                    vsp -= 1
-                    value = (value_stack[vsp] and value) if op == _ANDJF else (value_stack[vsp] or value)
-                    if not value:
-                        pc = code_arg[pc]
-                    else:
-                        pc += 1
-                continue
             post = op >> 4
             op = op & 15
-            if op < 6:
+            if op == _NOP:
+                pass  # a control alone
+            elif op < 6:
                 axis = op // 2
                 direction = -1 if op % 2 == 0 else 1  # '+' turns clockwise: the angle decreases
                 ns, ne, nw = s, e, w
@@ -489,7 +440,7 @@ def _run_into(prog, flags, geo, start, limits, trace, slips, noise, ws, result):
                 value = dec
             else:  # _OUT
                 value = last_out
-            # the control fused into the terminal (_compile)
+            # the instruction's control (_compile)
             if post == _POST_NONE:
                 pc += 1
             elif post == _POST_JT:
