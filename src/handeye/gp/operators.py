@@ -116,15 +116,15 @@ def _tree_hash(tree):
 
 
 @njit(cache=True)
-def _accept_distinct(trees, lengths, kept, codes, offsets, count, table, hashes):
+def _accept_distinct(trees, lengths, codes, offsets, count, table, hashes):
     """Append to the flat population ``codes``/``offsets`` (``count`` programs so far) each
-    of the ``kept`` grown ``trees`` (back to back, ``lengths``) that is not already in
+    of the grown ``trees`` (back to back, ``lengths``) that is not already in
     it, in order, until it is full; returns the new count. ``table``: an open-addressing
     hash set of population indices (-1 free), ``hashes`` their keys."""
     mask = table.shape[0] - 1
     start = 0
     wanted = offsets.shape[0] - 1
-    for k in range(kept):
+    for k in range(lengths.shape[0]):
         tree = trees[start : start + lengths[k]]
         start += lengths[k]
         if count >= wanted:
@@ -170,7 +170,7 @@ def initial_flat(rng: np.random.Generator, size: int, min_size: int = 40, max_si
     count = 0
     while count < size:
         trees, lengths = _grown(rng, size - count, min_size, max_size, 5, 0.6)
-        count = _accept_distinct(trees, lengths, lengths.shape[0], codes, offsets, count, table, hashes)
+        count = _accept_distinct(trees, lengths, codes, offsets, count, table, hashes)
     return codes[: offsets[size]], offsets
 
 
