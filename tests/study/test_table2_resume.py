@@ -25,8 +25,8 @@ if __name__ == "__main__":
 def _comparable(path) -> dict:
     """results.json without what measures time."""
     data = json.loads(path.read_text())
-    for key in ("seconds", "timings"):
-        data.pop(key)
+    for key in ("seconds", "timings", "timings_beside"):
+        data.pop(key, None)
     return data
 
 

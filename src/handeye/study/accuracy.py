@@ -30,11 +30,19 @@ EYE_TEST_POSES = 2000  # what the README's table has always used
 
 def accuracy(problems, table: LookupTable, rig: Rig = Rig(), *, poses: int = EYE_TEST_POSES, seed: int = 0) -> dict:
     """{"vision": {problem: eye test}, "kinematics": {...}} for the scenes ``problems`` and the table swept on the first one's arm."""
-    vision = {}
-    for name in problems:
-        scene = rig.scene(name)
-        vision[name] = eye_test(scene, rig.robot(scene, seed=seed), poses=poses, seed=seed).to_json()
-    scene = rig.scene(problems[0])
+    return {"vision": {name: vision_accuracy(name, rig, poses=poses, seed=seed) for name in problems}, "kinematics": table_accuracy(problems[0], table, rig)}
+
+
+def vision_accuracy(name: str, rig: Rig = Rig(), *, poses: int = EYE_TEST_POSES, seed: int = 0) -> dict:
+    """The eye test of one scene (``accuracy``'s ``vision[name]``), on the rig's robot of seed ``seed``."""
+    scene = rig.scene(name)
+    return eye_test(scene, rig.robot(scene, seed=seed), poses=poses, seed=seed).to_json()
+
+
+def table_accuracy(name: str, table: LookupTable, rig: Rig = Rig()) -> dict:
+    """The fingertip error of ``table`` and of the model fitted to it against ground truth on scene ``name``'s arm
+    (``accuracy``'s ``kinematics``), with the table's size and cost."""
+    scene = rig.scene(name)
     truth = lattice_truth(scene, Camera(rig.camera), rig.servo)
     known = table.known
     width, height = rig.camera.width, rig.camera.height
@@ -45,14 +53,11 @@ def accuracy(problems, table: LookupTable, rig: Rig = Rig(), *, poses: int = EYE
             "grid_mean_px": [[None if v is None else round(v, 4) for v in row] for row in error["grid_mean_px"]]}
 
     return {
-        "vision": vision,
-        "kinematics": {
-            "shape": [int(n) for n in table.shape],
-            "poses": int(np.prod(table.shape)),
-            "known": int(known.sum()),
-            "repeats": int(table.repeats),
-            "moves": int(table.moves),
-            "table": rounded(kinematics_error(table.all_joints(), known, truth, width, height)),
-            "model": rounded(kinematics_error(model.all_joints(), known, truth, width, height)),
-        },
+        "shape": [int(n) for n in table.shape],
+        "poses": int(np.prod(table.shape)),
+        "known": int(known.sum()),
+        "repeats": int(table.repeats),
+        "moves": int(table.moves),
+        "table": rounded(kinematics_error(table.all_joints(), known, truth, width, height)),
+        "model": rounded(kinematics_error(model.all_joints(), known, truth, width, height)),
     }

@@ -130,7 +130,8 @@ def blocks(results: dict) -> dict[str, str]:
         out["ablation"] = _table(["variant", "problem", "runs solved", "P(M,0)", "effort, Koza", "95% bootstrap", "random search", "GP / random", "size"], rows)
     timings = results.get("timings")
     if timings:
-        out["timings"] = _table(["stage of `handeye reproduce`", "seconds"], [[k, f"{v:.1f}"] for k, v in timings.items()] + [["all", f"{results['seconds']:.1f}"]])
+        beside = [[f"{k} (beside: on a worker, not in the sum)", f"{v:.1f}"] for k, v in (results.get("timings_beside") or {}).items()]
+        out["timings"] = _table(["stage of `handeye reproduce`", "seconds"], [[k, f"{v:.1f}"] for k, v in timings.items()] + [["all", f"{results['seconds']:.1f}"]] + beside)
     bt = results.get("beyond_tables") or {}
     if bt.get("robust"):
         robust_margin = ((results.get("beyond") or {}).get("perturbation") or {}).get("reach_margin")

@@ -367,6 +367,7 @@ def write_report(out_dir: Path, results: dict, figures: dict[str, Path], viewer:
         for v in results.get("verdicts", []))
     findings = f"<table><tr><th>the paper's finding</th><th>ours</th><th>verdict</th><th>test (95%)</th></tr>{verdict_rows}</table>" if verdict_rows else "<ul>" + "".join(f"<li>{html.escape(f)}</li>" for f in results["findings"]) + "</ul>"
     timing_rows = "".join(f"<tr><td>{html.escape(k)}</td><td>{v:.1f}</td></tr>" for k, v in (results.get("timings") or {}).items())
+    timing_rows += "".join(f"<tr><td>{html.escape(k)} (beside: on a worker, not in the sum)</td><td>{v:.1f}</td></tr>" for k, v in (results.get("timings_beside") or {}).items())
     semantics = results.get("semantics") or {}
     semantics_text = ", ".join(f"{k} {html.escape(str(v))}" for k, v in semantics.items())
     fig = lambda key, caption: f'<figure><img src="data:image/png;base64,{img[key]}" alt="{html.escape(caption)}"><figcaption>{html.escape(caption)}</figcaption></figure>' if key in img else ""
@@ -410,7 +411,7 @@ succeed, with a 95% Wilson interval over trials (too narrow as an interval on pr
 {fig('fig8', 'Fig. 8: the finger length in the image over the workspace against its average')}
 {_beyond_html(extra, results)}
 {viewer_section.section(viewer) if viewer else ''}
-<h2>Timings</h2><p>Seconds per stage of this run (results.json, <code>timings</code>).</p>
+<h2>Timings</h2><p>Seconds per stage of this run (results.json, <code>timings</code>); the stages marked beside ran on a worker process alongside the others (<code>timings_beside</code>), so their seconds are not part of the sum.</p>
 <table><tr><th>stage</th><th>seconds</th></tr>{timing_rows}</table>
 </body></html>"""
     return write_atomic(out_dir / "report.html", page.encode())

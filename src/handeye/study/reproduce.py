@@ -29,7 +29,7 @@ from handeye.study.baselines import compare as _compare_planners
 from handeye.semantics import DEFAULT, Semantics
 from handeye.study import verdicts
 from handeye.study.ablation import effort_summary, random_semantics
-from handeye.study.accuracy import accuracy
+from handeye.study.accuracy import table_accuracy, vision_accuracy
 from handeye.study.differential import gap_summary as _gap_summary
 from handeye.study.differential import ideal_gap
 from handeye.study.experiment import RunPool, drain, run_experiment, solution_pool, summarise
@@ -176,9 +176,55 @@ class _Clock:
         self.status(f"{stage}: {self.timings[stage]:.1f} s")
 
 
+class _Beside:
+    """Stages that need no later stage's result and none of theirs (the ideal-robot gap, the planners, the
+    vision and table accuracy), run on the pool's processes beside the main line's, so that no core waits
+    while one process works alone. Each is a stage as :func:`_stored` keeps it (its name, the same key):
+    reloaded when stored before, else started (:meth:`start`) and stored when :meth:`collect` takes its
+    result. Without a pool each runs where it is started, as a stage of the main line (its lap of ``clock``).
+    ``seconds``: each one's own time on the worker that ran it (results.json ``timings_beside``; not part of
+    the main line's ``timings``)."""
+
+    def __init__(self, results_db: Results, pool: RunPool | None, clock: "_Clock"):
+        self.results_db, self.pool, self.clock = results_db, pool, clock
+        self.pending: dict[str, tuple[str, dict, object]] = {}
+        self.done: dict[str, object] = {}
+        self.seconds: dict[str, float] = {}
+
+    def start(self, label: str, name: str, fn: Callable, *args, **kwargs) -> None:
+        key = _stage_key(_call_settings(args, kwargs))
+        stored = self.results_db.stage(name, key)
+        if stored is not None:
+            self.done[label] = stored["value"]
+        elif self.pool is None:  # here and now, a stage of the main line
+            value, _ = _timed(fn, args, kwargs)
+            self.done[label] = _store_stage(self.results_db, name, key, value)
+            self.clock.lap(label)
+        else:
+            self.pending[label] = (name, key, self.pool.call(_timed, fn, args, kwargs))
+
+    def collect(self) -> dict[str, object]:
+        """Every stage's result by its label, once the pending ones are in (each stored as it comes)."""
+        def keep(label, result) -> None:
+            name, key, _ = self.pending.pop(label)
+            value, self.seconds[label] = result
+            self.done[label] = _store_stage(self.results_db, name, key, value)
+
+        if self.pending:
+            drain(self.pool, False, lambda: {future: label for label, (_, _, future) in self.pending.items()}, keep)
+        return self.done
+
+
+def _timed(fn: Callable, args, kwargs) -> tuple[object, float]:
+    started = time.perf_counter()
+    value = fn(*args, **kwargs)
+    return value, round(time.perf_counter() - started, 2)
+
+
 def _reproduce(out_dir, results_db, rig, table, built, config, problems, prepared_worlds, pool, seed, runs_scale, workers, dask, status, progress_factory, beyond, scale_runs, semantics, clock, started, ablation_path=None,
                table2_trials=TRIALS) -> dict:
     problems_out = {}
+    beside = _Beside(results_db, pool, clock)
     viewer = []
     for name in problems:
         runs = max(1, int(round(PAPER_RUNS.get(name, 20) * runs_scale)))
@@ -206,10 +252,9 @@ def _reproduce(out_dir, results_db, rig, table, built, config, problems, prepare
             bar = progress_factory(f"{name} ({kinematics}): robot trials") if progress_factory else None
             transfers[kinematics] = transfer(scene, chosen, rig, seed=seed, semantics=semantics, trials=table2_trials, results=results_db, workers=workers, pool=pool, progress=bar)
         clock.lap(f"{name}: Table 2 on the robot")
-        gap = None
         if rig.ground_truth and gap_programs:  # the reality gap the table and the model leave: Table 2's programs on the ideal robot against each simulator
-            status(f"{name}: Table 2's programs on the ideal robot against the simulator")
-            gap = _gap_summary(_stored(results_db, "ideal gap", ideal_gap)(name, list(gap_programs), semantics=semantics, rig=rig))
+            status(f"{name}: Table 2's programs on the ideal robot against the simulator (beside the next stages)")
+            beside.start(f"{name}: ideal-robot gap", "ideal gap", ideal_gap, name, list(gap_programs), semantics=semantics, rig=rig)
         solved_sizes = [float(np.mean(r["elite_sizes"])) for r in records if r["solved_generation"] is not None]
         problems_out[name] = {
             "runs": runs,
@@ -221,22 +266,24 @@ def _reproduce(out_dir, results_db, rig, table, built, config, problems, prepare
             "random_statistics": summarise(random_records[:runs], config)["statistics"],
             "scale": scale,
             "transfer": transfers,
-            "ideal_gap": gap,
+            "ideal_gap": None,  # filled in when it is collected
         }
-        clock.lap(f"{name}: ideal-robot gap")
         if beyond is not None:
             problems_out[name]["beyond"] = _beyond(name, prepared, records, results_db, runs, seed, config, workers, dask, rig, beyond, status, progress_factory, semantics, pool, clock,
-                                                   scale_records=all_records)
+                                                   scale_records=all_records, beside=beside)
         filmed = [p["first"] | {"run": p["run"], "program": p["program"], "film": p["film"]} for p in transfers["table"]["per_program"]]  # trial 0 of each program
         viewer.append(problem_data(name, prepared.world, prepared.image, prepared.table.all_joints(), records, filmed, summary["statistics"]))
         for t in transfers.values():  # the films live in the viewer, not in results.json
             for p in t["per_program"]:
                 p.pop("film", None)
                 p["first"].pop("trajectory", None)
-    results_db.close()
 
     # figures
     clock.lap("other")
+    if rig.ground_truth:  # the README's vision and table figures (ground truth: the lab's only), beside the figures and verdicts
+        for name in problems:
+            beside.start(f"vision accuracy, {name}", "vision accuracy", vision_accuracy, name, rig)
+        beside.start("table accuracy", "table accuracy", table_accuracy, problems[0], table, rig)
     figures = {}
     stats = {n: {"statistics": p["statistics"]} for n, p in problems_out.items()}
     figures["fig5"] = out_dir / "fig5.png"
@@ -264,8 +311,6 @@ def _reproduce(out_dir, results_db, rig, table, built, config, problems, prepare
     distortion = distortion_figure(table, bench.capture(), figures["fig8"])
 
     clock.lap("figures 5 to 8")
-    accuracy_figures = accuracy(problems, table, rig) if rig.ground_truth else None  # the README's vision and table figures (ground truth: the lab's only)
-    clock.lap("vision and table accuracy")
     ablation = _load_ablation(ablation_path or out_dir / "ablation.json")
     findings = verdicts.findings(problems_out, prepared_worlds, semantics, seed)
     for p in problems_out.values():  # the programs behind the Fig. 7 verdict live in the database, not in results.json
@@ -273,6 +318,16 @@ def _reproduce(out_dir, results_db, rig, table, built, config, problems, prepare
     if not rig.ground_truth:
         findings.insert(0, {"claim": "", "ours": "", "verdict": "inconclusive", "test": "no ground truth", "text": NO_GROUND_TRUTH})
     clock.lap("verdicts")
+    status("waiting for the stages beside: " + ", ".join(beside.pending) if beside.pending else "the stages beside are in")
+    done = beside.collect()
+    clock.lap("the stages beside (the wait for the last)")
+    for name in problems:
+        if f"{name}: ideal-robot gap" in done:
+            problems_out[name]["ideal_gap"] = _gap_summary(done[f"{name}: ideal-robot gap"])
+        if f"{name}: planners" in done:
+            problems_out[name]["beyond"]["planners"] = done[f"{name}: planners"]
+    accuracy_figures = {"vision": {name: done[f"vision accuracy, {name}"] for name in problems}, "kinematics": done["table accuracy"]} if rig.ground_truth else None
+    results_db.close()
     results = {
         "version": __version__,
         "seed": seed,
@@ -292,6 +347,7 @@ def _reproduce(out_dir, results_db, rig, table, built, config, problems, prepare
         "ground_truth": rig.ground_truth,
         "ablation": ablation,
         "timings": clock.timings,
+        "timings_beside": beside.seconds,
         "beyond": None if beyond is None else {"perturbation": beyond.perturbation.to_json(), **{k: v for k, v in asdict(beyond).items() if k != "perturbation"}},
     }
     report.write_report(out_dir, results, figures, viewer)
@@ -333,12 +389,18 @@ def _load_ablation(path: Path) -> dict | None:
         return None
 
 
-def _beyond(name, prepared, records, results_db, runs, seed, config, workers, dask, rig, beyond: Beyond, status, progress_factory, semantics, pool, clock, scale_records=None) -> dict:
+def _beyond(name, prepared, records, results_db, runs, seed, config, workers, dask, rig, beyond: Beyond, status, progress_factory, semantics, pool, clock, scale_records=None,
+            beside: "_Beside | None" = None) -> dict:
     """Robust evolution and transfer from perturbed starts, online learning, and the planners, on one problem.
     ``scale_records``: the paper-style runs at scale, whose distinct best solutions are a seeded start's pool
-    (``beyond.pool_draws``); by default ``records``."""
+    (``beyond.pool_draws``); by default ``records``. ``beside``: where the planners run (on a worker, beside the
+    other stages, their result collected at the end: the returned ``planners`` is None until then); without
+    one they run here."""
     # each robot-side stage reloaded from the results database when it finished before (see _stored)
-    trial_programs, compare_planners = _stored(results_db, "robust transfer", _robust_trials), _stored(results_db, "planners", _compare_planners)
+    trial_programs = _stored(results_db, "robust transfer", _robust_trials)
+    if beside is not None:
+        status(f"{name}: the planners (beside the next stages)")
+        beside.start(f"{name}: planners", "planners", _compare_planners, prepared, records, repeats=beyond.plan_repeats, time_limit=beyond.plan_time_limit)
     bar = progress_factory(f"{name} (robust): GP runs") if progress_factory else None
     robust_config = replace(config, generations=beyond.robust_generations)
     seed_pool = solution_pool(records if scale_records is None else scale_records) if beyond.pool_draws else []
@@ -360,9 +422,11 @@ def _beyond(name, prepared, records, results_db, runs, seed, config, workers, da
     for row in online:
         row.pop("history", None)
     clock.lap(f"{name}: online learning")
-    status(f"{name}: the planners")
-    planners = compare_planners(prepared, records, repeats=beyond.plan_repeats, time_limit=beyond.plan_time_limit)
-    clock.lap(f"{name}: planners")
+    planners = None
+    if beside is None:
+        status(f"{name}: the planners")
+        planners = _stored(results_db, "planners", _compare_planners)(prepared, records, repeats=beyond.plan_repeats, time_limit=beyond.plan_time_limit)
+        clock.lap(f"{name}: planners")
     return {"robust": styles, "online": online, "planners": planners}
 
 
