@@ -326,6 +326,9 @@ def _reproduce(out_dir, results_db, rig, table, built, config, problems, prepare
             problems_out[name]["ideal_gap"] = _gap_summary(done[f"{name}: ideal-robot gap"])
         if f"{name}: planners" in done:
             problems_out[name]["beyond"]["planners"] = done[f"{name}: planners"]
+        seeds = [f"{name}: online learning, seed {seed + k}" for k in range(beyond.online_seeds)] if beyond is not None else []
+        if seeds and seeds[0] in done:
+            problems_out[name]["beyond"]["online"] = _online_rows([done[label] for label in seeds])  # in seed order
     accuracy_figures = {"vision": {name: done[f"vision accuracy, {name}"] for name in problems}, "kinematics": done["table accuracy"]} if rig.ground_truth else None
     results_db.close()
     results = {
@@ -393,14 +396,16 @@ def _beyond(name, prepared, records, results_db, runs, seed, config, workers, da
             beside: "_Beside | None" = None) -> dict:
     """Robust evolution and transfer from perturbed starts, online learning, and the planners, on one problem.
     ``scale_records``: the paper-style runs at scale, whose distinct best solutions are a seeded start's pool
-    (``beyond.pool_draws``); by default ``records``. ``beside``: where the planners run (on a worker, beside the
-    other stages, their result collected at the end: the returned ``planners`` is None until then); without
-    one they run here."""
+    (``beyond.pool_draws``); by default ``records``. ``beside``: where the planners and the online learner's
+    seeds run (on the workers, beside the other stages, collected at the end: the returned ``planners`` and
+    ``online`` are None until then); without one they run here."""
     # each robot-side stage reloaded from the results database when it finished before (see _stored)
     trial_programs = _stored(results_db, "robust transfer", _robust_trials)
     if beside is not None:
-        status(f"{name}: the planners (beside the next stages)")
+        status(f"{name}: the planners and the online learner's seeds (beside the next stages)")
         beside.start(f"{name}: planners", "planners", _compare_planners, prepared, records, repeats=beyond.plan_repeats, time_limit=beyond.plan_time_limit)
+        for k in range(beyond.online_seeds):  # each seed the stage _stored_map keeps (the same key)
+            beside.start(f"{name}: online learning, seed {seed + k}", "online", _online_study, name, seed=seed + k, rig=rig, max_cycles=beyond.online_cycles)
     bar = progress_factory(f"{name} (robust): GP runs") if progress_factory else None
     robust_config = replace(config, generations=beyond.robust_generations)
     seed_pool = solution_pool(records if scale_records is None else scale_records) if beyond.pool_draws else []
@@ -416,18 +421,25 @@ def _beyond(name, prepared, records, results_db, runs, seed, config, workers, da
         transfer = trial_programs(scene, chosen, rig=rig, trials=beyond.trials, seed=seed, workers=workers, reach_margin=margin, semantics=semantics, pool=pool, results_db=results_db)  # stored trial by trial too
         styles[style] = {"statistics": summarise(recs, robust_config if style == "robust" else config)["statistics"], "transfer": transfer}
     clock.lap(f"{name}: robust transfer on the robot")
-    status(f"{name}: learning online on the robot")
-    online = _stored_map(results_db, "online", _online_study, [((name,), {"seed": seed + k, "rig": rig, "max_cycles": beyond.online_cycles}) for k in range(beyond.online_seeds)],
-                         pool=pool, workers=workers)  # the seeds side by side on the workers, in seed order
-    for row in online:
-        row.pop("history", None)
-    clock.lap(f"{name}: online learning")
+    online = None
+    if beside is None:
+        status(f"{name}: learning online on the robot")
+        online = _online_rows(_stored_map(results_db, "online", _online_study, [((name,), {"seed": seed + k, "rig": rig, "max_cycles": beyond.online_cycles}) for k in range(beyond.online_seeds)],
+                                          pool=pool, workers=workers))  # the seeds side by side on the workers, in seed order
+        clock.lap(f"{name}: online learning")
     planners = None
     if beside is None:
         status(f"{name}: the planners")
         planners = _stored(results_db, "planners", _compare_planners)(prepared, records, repeats=beyond.plan_repeats, time_limit=beyond.plan_time_limit)
         clock.lap(f"{name}: planners")
     return {"robust": styles, "online": online, "planners": planners}
+
+
+def _online_rows(rows: list[dict]) -> list[dict]:
+    """The online study's rows as results.json keeps them: without each seed's history."""
+    for row in rows:
+        row.pop("history", None)
+    return rows
 
 
 def _plain(value):
