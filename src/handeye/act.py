@@ -28,11 +28,26 @@ both conditions.
 reached only when vision sees the fingertip at least that far inside the
 target's rim, the rule robust programs are evolved under
 (:class:`handeye.simulator.perturb.Perturbation`).
+
+``watch`` (margins [px] below ``reach_margin``, none by default): the runs
+the program would have had under those smaller margins, read off this one.
+Up to its first check that sees the fingertip within a watched margin's
+(larger) radius, a run under that margin is this run step for step: the
+margin is read nowhere else, every other stop (PAIN, stuck, the evaluation
+limit, stranded out of view) is common, and a robot's frames and noise
+follow only from the commands it is sent. There the watched run stops,
+reached; this run goes on. ``on_watch(margin, run)`` is called at that
+moment (the robot standing where that run left it, for ground truth), or
+at the end with this run when the watched margin never stopped earlier.
+``run_on_robot`` then returns ``(run, {margin: run under that margin})``,
+each equal, field for field, to a separate run under that margin from the
+same robot (tests/act/test_watched_margins.py).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import math
+from dataclasses import dataclass, field, replace
 from typing import Callable
 
 import numpy as np
@@ -87,9 +102,11 @@ def _candidates(bounds: tuple[np.ndarray, np.ndarray], params) -> np.ndarray | N
 class RobotController:
     """Executes a program's terminals on a robot, reading its camera."""
 
-    def __init__(self, robot: Robot, limits: RunLimits = RunLimits(), on_pose: Callable[[tuple, np.ndarray | None], None] | None = None, reach_margin: float = 0.0, semantics: Semantics = DEFAULT):
+    def __init__(self, robot: Robot, limits: RunLimits = RunLimits(), on_pose: Callable[[tuple, np.ndarray | None], None] | None = None, reach_margin: float = 0.0, semantics: Semantics = DEFAULT,
+                 watch: tuple[float, ...] = ()):
         if not (isinstance(reach_margin, (int, float)) and 0.0 <= reach_margin < float("inf")):
             raise ValueError(f"reach_margin must be a finite number of pixels >= 0, got {reach_margin!r}")
+        self.watch = watch_margins(watch, reach_margin)
         self.robot = robot
         self.limits = limits
         self.semantics = semantics
@@ -106,6 +123,11 @@ class RobotController:
         self.pain = 0
         self.inc = self.dec = self.last_out = False
         self.reached = self.distance <= self.reach_radius
+        # the watched margins' radii, computed as a controller under that margin computes its reach_radius, and the
+        # indices of those whose run goes on; on_watch_stop(k) is called when watched margin k's run stops (reached)
+        self.watch_radii = tuple(first.target_radius - w for w in self.watch)
+        self.watching = [k for k, radius in enumerate(self.watch_radii) if not self.distance <= radius]
+        self.on_watch_stop: Callable[[int], None] | None = None
         self.moves = self.commands = self.contacts = 0
         self.trajectory = [tuple(robot.commanded)]
         # a robot whose frames can be rendered only where they are read (the lab's exposures): vision reads
@@ -176,12 +198,23 @@ class RobotController:
         return True
 
     def check(self) -> None:
-        """The termination criteria: the target reached (as vision sees it), or PAIN over its limit."""
+        """The termination criteria: the target reached (as vision sees it), or PAIN over its limit. A watched
+        margin's run stops here too when the fingertip is within its radius (tested first, as its own check would)."""
+        if self.watching:
+            self._check_watched()
         if self.distance <= self.reach_radius:
             self.reached = True
             raise _Stop
         if self.pain > self.limits.max_pain:
             raise _Stop
+
+    def _check_watched(self) -> None:
+        stopped = [k for k in self.watching if self.distance <= self.watch_radii[k]]
+        if stopped:
+            self.watching = [k for k in self.watching if k not in stopped]
+            for k in stopped:
+                if self.on_watch_stop is not None:
+                    self.on_watch_stop(k)
 
     def see(self) -> bool:
         """No obstacle pixel (of the first frame) on the segment from the fingertip to the target's
@@ -190,13 +223,37 @@ class RobotController:
         return bool(sight_clear(self.clearance, float(a[0]), float(a[1]), float(b[0]), float(b[1])))
 
 
-def run_on_robot(robot: Robot, program: np.ndarray, limits: RunLimits = RunLimits(), on_pose: Callable[[tuple, np.ndarray | None], None] | None = None, reach_margin: float = 0.0, semantics: Semantics = DEFAULT) -> RobotRun:
+def watch_margins(watch, reach_margin: float) -> tuple[float, ...]:
+    """``watch`` checked: distinct finite margins [px], each at least 0 and below ``reach_margin``; a ValueError names the first that is not."""
+    if isinstance(watch, (str, bytes, int, float)) or not hasattr(watch, "__iter__"):
+        raise ValueError(f"watch must be a sequence of reach margins [px], got {watch!r}")
+    out: list[float] = []
+    for w in watch:
+        if isinstance(w, bool) or not isinstance(w, (int, float)):
+            raise ValueError(f"watched margin {w!r} is not a number of pixels")
+        if not math.isfinite(w):
+            raise ValueError(f"watched margin {w!r} is not finite")
+        if w < 0:
+            raise ValueError(f"watched margin {w!r} is negative (a margin is >= 0 px)")
+        if not w < reach_margin:
+            raise ValueError(f"watched margin {w!r} is not below reach_margin {reach_margin!r} (a watched run must stop no later than the run itself)")
+        if float(w) in out:
+            raise ValueError(f"watched margin {w!r} is given twice")
+        out.append(float(w))
+    return tuple(out)
+
+
+def run_on_robot(robot: Robot, program: np.ndarray, limits: RunLimits = RunLimits(), on_pose: Callable[[tuple, np.ndarray | None], None] | None = None, reach_margin: float = 0.0, semantics: Semantics = DEFAULT,
+                 watch: tuple[float, ...] = (), on_watch: Callable[[float, RobotRun], None] | None = None) -> RobotRun | tuple[RobotRun, dict[float, RobotRun]]:
     """Run a program on a robot standing at its initial pose; ``on_pose(pose, joints or None)`` after every step that moved;
-    the target reached when the fingertip is seen ``reach_margin`` px inside its rim; ``semantics``: the simulator's readings."""
+    the target reached when the fingertip is seen ``reach_margin`` px inside its rim; ``semantics``: the simulator's readings.
+
+    ``watch``: smaller margins whose runs are read off this one (see the module's docstring); then the result is
+    ``(run, {margin: run under that margin})`` and ``on_watch(margin, run under it)`` is called the moment each stops."""
     program = np.asarray(program, dtype=np.int8)
     ends = subtree_ends(program).tolist()
     codes = program.tolist()
-    controller = RobotController(robot, limits, on_pose, reach_margin, semantics)
+    controller = RobotController(robot, limits, on_pose, reach_margin, semantics, watch)
     eager = semantics.eager
 
     def terminal(code: int) -> bool:
@@ -257,6 +314,21 @@ def run_on_robot(robot: Robot, program: np.ndarray, limits: RunLimits = RunLimit
     stuck = 0
     dead = False
     states = [state()]
+    watched: dict[int, RobotRun] = {}
+    if controller.watch:
+        def stop_watched(k: int) -> None:
+            """Watched margin k's run ends now, reached, as this run would end if this check stopped it."""
+            ended = states + [state()] if len(states) <= evaluations else list(states)
+            c = controller
+            run = RobotRun(True, False, evaluations, c.moves, c.commands, c.contacts, c.distance, list(c.trajectory), c.pain, not c.see(), ended)
+            watched[k] = run
+            if on_watch is not None:
+                on_watch(c.watch[k], run)
+
+        controller.on_watch_stop = stop_watched
+        for k in range(len(controller.watch)):
+            if k not in controller.watching:  # already within that margin's radius: its run does no evaluation
+                stop_watched(k)
     if not controller.reached:
         try:
             while evaluations < limits.max_evaluations:
@@ -277,5 +349,13 @@ def run_on_robot(robot: Robot, program: np.ndarray, limits: RunLimits = RunLimit
             dead = not controller.reached
         if len(states) <= evaluations:  # the run stopped during or right after its last evaluation
             states.append(state())
-    return RobotRun(controller.reached, dead, evaluations, controller.moves, controller.commands, controller.contacts, controller.distance, controller.trajectory,
-                    controller.pain, not controller.see(), states)
+    run = RobotRun(controller.reached, dead, evaluations, controller.moves, controller.commands, controller.contacts, controller.distance, controller.trajectory,
+                   controller.pain, not controller.see(), states)
+    if not controller.watch:
+        return run
+    for k, margin in enumerate(controller.watch):
+        if k not in watched:  # the run stopped for a reason common to both (or at the end): the watched run is this one
+            watched[k] = replace(run, trajectory=list(run.trajectory), states=list(run.states))
+            if on_watch is not None:
+                on_watch(margin, watched[k])
+    return run, {margin: watched[k] for k, margin in enumerate(controller.watch)}
