@@ -157,11 +157,14 @@ def test_the_gains_are_control_minus_paper_and_robust_minus_control():
 
 
 def test_the_control_runs_the_paper_programs_under_the_robust_margin(monkeypatch):
-    """reproduce's robust stage: paper-style programs twice (margin 0, then the perturbation's reach margin), robust
+    """reproduce's robust stage: paper-style programs under two reach rules (margin 0, and the perturbation's reach
+    margin) in one call of trial_margins (one robot run per trial, the paper's trial read off the control's), robust
     programs under the margin, all from the same seed; robust runs with the robust generations."""
     from handeye.study import reproduce
 
     calls, experiments = [], []
+    monkeypatch.setattr(reproduce, "_robust_trial_margins", lambda scene, chosen, **kw: calls.append((chosen, kw["reach_margins"], kw["seed"]))
+                        or [{"trials": 0, "reach_margin": m} for m in kw["reach_margins"]])
     paper = [{"run": 0, "solved_generation": 3, "best_solution": "s+"}]
     robust = [{"run": 0, "solved_generation": 12, "best_solution": "e+"}]
     monkeypatch.setattr(reproduce, "run_experiment", lambda world, db, name, scene, **kw: experiments.append((name, kw["config"], kw["perturbation"], kw["seed_pool"], kw["pool_draws"])) or robust)
@@ -186,10 +189,11 @@ def test_the_control_runs_the_paper_programs_under_the_robust_margin(monkeypatch
     assert experiments[0][3:] == (["s+", "w+"], beyond.pool_draws)  # the seeded start's pool: the distinct solutions at scale, in run order
     reproduce._beyond("problem1", Prepared(), paper, None, 1, 5, reproduce.GPConfig(), 1, None, None, replace(beyond, pool_draws=0), lambda m: None, None, reproduce.DEFAULT, None, Clock(), scale_records=scale)
     assert experiments[-1][3:] == ([], 0)  # the earlier rule: no pool
-    del calls[3:]
+    del calls[2:]
     assert list(out["robust"]) == ["paper", "control", "robust"]
     margin = beyond.perturbation.reach_margin
-    assert calls == [([(0, "s+")], 0.0, 5), ([(0, "s+")], margin, 5), ([(0, "e+")], margin, 5)]
+    assert calls == [([(0, "s+")], (0.0, margin), 5), ([(0, "e+")], margin, 5)]
+    assert [out["robust"][style]["transfer"] for style in ("paper", "control")] == [{"trials": 0, "reach_margin": 0.0}, {"trials": 0, "reach_margin": margin}]
     assert experiments[0][1].generations == beyond.robust_generations and experiments[0][2] == beyond.perturbation
     assert out["robust"]["robust"]["statistics"]["generations"] == beyond.robust_generations
     assert out["robust"]["control"]["statistics"]["generations"] == 10

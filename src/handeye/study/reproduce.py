@@ -35,6 +35,7 @@ from handeye.study.differential import ideal_gap
 from handeye.study.experiment import RunPool, drain, run_experiment, solution_pool, summarise
 from handeye.study.online import online_study as _online_study
 from handeye.study.robust import style_margin
+from handeye.study.robust import trial_margins as _robust_trial_margins
 from handeye.study.robust import trial_programs as _robust_trials
 from handeye.study.figures import distortion_figure
 from handeye.study.rig import Rig, table_for
@@ -339,6 +340,7 @@ def _beyond(name, prepared, records, results_db, runs, seed, config, workers, da
     (``beyond.pool_draws``); by default ``records``."""
     # each robot-side stage reloaded from the results database when it finished before (see _stored)
     trial_programs, compare_planners = _stored(results_db, "robust transfer", _robust_trials), _stored(results_db, "planners", _compare_planners)
+    trial_margins = _stored(results_db, "robust transfer", _robust_trial_margins)
     bar = progress_factory(f"{name} (robust): GP runs") if progress_factory else None
     robust_config = replace(config, generations=beyond.robust_generations)
     seed_pool = solution_pool(records if scale_records is None else scale_records) if beyond.pool_draws else []
@@ -348,11 +350,18 @@ def _beyond(name, prepared, records, results_db, runs, seed, config, workers, da
     scene = load_scene(name)
     status(f"{name}: paper-style and robust programs on the robot from perturbed starts")
     styles = {}
+    # paper and control: the same paper-style programs, starts and robots under two reach rules, so one robot run per
+    # trial gives both (the control's; the paper's trial is read off it where vision first sees the fingertip on the
+    # target: robust.trial_margins); robust: robust programs under the robust reach margin
+    chosen = select_programs(records, beyond.programs)
+    margins = {style: style_margin(style, beyond.perturbation.reach_margin) for style in ("paper", "control", "robust")}
+    paired = trial_margins(scene, chosen, reach_margins=(margins["paper"], margins["control"]), rig=rig, trials=beyond.trials, seed=seed, workers=workers, semantics=semantics,
+                           pool=pool, results_db=results_db)  # stored trial by trial too
+    transfers = {"paper": paired[0], "control": paired[1]}
+    transfers["robust"] = trial_programs(scene, select_programs(robust, beyond.programs), rig=rig, trials=beyond.trials, seed=seed, workers=workers, reach_margin=margins["robust"],
+                                         semantics=semantics, pool=pool, results_db=results_db)
     for style, recs in (("paper", records), ("control", records), ("robust", robust)):  # control: paper-style programs under the robust reach margin
-        chosen = select_programs(recs, beyond.programs)
-        margin = style_margin(style, beyond.perturbation.reach_margin)
-        transfer = trial_programs(scene, chosen, rig=rig, trials=beyond.trials, seed=seed, workers=workers, reach_margin=margin, semantics=semantics, pool=pool, results_db=results_db)  # stored trial by trial too
-        styles[style] = {"statistics": summarise(recs, robust_config if style == "robust" else config)["statistics"], "transfer": transfer}
+        styles[style] = {"statistics": summarise(recs, robust_config if style == "robust" else config)["statistics"], "transfer": transfers[style]}
     clock.lap(f"{name}: robust transfer on the robot")
     status(f"{name}: learning online on the robot")
     online = _stored_map(results_db, "online", _online_study, [((name,), {"seed": seed + k, "rig": rig, "max_cycles": beyond.online_cycles}) for k in range(beyond.online_seeds)],

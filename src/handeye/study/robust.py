@@ -130,10 +130,11 @@ def perturbed_starts(scene: Scene, rig: Rig = Rig(), seed: int = 0) -> list[tupl
     return [starts[i] for i in order]
 
 
-def robust_jobs(programs: list[tuple[int, str]], starts: list, trials: int, seed: int, reach_margin: float = 0.0) -> list[TrialJob]:
+def robust_jobs(programs: list[tuple[int, str]], starts: list, trials: int, seed: int, reach_margin: float = 0.0, also_margins: tuple[float, ...] = ()) -> list[TrialJob]:
     """The trials of each (run, program), in order: trial t from ``starts[t % len(starts)]`` on a robot seeded
-    ``SeedSequence([seed, t, 19])``, the same robot and start for every program (paired)."""
-    return [TrialJob(run, t, text, (seed, t, 19), tuple(float(a) for a in starts[t % len(starts)]), float(reach_margin))
+    ``SeedSequence([seed, t, 19])``, the same robot and start for every program (paired); with ``also_margins``
+    (smaller than ``reach_margin``) each job stands for those margins' trials too (:class:`TrialJob`)."""
+    return [TrialJob(run, t, text, (seed, t, 19), tuple(float(a) for a in starts[t % len(starts)]), float(reach_margin), also_margins=tuple(also_margins))
             for run, text in programs for t in range(trials)]
 
 
@@ -148,11 +149,32 @@ def trial_programs(scene: Scene, programs: list[tuple[int, str]], *, rig: Rig = 
     else here (a real rig always here); with ``results_db`` each finished chunk is stored under the study
     :data:`STUDY` and a trial stored before is reloaded, not run again. The result depends on none of ``workers``,
     ``pool``, ``chunk`` or what was stored."""
+    return trial_margins(scene, programs, reach_margins=(reach_margin,), rig=rig, trials=trials, seed=seed, workers=workers, semantics=semantics, pool=pool,
+                         results_db=results_db, progress=progress, chunk=chunk)[0]
+
+
+def trial_margins(scene: Scene, programs: list[tuple[int, str]], *, reach_margins: tuple[float, ...], rig: Rig = Rig(), trials: int = 50, seed: int = 0, workers: int = 1,
+                  semantics: Semantics = DEFAULT, pool=None, results_db: Results | None = None, progress: Callable[[int, int], None] | None = None, chunk: int = CHUNK) -> list[dict]:
+    """:func:`trial_programs` of the same programs under each of ``reach_margins`` (in their order), equal to it
+    margin for margin, from one robot run per trial: the largest margin's, the smaller margins' trials read off it
+    (paper-style programs' "paper" and "control" trials: the same programs, starts and robots, the reach rule
+    aside). Each trial is stored as :func:`trial_programs` stores it (the same key), so either finds it."""
+    if not reach_margins:
+        raise ValueError("reach_margins: give at least one reach margin")
+    distinct = sorted({float(m) for m in reach_margins}, reverse=True)
     starts = perturbed_starts(scene, rig, seed)
     if not starts:
-        return {"starts": 0, "programs": len(programs), "trials": 0, "successes": 0, "rate": None, "interval": [None, None], "rim_misses": 0, "reach_margin": reach_margin, "per_program": []}
-    jobs = robust_jobs(programs, starts, trials, seed, reach_margin)
-    rows_all = run_trials(results_db, STUDY, scene, rig, jobs, semantics=semantics, workers=workers, pool=pool, progress=progress, chunk=chunk)
+        return [{"starts": 0, "programs": len(programs), "trials": 0, "successes": 0, "rate": None, "interval": [None, None], "rim_misses": 0, "reach_margin": m, "per_program": []}
+                for m in reach_margins]
+    jobs = robust_jobs(programs, starts, trials, seed, distinct[0], tuple(distinct[1:]))
+    results = run_trials(results_db, STUDY, scene, rig, jobs, semantics=semantics, workers=workers, pool=pool, progress=progress, chunk=chunk)
+    if len(distinct) == 1:
+        results = [[r] for r in results]
+    return [_transfer([r[distinct.index(float(m))] for r in results], programs, trials, len(starts), m) for m in reach_margins]
+
+
+def _transfer(rows_all: list[dict], programs: list[tuple[int, str]], trials: int, starts: int, reach_margin: float) -> dict:
+    """The success rates of :func:`trial_programs` from its trials' rows (``trials`` a program, in order)."""
     per_program = []
     for i, (run, _) in enumerate(programs):
         rows = rows_all[i * trials : (i + 1) * trials]
@@ -167,5 +189,5 @@ def trial_programs(scene: Scene, programs: list[tuple[int, str]], *, rig: Rig = 
     total = sum(p["trials"] for p in per_program)
     wins = sum(p["successes"] for p in per_program)
     low, high = wilson_interval(wins, total) if total else (None, None)
-    return {"starts": len(starts), "programs": len(programs), "trials": total, "successes": wins, "rate": wins / total if total else None,
+    return {"starts": starts, "programs": len(programs), "trials": total, "successes": wins, "rate": wins / total if total else None,
             "interval": [low, high], "rim_misses": sum(p["rim_misses"] for p in per_program), "reach_margin": reach_margin, "per_program": per_program}
