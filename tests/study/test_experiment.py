@@ -74,6 +74,26 @@ def test_robust_trials_do_not_depend_on_the_number_of_workers_or_chunks(tmp_path
     assert len(stored[0]) == 15 and stored[0] == stored[1] == stored[2]
 
 
+def test_shared_robust_trials_do_not_depend_on_the_number_of_workers_or_chunks(tmp_path):
+    """The paper and control trials read off one run each (robust.trial_margins): 1 worker and 2 workers of their own
+    in chunks of 3 give the same results and store the same rows, the rows of the two margins run apart."""
+    from handeye.lab.scene import load_scene
+    from handeye.study.robust import STUDY, trial_margins, trial_programs
+
+    from test_robust_trials import EVOLVED
+
+    programs = [EVOLVED[0], (7, "(if-or see? s- w+ e-)")]
+    scene = load_scene("problem1")
+    run = lambda db, **kwargs: trial_margins(scene, programs, reach_margins=(0.0, 1.0), trials=4, seed=3, results_db=db, **kwargs)
+    one = run(Results(tmp_path / "a.sqlite"), workers=1)
+    two = run(Results(tmp_path / "b.sqlite"), workers=2, chunk=3)
+    assert one == two
+    apart = Results(tmp_path / "c.sqlite")
+    assert [trial_programs(scene, programs, trials=4, seed=3, reach_margin=m, results_db=apart) for m in (0.0, 1.0)] == one
+    stored = [Results(tmp_path / f"{k}.sqlite").trials(STUDY) for k in "abc"]
+    assert len(stored[0]) == 16 and stored[0] == stored[1] == stored[2]
+
+
 def test_finished_runs_are_not_redone(tmp_path):
     """A second experiment on the same database runs only the missing runs and returns all of them."""
     results = Results(tmp_path / "r.sqlite")

@@ -161,6 +161,9 @@ def trial_margins(scene: Scene, programs: list[tuple[int, str]], *, reach_margin
     aside). Each trial is stored as :func:`trial_programs` stores it (the same key), so either finds it."""
     if not reach_margins:
         raise ValueError("reach_margins: give at least one reach margin")
+    for m in reach_margins:
+        if isinstance(m, bool) or not isinstance(m, (int, float)) or not 0.0 <= m < float("inf"):
+            raise ValueError(f"reach_margins: {m!r} is not a finite number of pixels >= 0")
     distinct = sorted({float(m) for m in reach_margins}, reverse=True)
     starts = perturbed_starts(scene, rig, seed)
     if not starts:
