@@ -41,7 +41,8 @@ moment (the robot standing where that run left it, for ground truth), or
 at the end with this run when the watched margin never stopped earlier.
 ``run_on_robot`` then returns ``(run, {margin: run under that margin})``,
 each equal, field for field, to a separate run under that margin from the
-same robot (tests/act/test_watched_margins.py).
+same robot (tests/act/test_watched_margins.py); ``on_pose`` sees the whole
+run (a watched run's poses are the first of them).
 """
 
 from __future__ import annotations

@@ -110,3 +110,42 @@ def test_a_trial_job_refuses_bad_also_margins():
         trial_margins(scene, [STILL], reach_margins=(-1.0, 1.0), trials=1)
     with pytest.raises(ValueError, match="reach_margins"):
         trial_margins(scene, [STILL], reach_margins=(), trials=1)
+
+
+def test_the_reproduce_robust_stage_gives_the_transfers_and_gains_of_the_styles_run_apart(tmp_path, monkeypatch):
+    """reproduce's robust stage (its GP runs, online learner and planners stubbed, the robot trials real, a results
+    database): the paper, control and robust transfers and the gains equal trial_programs of each style on its own
+    (as the stage ran them before the paper trials were read off the control's); started again on the same
+    database, it runs no robot trial."""
+    from handeye.study import reproduce
+    from handeye.study.robust import gains, style_margin
+
+    paper = [{"run": 3, "solved_generation": 3, "best_solution": EVOLVED[0][1]}, {"run": 4, "solved_generation": None, "best_solution": None},
+             {"run": 5, "solved_generation": 1, "best_solution": STILL[1]}]
+    robust = [{"run": 13, "solved_generation": 12, "best_solution": EVOLVED[2][1]}]
+    monkeypatch.setattr(reproduce, "run_experiment", lambda *a, **k: robust)
+    monkeypatch.setattr(reproduce, "summarise", lambda recs, config: {"statistics": {"runs": len(recs)}})
+    monkeypatch.setattr(reproduce, "_online_study", lambda *a, **k: {})
+    monkeypatch.setattr(reproduce, "_compare_planners", lambda *a, **k: {})
+    monkeypatch.setattr(reproduce, "_stored_map", lambda db, name, fn, jobs, **kw: [fn(*a, **k) for a, k in jobs])
+
+    class Prepared:
+        world = None
+
+    class Clock:
+        def lap(self, stage):
+            pass
+
+    beyond = reproduce.Beyond(trials=4, programs=2, online_seeds=1)
+    db = Results(tmp_path / "r.sqlite")
+    stage = lambda: reproduce._beyond("problem1", Prepared(), paper, db, 1, 0, reproduce.GPConfig(), 1, None, Rig(), beyond, lambda m: None, None, DEFAULT, None, Clock())
+    out = stage()["robust"]
+    scene, margin = load_scene("problem1"), beyond.perturbation.reach_margin
+    programs = {"paper": [(3, EVOLVED[0][1]), (5, STILL[1])], "robust": [(13, EVOLVED[2][1])]}
+    apart = {style: trial_programs(scene, programs["robust" if style == "robust" else "paper"], trials=4, seed=0, reach_margin=style_margin(style, margin))
+             for style in ("paper", "control", "robust")}
+    assert {style: out[style]["transfer"] for style in apart} == json.loads(json.dumps(apart))
+    assert gains(out) == gains({style: {"transfer": t} for style, t in apart.items()})
+    assert out["paper"]["transfer"]["reach_margin"] == 0.0 and out["control"]["transfer"]["reach_margin"] == margin
+    monkeypatch.setattr(trials_module, "run_trial", lambda *a: pytest.fail("a robot trial ran again"))
+    assert stage()["robust"] == out

@@ -27,6 +27,22 @@ programs under that margin (``"robust"``). Control minus paper is what the
 stop rule alone gains, robust minus control what robust evolution gains
 (:func:`gains`). Each rate's "at least 95%" is decided on its Wilson
 interval (:func:`target_verdict`).
+
+The paper and control trials of a program are one robot run
+(:func:`trial_margins`): the control trial's, the paper trial read off it
+(a :class:`handeye.study.trials.TrialJob` with ``also_margins``). They share
+the program, the start, the robot's seed and the readings, and the
+controller reads the reach margin only in its termination check, so the
+two runs are the same, command for command and frame for frame, up to the
+first check at which vision sees the fingertip within the target's radius:
+there the paper trial stops (reached) and is graded by ground truth at that
+moment, the control trial goes on unless it is also 1 px inside. Every
+other stop (PAIN, stuck, the evaluation limit, stranded out of view) is
+common; when none of those checks comes, the paper trial is the control
+trial. Each row is stored under the key of the paper or control job run
+alone, so :func:`trial_programs` of either margin finds it, and the results
+equal those of the two run apart (tests/study/test_shared_trials.py,
+tests/act/test_watched_margins.py). Robust programs run as before.
 """
 
 from __future__ import annotations
