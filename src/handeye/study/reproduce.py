@@ -35,6 +35,7 @@ from handeye.study.differential import ideal_gap
 from handeye.study.experiment import RunPool, drain, run_experiment, solution_pool, summarise
 from handeye.study.online import online_study as _online_study
 from handeye.study.robust import style_margin
+from handeye.study.robust import trial_margins as _robust_trial_margins
 from handeye.study.robust import trial_programs as _robust_trials
 from handeye.study.figures import distortion_figure
 from handeye.study.rig import Rig, table_for
@@ -401,6 +402,7 @@ def _beyond(name, prepared, records, results_db, runs, seed, config, workers, da
     ``online`` are None until then); without one they run here."""
     # each robot-side stage reloaded from the results database when it finished before (see _stored)
     trial_programs = _stored(results_db, "robust transfer", _robust_trials)
+    trial_margins = _stored(results_db, "robust transfer", _robust_trial_margins)
     if beside is not None:
         status(f"{name}: the planners and the online learner's seeds (beside the next stages)")
         beside.start(f"{name}: planners", "planners", _compare_planners, prepared, records, repeats=beyond.plan_repeats, time_limit=beyond.plan_time_limit)
@@ -415,11 +417,18 @@ def _beyond(name, prepared, records, results_db, runs, seed, config, workers, da
     scene = load_scene(name)
     status(f"{name}: paper-style and robust programs on the robot from perturbed starts")
     styles = {}
+    # paper and control: the same paper-style programs, starts and robots under two reach rules, so one robot run per
+    # trial gives both (the control's; the paper's trial is read off it where vision first sees the fingertip on the
+    # target: robust.trial_margins); robust: robust programs under the robust reach margin
+    chosen = select_programs(records, beyond.programs)
+    margins = {style: style_margin(style, beyond.perturbation.reach_margin) for style in ("paper", "control", "robust")}
+    paired = trial_margins(scene, chosen, reach_margins=(margins["paper"], margins["control"]), rig=rig, trials=beyond.trials, seed=seed, workers=workers, semantics=semantics,
+                           pool=pool, results_db=results_db)  # stored trial by trial too
+    transfers = {"paper": paired[0], "control": paired[1]}
+    transfers["robust"] = trial_programs(scene, select_programs(robust, beyond.programs), rig=rig, trials=beyond.trials, seed=seed, workers=workers, reach_margin=margins["robust"],
+                                         semantics=semantics, pool=pool, results_db=results_db)
     for style, recs in (("paper", records), ("control", records), ("robust", robust)):  # control: paper-style programs under the robust reach margin
-        chosen = select_programs(recs, beyond.programs)
-        margin = style_margin(style, beyond.perturbation.reach_margin)
-        transfer = trial_programs(scene, chosen, rig=rig, trials=beyond.trials, seed=seed, workers=workers, reach_margin=margin, semantics=semantics, pool=pool, results_db=results_db)  # stored trial by trial too
-        styles[style] = {"statistics": summarise(recs, robust_config if style == "robust" else config)["statistics"], "transfer": transfer}
+        styles[style] = {"statistics": summarise(recs, robust_config if style == "robust" else config)["statistics"], "transfer": transfers[style]}
     clock.lap(f"{name}: robust transfer on the robot")
     online = None
     if beside is None:
