@@ -846,6 +846,7 @@ def reproduce_command(
     paper_only: bool = typer.Option(False, "--paper-only", help="Only the paper: skip robust evolution, online learning and the planners."),
     episodes: int = typer.Option(16, "--episodes", min=1, help="Robust evolution: episodes per program and generation."),
     trials: int = typer.Option(50, "--trials", min=1, help="Robot trials from perturbed starts per program."),
+    robust_trials: Optional[int] = typer.Option(None, "--robust-trials", min=1, help="Robot trials from perturbed starts per robust program (default: twice --trials; the first --trials of them paired with the control's)."),
     table2_trials: int = typer.Option(20, "--table2-trials", min=1, help="Table 2: robot trials per program, each on a fresh robot from the scene's start."),
     robust_programs: int = typer.Option(5, "--robust-programs", min=1, help="Programs per problem and style taken to the robot from perturbed starts."),
     online_seeds: int = typer.Option(3, "--online-seeds", min=1, help="Seeds of the online learner per problem."),
@@ -868,7 +869,7 @@ def reproduce_command(
         raise fail(f"--ablation {ablation_file}: no such file (an ablation.json written by `handeye ablate`)")
     try:
         check_folder(out_dir)
-        beyond = None if paper_only else Beyond(perturbation=replace(Beyond().perturbation, episodes=episodes), trials=trials, programs=robust_programs, online_seeds=online_seeds, pool_draws=pool_draws)
+        beyond = None if paper_only else Beyond(perturbation=replace(Beyond().perturbation, episodes=episodes), trials=trials, robust_trials=robust_trials, programs=robust_programs, online_seeds=online_seeds, pool_draws=pool_draws)
     except (ReproduceError, ValueError) as exc:
         raise fail(str(exc))
     _open_results(out_dir).close()

@@ -163,12 +163,12 @@ def test_the_control_runs_the_paper_programs_under_the_robust_margin(monkeypatch
     from handeye.study import reproduce
 
     calls, experiments = [], []
-    monkeypatch.setattr(reproduce, "_robust_trial_margins", lambda scene, chosen, **kw: calls.append((chosen, kw["reach_margins"], kw["seed"]))
+    monkeypatch.setattr(reproduce, "_robust_trial_margins", lambda scene, chosen, **kw: calls.append((chosen, kw["reach_margins"], kw["seed"], kw["trials"]))
                         or [{"trials": 0, "reach_margin": m} for m in kw["reach_margins"]])
     paper = [{"run": 0, "solved_generation": 3, "best_solution": "s+"}]
     robust = [{"run": 0, "solved_generation": 12, "best_solution": "e+"}]
     monkeypatch.setattr(reproduce, "run_experiment", lambda world, db, name, scene, **kw: experiments.append((name, kw["config"], kw["perturbation"], kw["seed_pool"], kw["pool_draws"])) or robust)
-    monkeypatch.setattr(reproduce, "_robust_trials", lambda scene, chosen, **kw: calls.append((chosen, kw["reach_margin"], kw["seed"])) or {"trials": 0})
+    monkeypatch.setattr(reproduce, "_robust_trials", lambda scene, chosen, **kw: calls.append((chosen, kw["reach_margin"], kw["seed"], kw["trials"])) or {"trials": 0})
     monkeypatch.setattr(reproduce, "summarise", lambda recs, config: {"statistics": {"generations": config.generations}})
     monkeypatch.setattr(reproduce, "_online_study", lambda *a, **k: {})
     monkeypatch.setattr(reproduce, "_compare_planners", lambda *a, **k: {})
@@ -192,7 +192,12 @@ def test_the_control_runs_the_paper_programs_under_the_robust_margin(monkeypatch
     del calls[2:]
     assert list(out["robust"]) == ["paper", "control", "robust"]
     margin = beyond.perturbation.reach_margin
-    assert calls == [([(0, "s+")], (0.0, margin), 5), ([(0, "e+")], margin, 5)]
+    assert calls == [([(0, "s+")], (0.0, margin), 5, 50), ([(0, "e+")], margin, 5, 100)]  # robust programs: twice the trials by default
+    assert beyond.robust_trials == 2 * beyond.trials and replace(beyond, trials=7, robust_trials=None).robust_trials == 14
+    assert reproduce.Beyond(trials=7, robust_trials=9).robust_trials == 9
+    for bad in (0, -3):
+        with pytest.raises(ValueError, match="robust_trials must be at least 1"):
+            reproduce.Beyond(robust_trials=bad)
     assert [out["robust"][style]["transfer"] for style in ("paper", "control")] == [{"trials": 0, "reach_margin": 0.0}, {"trials": 0, "reach_margin": margin}]
     assert experiments[0][1].generations == beyond.robust_generations and experiments[0][2] == beyond.perturbation
     assert out["robust"]["robust"]["statistics"]["generations"] == beyond.robust_generations

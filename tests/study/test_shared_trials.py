@@ -142,7 +142,8 @@ def test_the_reproduce_robust_stage_gives_the_transfers_and_gains_of_the_styles_
     out = stage()["robust"]
     scene, margin = load_scene("problem1"), beyond.perturbation.reach_margin
     programs = {"paper": [(3, EVOLVED[0][1]), (5, STILL[1])], "robust": [(13, EVOLVED[2][1])]}
-    apart = {style: trial_programs(scene, programs["robust" if style == "robust" else "paper"], trials=4, seed=0, reach_margin=style_margin(style, margin))
+    apart = {style: trial_programs(scene, programs["robust" if style == "robust" else "paper"], trials=beyond.robust_trials if style == "robust" else 4, seed=0,
+                                   reach_margin=style_margin(style, margin))
              for style in ("paper", "control", "robust")}
     assert {style: out[style]["transfer"] for style in apart} == json.loads(json.dumps(apart))
     assert gains(out) == gains({style: {"transfer": t} for style, t in apart.items()})

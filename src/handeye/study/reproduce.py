@@ -57,6 +57,10 @@ class Beyond:
     # (docs/semantics.md, "Selection"); the first rule was Perturbation(ranking="cost") over robust_generations=10
     perturbation: Perturbation = Perturbation(exact_generations=10)
     trials: int = 50  # perturbed starts per program on the robot
+    # trials per robust program (None: twice ``trials``): their rates lie near the targets (90%, 95%), where 5 programs
+    # of 50 trials left the verdicts open (the snapshot of d21cc8d: problem 3's 234 of 250, Wilson 89.9 to 96.0%); the first
+    # ``trials`` of them are the trials paired with the control's (the same starts and robots)
+    robust_trials: int | None = None
     programs: int = 5  # programs per problem and style taken to the robot
     robust_generations: int = 30  # robust evolution's generations, the exact ones included
     # a seeded start (docs/semantics.md, "A seeded start"): each robust run's first generation on episodes takes this many
@@ -68,7 +72,9 @@ class Beyond:
     plan_time_limit: float = 5.0  # [s]
 
     def __post_init__(self):
-        for name in ("trials", "programs", "robust_generations", "online_seeds", "online_cycles", "plan_repeats"):
+        if self.robust_trials is None:
+            object.__setattr__(self, "robust_trials", 2 * self.trials)
+        for name in ("trials", "robust_trials", "programs", "robust_generations", "online_seeds", "online_cycles", "plan_repeats"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be at least 1, got {getattr(self, name)}")
         if isinstance(self.pool_draws, bool) or not isinstance(self.pool_draws, int) or self.pool_draws < 0:
@@ -425,7 +431,7 @@ def _beyond(name, prepared, records, results_db, runs, seed, config, workers, da
     paired = trial_margins(scene, chosen, reach_margins=(margins["paper"], margins["control"]), rig=rig, trials=beyond.trials, seed=seed, workers=workers, semantics=semantics,
                            pool=pool, results_db=results_db)  # stored trial by trial too
     transfers = {"paper": paired[0], "control": paired[1]}
-    transfers["robust"] = trial_programs(scene, select_programs(robust, beyond.programs), rig=rig, trials=beyond.trials, seed=seed, workers=workers, reach_margin=margins["robust"],
+    transfers["robust"] = trial_programs(scene, select_programs(robust, beyond.programs), rig=rig, trials=beyond.robust_trials, seed=seed, workers=workers, reach_margin=margins["robust"],
                                          semantics=semantics, pool=pool, results_db=results_db)
     for style, recs in (("paper", records), ("control", records), ("robust", robust)):  # control: paper-style programs under the robust reach margin
         styles[style] = {"statistics": summarise(recs, robust_config if style == "robust" else config)["statistics"], "transfer": transfers[style]}
