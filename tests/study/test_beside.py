@@ -53,7 +53,7 @@ def test_on_a_pool_the_stages_run_while_the_main_line_goes_on_and_are_stored_as_
     pool.gate.set()
     done = beside.collect()
     assert done == {"a": {"value": 10}, "b": {"value": 16}} and not beside.pending
-    assert set(beside.seconds) == {"a", "b"} and all(v >= 0 for v in beside.seconds.values())
+    assert list(beside.seconds) == ["a", "b"] and all(v >= 0 for v in beside.seconds.values())  # in the order started
     assert clock.timings == {}  # their time is their own, not a lap of the main line
     # stored as `_stored` stores the same call: that reloads it without running it
     CALLS.clear()

@@ -218,7 +218,9 @@ class _Beside:
             self.done[label] = _store_stage(self.results_db, name, key, value)
 
         if self.pending:
+            order = list(self.pending)
             drain(self.pool, False, lambda: {future: label for label, (_, _, future) in self.pending.items()}, keep)
+            self.seconds = {label: self.seconds[label] for label in [*(k for k in self.seconds if k not in order), *order]}  # in the order started
         return self.done
 
 
