@@ -218,3 +218,18 @@ def test_the_markdown_table_prints_three_rows_their_verdicts_and_the_gains():
     assert "| problem2 | control | 1 px inside |" in lines[3] and lines[3].endswith("| does not hold |")
     assert "| problem2 | robust | 1 px inside |" in lines[4] and lines[4].endswith("| inconclusive |")  # 242 of 250: lower bound 93.8%
     assert "| problem2 | +20 points (+10 to +30); per program +25 | - |" in text
+
+
+@pytest.mark.parametrize("programs, successes, trials, verdict", [
+    (5, 471, 500, "holds"),          # Wilson 91.8% to 95.9%: the lower bound is over 90%
+    (5, 234, 250, "inconclusive"),   # Wilson 89.9% to 96.0%
+    (5, 400, 500, "does not hold"),  # 80%: the upper bound under 90%
+    (4, 500, 500, "does not hold"),  # too few programs, however well they do
+    (0, 0, 0, "does not hold"),      # no robust program at all
+])
+def test_issue_13s_goal_for_problem_3_is_decided_on_the_count_and_the_interval(programs, successes, trials, verdict):
+    from handeye.study.verdicts import robust_findings
+
+    transfer = {"programs": programs, "successes": successes, "trials": trials}
+    found = robust_findings({"problem3": {"beyond": {"robust": {"robust": {"transfer": transfer}}}}})
+    assert len(found) == 1 and found[0]["verdict"] == verdict and "problem3" in found[0]["claim"] and "90%" in found[0]["claim"]

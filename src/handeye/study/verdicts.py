@@ -65,6 +65,13 @@ def findings(problems: dict, worlds: dict, semantics, seed: int = 0) -> list[dic
     if first is not None:
         out.append(_path_finding(first, scale[first], worlds[(first, "table")].world, semantics, seed))
     out += _table2_finding(problems)
+    return out + robust_findings(problems)
+
+
+def robust_findings(problems: dict) -> list[dict]:
+    """The robust study's targets, each decided on its Wilson interval: issue 7's (at least 95% on problems 1
+    and 2) and issue 13's goal for problem 3 (at least :data:`GOAL_PROGRAMS` programs, at least 90%)."""
+    out = []
     rates = {n: p["beyond"]["robust"] for n, p in problems.items() if p.get("beyond")}
     for n in ("problem1", "problem2"):
         if n not in rates:
@@ -78,7 +85,20 @@ def findings(problems: dict, worlds: dict, semantics, seed: int = 0) -> list[dic
         out.append(_finding(f"Issue 7's target: robust programs succeed in at least 95% of robot trials from perturbed starts ({n}).",
                             f"{t['successes']} of {t['trials']} ({100 * t['successes'] / t['trials']:.0f}%, 95% interval {100 * lo:.1f} to {100 * hi:.1f}%)",
                             verdict, "Wilson score interval, 95%: holds when its lower bound is at least 95%"))
+    if "problem3" in rates:  # issue 13's goal: problem 3's robust column on at least 5 programs, at least 90% on the robot
+        t = rates["problem3"]["robust"]["transfer"]
+        claim = f"Issue 13's goal: at least {GOAL_PROGRAMS} robust programs, succeeding in at least 90% of robot trials from perturbed starts (problem3)."
+        if not t["trials"]:
+            out.append(_finding(claim, "no robust program", DOES_NOT_HOLD if t["programs"] < GOAL_PROGRAMS else INCONCLUSIVE, "no trials"))
+        else:
+            lo, hi = wilson_interval(t["successes"], t["trials"])
+            verdict = DOES_NOT_HOLD if t["programs"] < GOAL_PROGRAMS or hi < 0.90 else (HOLDS if lo >= 0.90 else INCONCLUSIVE)
+            out.append(_finding(claim, f"{t['programs']} programs; {t['successes']} of {t['trials']} ({100 * t['successes'] / t['trials']:.1f}%, 95% interval {100 * lo:.1f} to {100 * hi:.1f}%)",
+                                verdict, f"a count of programs (at least {GOAL_PROGRAMS}), and the Wilson score interval, 95%: holds when its lower bound is at least 90%"))
     return out
+
+
+GOAL_PROGRAMS = 5  # issue 13: problem 3's robust column stands on at least this many programs
 
 
 def _path_finding(name: str, scale: dict, world, semantics, seed: int) -> dict:
