@@ -155,7 +155,8 @@ def test_a_finished_stage_is_reloaded_and_other_settings_run_again(tmp_path):
 
 
 INTERRUPT_SCRIPT = """
-import sys
+import signal, sys
+signal.signal(signal.SIGINT, signal.default_int_handler)  # as in a terminal's foreground (a background shell starts us with SIGINT ignored)
 from handeye.lab.scene import load_scene
 from handeye.study.database import Results
 from handeye.study.rig import Rig
