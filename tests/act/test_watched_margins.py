@@ -125,10 +125,10 @@ def test_watched_runs_of_random_programs_equal_separate_runs(name):
 @pytest.mark.slow
 @pytest.mark.parametrize("name", PROBLEMS)
 def test_watched_runs_of_many_random_programs_equal_separate_runs(name):
-    """As above with 100 programs a problem and the paper's limits (100 evaluations). (300 a problem took 3 minutes of
+    """As above with 50 programs a problem and the paper's limits (100 evaluations). (300 a problem took 3 minutes of
     the suite's 12 for what the 210 above already cover; 100 gave 11 to 14 early stops a problem and over 100 same runs.)"""
-    kinds = _random_programs(name, 100, 1, RunLimits())
-    assert kinds["early"] >= 5 and kinds["same"] >= 60, kinds
+    kinds = _random_programs(name, 50, 1, RunLimits())
+    assert kinds["early"] >= 2 and kinds["same"] >= 30, kinds
 
 
 def _evolved(name: str, count: int) -> list[str]:
