@@ -153,13 +153,27 @@ class RunPool:
         them gone, fails what is pending and ends; only then is the pool shut
         down and waited for. (Shutting down first and killing after leaves the
         manager waiting on workers that will never answer, and the process
-        then hangs at exit in concurrent.futures' exit handler.)"""
+        then hangs at exit in concurrent.futures' exit handler.)
+
+        A worker killed while it writes a result leaves half a message in
+        the pool's result pipe, and the manager thread, woken by the first
+        half, then waits in ``recv`` for the rest for ever (Python 3.11;
+        seen about once in 25 Ctrl-Cs on a loaded machine). So once every
+        worker is gone, the parent's own end of that pipe's writer is closed
+        too: with no writer left, the manager reads end-of-file, takes the
+        pool for broken and ends."""
         processes = list(getattr(self._pool, "_processes", {}).values())
         for process in processes:
             if process.is_alive():
                 process.terminate()
         for process in processes:
             process.join(5)
+            if process.is_alive():
+                process.kill()
+                process.join()
+        writer = getattr(getattr(self._pool, "_result_queue", None), "_writer", None)
+        if writer is not None:
+            writer.close()
         self._pool.shutdown(wait=True, cancel_futures=True)
 
     def close(self) -> None:
