@@ -293,7 +293,17 @@ def _run(prog, flags, geo, start, limits, trace, slips, noise):
 
 @njit(cache=True)
 def _run_into(prog, flags, geo, start, limits, trace, slips, noise, ws, result):
-    """Run one program from lattice pose ``start``; returns the outcome vector.
+    """Run one program from lattice pose ``start`` into the outcome vector ``result``: the
+    program compiled into the workspace (:func:`_compile`), then :func:`_run_code`."""
+    code_op, code_arg = ws[10], ws[11]
+    length = _compile(prog, limits[6] != 0, code_op, code_arg, ws[0], ws[1], ws[2], ws[3])
+    _run_code(code_op, code_arg, length, flags, geo, start, limits, trace, slips, noise, ws, result)
+
+
+@njit(cache=True)
+def _run_code(code_op, code_arg, length, flags, geo, start, limits, trace, slips, noise, ws, result):
+    """Run one compiled program (``code_op[:length]``, ``code_arg``; :func:`_compile`) from lattice
+    pose ``start``; the outcome vector goes into ``result``.
 
     ``flags`` packs each pose's facts (see :func:`pack_flags`), ``geo`` holds
     each pose's fingertip (x, y) and distance to the target (see
@@ -307,7 +317,6 @@ def _run_into(prog, flags, geo, start, limits, trace, slips, noise, ws, result):
     """
     max_evals, stuck_limit, max_pain, pain_hit, pain_relief = limits[0], limits[1], limits[2], limits[3], limits[4]
     every_move = limits[5] != 0  # the termination criteria tested after every motion command, not per evaluation
-    eager = limits[6] != 0  # if-and / if-or evaluate both conditions
     shape0, shape1, shape2 = flags.shape
     flat = flags.reshape(flags.size)  # the pose at (s, e, w) is p = (s * shape1 + e) * shape2 + w
     pose = geo.reshape(flags.size, geo.shape[3])
@@ -336,8 +345,7 @@ def _run_into(prog, flags, geo, start, limits, trace, slips, noise, ws, result):
     r_here = d_here + noise[0] if n_noise > 0 else d_here  # the distance as read
     if recording:
         trace[0, 0], trace[0, 1], trace[0, 2] = s, e, w
-    n = prog.shape[0]
-    node, phase, patch1, patch2, history, packed, step_moved, step_distance, step_moves, step_contacts, code_op, code_arg, value_stack, seen = ws
+    history, packed, step_moved, step_distance, step_moves, step_contacts, value_stack, seen = ws[4], ws[5], ws[6], ws[7], ws[8], ws[9], ws[12], ws[13]
     hashing = max_evals < _SEEN_SLOTS // 2  # else the table could fill: the linear scan instead
     # history: the state after each evaluation (row 0: the start)
     history[0, 0], history[0, 1], history[0, 2], history[0, 3] = s, e, w, 0
@@ -349,7 +357,6 @@ def _run_into(prog, flags, geo, start, limits, trace, slips, noise, ws, result):
     distance_before = 0.0
     moves_before = 0
     contacts_before = 0
-    length = _compile(prog, eager, code_op, code_arg, node, phase, patch1, patch2)  # value_stack: eager conditions' first values
     while not done and not dead and evaluations < max_evals:
         evaluations += 1
         before_s, before_e, before_w = s, e, w
@@ -574,10 +581,22 @@ def _run_episodes(codes, offsets, flags, geo, starts, limits, slips, noise):
     results = np.empty((count, episodes, OUTCOME_SIZE))
     no_trace = np.zeros((1, 3), np.int32)
     ws = _workspace(_largest(offsets), limits[0])
+    eager = limits[6] != 0
+    # every program compiled once, then the episodes one after another, each over every program (its flags stay in cache)
+    code_at = np.empty(count + 1, np.int64)
+    code_at[0] = 0
     for k in range(count):
-        a, b = offsets[k], offsets[k + 1]
-        for j in range(episodes):
-            _run_into(codes[a:b], flags[j], geo, starts[j], limits, no_trace, slips[j], noise[j], ws, results[k, j])
+        code_at[k + 1] = code_at[k] + 4 * (offsets[k + 1] - offsets[k]) + 4
+    all_op = np.empty(code_at[count], np.int8)
+    all_arg = np.empty(code_at[count], np.int32)
+    lengths = np.empty(count, np.int64)
+    for k in range(count):
+        a, b = code_at[k], code_at[k + 1]
+        lengths[k] = _compile(codes[offsets[k] : offsets[k + 1]], eager, all_op[a:b], all_arg[a:b], ws[0], ws[1], ws[2], ws[3])
+    for j in range(episodes):
+        for k in range(count):
+            a, b = code_at[k], code_at[k + 1]
+            _run_code(all_op[a:b], all_arg[a:b], lengths[k], flags[j], geo, starts[j], limits, no_trace, slips[j], noise[j], ws, results[k, j])
     return results
 
 
