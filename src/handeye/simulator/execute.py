@@ -582,21 +582,11 @@ def _run_episodes(codes, offsets, flags, geo, starts, limits, slips, noise):
     no_trace = np.zeros((1, 3), np.int32)
     ws = _workspace(_largest(offsets), limits[0])
     eager = limits[6] != 0
-    # every program compiled once, then the episodes one after another, each over every program (its flags stay in cache)
-    code_at = np.empty(count + 1, np.int64)
-    code_at[0] = 0
-    for k in range(count):
-        code_at[k + 1] = code_at[k] + 4 * (offsets[k + 1] - offsets[k]) + 4
-    all_op = np.empty(code_at[count], np.int8)
-    all_arg = np.empty(code_at[count], np.int32)
-    lengths = np.empty(count, np.int64)
-    for k in range(count):
-        a, b = code_at[k], code_at[k + 1]
-        lengths[k] = _compile(codes[offsets[k] : offsets[k + 1]], eager, all_op[a:b], all_arg[a:b], ws[0], ws[1], ws[2], ws[3])
-    for j in range(episodes):
-        for k in range(count):
-            a, b = code_at[k], code_at[k + 1]
-            _run_code(all_op[a:b], all_arg[a:b], lengths[k], flags[j], geo, starts[j], limits, no_trace, slips[j], noise[j], ws, results[k, j])
+    code_op, code_arg = ws[10], ws[11]
+    for k in range(count):  # each program compiled once for its K episodes
+        length = _compile(codes[offsets[k] : offsets[k + 1]], eager, code_op, code_arg, ws[0], ws[1], ws[2], ws[3])
+        for j in range(episodes):
+            _run_code(code_op, code_arg, length, flags[j], geo, starts[j], limits, no_trace, slips[j], noise[j], ws, results[k, j])
     return results
 
 
