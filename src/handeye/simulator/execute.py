@@ -287,23 +287,17 @@ def _largest(offsets):
 def _run(prog, flags, geo, start, limits, trace, slips, noise):
     """One run with a workspace of its own; see :func:`_run_into`."""
     result = np.empty(OUTCOME_SIZE)
-    _run_into(prog, flags, geo, start, limits, trace, slips, noise, _workspace(prog.shape[0], limits[0]), result)
+    _run_into(prog, flags, geo, start, limits, trace, slips, noise, _workspace(prog.shape[0], limits[0]), result, -1)
     return result
 
 
 @njit(cache=True)
-def _run_into(prog, flags, geo, start, limits, trace, slips, noise, ws, result):
-    """Run one program from lattice pose ``start`` into the outcome vector ``result``: the
-    program compiled into the workspace (:func:`_compile`), then :func:`_run_code`."""
-    code_op, code_arg = ws[10], ws[11]
-    length = _compile(prog, limits[6] != 0, code_op, code_arg, ws[0], ws[1], ws[2], ws[3])
-    _run_code(code_op, code_arg, length, flags, geo, start, limits, trace, slips, noise, ws, result)
+def _run_into(prog, flags, geo, start, limits, trace, slips, noise, ws, result, compiled):
+    """Run one program from lattice pose ``start``; returns the outcome vector.
 
-
-@njit(cache=True)
-def _run_code(code_op, code_arg, length, flags, geo, start, limits, trace, slips, noise, ws, result):
-    """Run one compiled program (``code_op[:length]``, ``code_arg``; :func:`_compile`) from lattice
-    pose ``start``; the outcome vector goes into ``result``.
+    ``compiled``: -1, the program is compiled here into the workspace
+    (:func:`_compile`); else the length of its code, compiled there before
+    (by the caller, for a program run again on other episodes).
 
     ``flags`` packs each pose's facts (see :func:`pack_flags`), ``geo`` holds
     each pose's fingertip (x, y) and distance to the target (see
@@ -317,6 +311,7 @@ def _run_code(code_op, code_arg, length, flags, geo, start, limits, trace, slips
     """
     max_evals, stuck_limit, max_pain, pain_hit, pain_relief = limits[0], limits[1], limits[2], limits[3], limits[4]
     every_move = limits[5] != 0  # the termination criteria tested after every motion command, not per evaluation
+    eager = limits[6] != 0  # if-and / if-or evaluate both conditions
     shape0, shape1, shape2 = flags.shape
     flat = flags.reshape(flags.size)  # the pose at (s, e, w) is p = (s * shape1 + e) * shape2 + w
     pose = geo.reshape(flags.size, geo.shape[3])
@@ -345,7 +340,8 @@ def _run_code(code_op, code_arg, length, flags, geo, start, limits, trace, slips
     r_here = d_here + noise[0] if n_noise > 0 else d_here  # the distance as read
     if recording:
         trace[0, 0], trace[0, 1], trace[0, 2] = s, e, w
-    history, packed, step_moved, step_distance, step_moves, step_contacts, value_stack, seen = ws[4], ws[5], ws[6], ws[7], ws[8], ws[9], ws[12], ws[13]
+    n = prog.shape[0]
+    node, phase, patch1, patch2, history, packed, step_moved, step_distance, step_moves, step_contacts, code_op, code_arg, value_stack, seen = ws
     hashing = max_evals < _SEEN_SLOTS // 2  # else the table could fill: the linear scan instead
     # history: the state after each evaluation (row 0: the start)
     history[0, 0], history[0, 1], history[0, 2], history[0, 3] = s, e, w, 0
@@ -357,6 +353,7 @@ def _run_code(code_op, code_arg, length, flags, geo, start, limits, trace, slips
     distance_before = 0.0
     moves_before = 0
     contacts_before = 0
+    length = _compile(prog, eager, code_op, code_arg, node, phase, patch1, patch2) if compiled < 0 else compiled  # value_stack: eager conditions' first values
     while not done and not dead and evaluations < max_evals:
         evaluations += 1
         before_s, before_e, before_w = s, e, w
@@ -569,7 +566,7 @@ def _run_many(codes, offsets, flags, geo, start, limits):
     no_noise = np.zeros(0)
     ws = _workspace(_largest(offsets), limits[0])
     for k in range(count):
-        _run_into(codes[offsets[k] : offsets[k + 1]], flags, geo, start, limits, no_trace, no_slips, no_noise, ws, results[k])
+        _run_into(codes[offsets[k] : offsets[k + 1]], flags, geo, start, limits, no_trace, no_slips, no_noise, ws, results[k], -1)
     return results
 
 
@@ -582,11 +579,11 @@ def _run_episodes(codes, offsets, flags, geo, starts, limits, slips, noise):
     no_trace = np.zeros((1, 3), np.int32)
     ws = _workspace(_largest(offsets), limits[0])
     eager = limits[6] != 0
-    code_op, code_arg = ws[10], ws[11]
     for k in range(count):  # each program compiled once for its K episodes
-        length = _compile(codes[offsets[k] : offsets[k + 1]], eager, code_op, code_arg, ws[0], ws[1], ws[2], ws[3])
+        a, b = offsets[k], offsets[k + 1]
+        length = _compile(codes[a:b], eager, ws[10], ws[11], ws[0], ws[1], ws[2], ws[3])
         for j in range(episodes):
-            _run_code(code_op, code_arg, length, flags[j], geo, starts[j], limits, no_trace, slips[j], noise[j], ws, results[k, j])
+            _run_into(codes[a:b], flags[j], geo, starts[j], limits, no_trace, slips[j], noise[j], ws, results[k, j], length)
     return results
 
 
@@ -673,7 +670,7 @@ class Simulator:
         start_index = self._start if start is None else np.array(start, dtype=np.int64)
         ws = _workspace(program.shape[0], self._limits[0])
         vector = np.empty(OUTCOME_SIZE)
-        _run_into(program, *self._arrays, start_index, self._limits, buffer, _NO_SLIPS, _NO_NOISE, ws, vector)
+        _run_into(program, *self._arrays, start_index, self._limits, buffer, _NO_SLIPS, _NO_NOISE, ws, vector, -1)
         moves = int(vector[MOVES])
         trajectory = tuple(self.world.pose(row) for row in buffer[: moves + 1])
         return Outcome.from_vector(vector, trajectory, self.semantics), ws[4][: int(vector[EVALUATIONS]) + 1].copy()
