@@ -270,7 +270,7 @@ def _workspace(size, max_evals):
         np.empty((max_evals + 1, 7), np.int64), np.empty(max_evals + 1, np.int64), np.empty(max_evals + 1, np.bool_),
         np.empty(max_evals + 1), np.empty(max_evals + 1, np.int64), np.empty(max_evals + 1, np.int64),
         np.empty(4 * size + 4, np.int8), np.empty(4 * size + 4, np.int32), np.empty(size + 1, np.bool_),
-        np.empty(_SEEN_SLOTS, np.int64),
+        np.empty(_SEEN_SLOTS, np.int64), np.zeros(_SEEN_SLOTS, np.int64), np.zeros(1, np.int64),
     )
 
 
@@ -341,15 +341,22 @@ def _run_into(prog, flags, geo, start, limits, trace, slips, noise, ws, result, 
     if recording:
         trace[0, 0], trace[0, 1], trace[0, 2] = s, e, w
     n = prog.shape[0]
-    node, phase, patch1, patch2, history, packed, step_moved, step_distance, step_moves, step_contacts, code_op, code_arg, value_stack, seen = ws
+    node, phase, patch1, patch2, history, packed, step_moved, step_distance, step_moves, step_contacts, code_op, code_arg, value_stack, seen, marks, runs = ws
     hashing = max_evals < _SEEN_SLOTS // 2  # else the table could fill: the linear scan instead
     # history: the state after each evaluation (row 0: the start)
     history[0, 0], history[0, 1], history[0, 2], history[0, 3] = s, e, w, 0
     history[0, 4], history[0, 5], history[0, 6] = 0, 0, 0
     packed[0] = ((s * shape1 + e) * shape2 + w) * 4096 * 8
+    hashing = hashing and not (recording or stochastic)  # else no state is looked up
+    mark = 0
     if hashing:
-        seen[:] = -1  # seen[slot]: the evaluation after which packed[seen[slot]] was the state
-        seen[_slot(packed[0])] = 0
+        # seen[slot]: the evaluation after which packed[seen[slot]] was the state, where marks[slot] is this
+        # run's mark (a slot of another run's mark is empty: no clearing of the table from run to run)
+        runs[0] += 1
+        mark = runs[0]
+        slot = _slot(packed[0])
+        seen[slot] = 0
+        marks[slot] = mark
     distance_before = 0.0
     moves_before = 0
     contacts_before = 0
@@ -507,13 +514,14 @@ def _run_into(prog, flags, geo, start, limits, trace, slips, noise, ws, result, 
         key = packed[k]
         if hashing:  # each state is stored once: the first repeat ends the loop
             slot = _slot(key)
-            while seen[slot] >= 0:
+            while marks[slot] == mark:
                 if packed[seen[slot]] == key:
                     j = seen[slot]
                     break
                 slot = (slot + 1) & (_SEEN_SLOTS - 1)
             if j < 0:
                 seen[slot] = k
+                marks[slot] = mark
         else:
             for past in range(k - 1, -1, -1):
                 if packed[past] == key:
