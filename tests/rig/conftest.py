@@ -17,6 +17,18 @@ sys.path.insert(0, str(HERE.parent / "lab"))  # robot_contract, lab_helpers
 from rig_helpers import BENCH  # noqa: E402
 
 
+#: [ms] the servo timeout of the emulated rigs' files here. A real rig's default is 500 ms (a reply starts within it);
+#: the emulator answers from a thread of the test's own process, which shares the cores with the other test
+#: processes (pytest-xdist) and their workers, and under that load it has been seen to miss 500 ms after a move. The
+#: fault tests set their own timeout (150 ms) where the timeout is what they test.
+TIMEOUT_MS = 5000
+
+
+class _Emulator(EmulatedSSC32):
+    def rig_toml(self, timeout_ms: int = TIMEOUT_MS, **kwargs) -> str:
+        return super().rig_toml(timeout_ms, **kwargs)
+
+
 @pytest.fixture(scope="session")
 def bench():
     return load_scene(str(BENCH))
@@ -29,7 +41,7 @@ def emulate(tmp_path):
 
     def start(scene, folder=None, **kwargs) -> EmulatedSSC32:
         folder = folder or tmp_path / f"emulator{len(started)}"
-        emulator = EmulatedSSC32(scene, folder, **kwargs).start()
+        emulator = _Emulator(scene, folder, **kwargs).start()
         started.append(emulator)
         return emulator
 
@@ -56,7 +68,7 @@ def rig_cache(tmp_path_factory, bench):
     folder = tmp_path_factory.mktemp("rig-calibration")
     old = os.environ.get("HANDEYE_CACHE")
     os.environ["HANDEYE_CACHE"] = str(cache)
-    emulator = EmulatedSSC32(bench.cleared(), folder / "emulator").start()
+    emulator = _Emulator(bench.cleared(), folder / "emulator").start()
     try:
         path = emulator.write_rig(folder / "rig.toml", name="bench")
         started = time.perf_counter()
