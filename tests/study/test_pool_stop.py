@@ -3,7 +3,7 @@
 The failure this guards against: a worker killed while it writes a result leaves half a message in the pool's
 result pipe; concurrent.futures' manager thread, woken by the first half, then waits for the rest for ever, and
 ``shutdown`` (and the interpreter's exit) with it. Seen as a Ctrl-C of ``experiment`` that hung until a second
-Ctrl-C. Here the half message is written on purpose, so the case is met every time, not once in 25 tries.
+Ctrl-C (about once in 15 tries). Here the half message is written on purpose, so the case is met every time.
 """
 
 from __future__ import annotations
