@@ -7,6 +7,7 @@ others wait for it and read it back (the table from its cache file, the command'
 
 import json
 import subprocess
+from contextlib import nullcontext
 from pathlib import Path
 
 import pytest
@@ -16,11 +17,11 @@ from handeye.lab.scene import load_scene
 from handeye.study.rig import Rig, table_for
 
 
-def _shared_dir(tmp_path_factory, worker_id: str, name: str) -> tuple[Path, FileLock | None]:
+def _shared_dir(tmp_path_factory, worker_id: str, name: str):
     """A folder for ``name`` shared by every xdist worker of this run, and the lock that guards its making
-    (no lock without xdist: the session is the run)."""
+    (without xdist a folder of the session's, which is the run, and no lock)."""
     if worker_id == "master":
-        return tmp_path_factory.mktemp(name), None
+        return tmp_path_factory.mktemp(name), nullcontext()
     root = tmp_path_factory.getbasetemp().parent / f"shared-{name}"
     return root, FileLock(str(root) + ".lock")
 
@@ -28,8 +29,6 @@ def _shared_dir(tmp_path_factory, worker_id: str, name: str) -> tuple[Path, File
 @pytest.fixture(scope="session")
 def lab_table(tmp_path_factory, worker_id):
     cache, lock = _shared_dir(tmp_path_factory, worker_id, "lab-cache")
-    if lock is None:
-        return _lab_table(cache)
     with lock:  # the first worker sweeps; the others load the table it cached
         cache.mkdir(exist_ok=True)
         return _lab_table(cache)
@@ -55,9 +54,7 @@ def small_report(lab_table, tmp_path_factory, worker_id):
     """`handeye reproduce --runs-scale 0.5 --scale-runs 24` (and the studies beyond the paper, small) on the session's table: (the output folder, the command's result).
     The tests that change the folder work on a copy of it."""
     folder, lock = _shared_dir(tmp_path_factory, worker_id, "small-report")
-    if lock is None:
-        return _small_report(lab_table, folder / "report")
-    with lock:
+    with lock:  # the first worker runs it; the others read its result back
         result = folder / "done.json"
         if result.is_file():
             done = json.loads(result.read_text())

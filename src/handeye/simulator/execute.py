@@ -342,12 +342,12 @@ def _run_into(prog, flags, geo, start, limits, trace, slips, noise, ws, result, 
         trace[0, 0], trace[0, 1], trace[0, 2] = s, e, w
     n = prog.shape[0]
     node, phase, patch1, patch2, history, packed, step_moved, step_distance, step_moves, step_contacts, code_op, code_arg, value_stack, seen, marks, runs = ws
-    hashing = max_evals < _SEEN_SLOTS // 2  # else the table could fill: the linear scan instead
+    # a state is looked up only in exact, untraced runs; by hash, unless the table could fill (then the linear scan)
+    hashing = max_evals < _SEEN_SLOTS // 2 and not (recording or stochastic)
     # history: the state after each evaluation (row 0: the start)
     history[0, 0], history[0, 1], history[0, 2], history[0, 3] = s, e, w, 0
     history[0, 4], history[0, 5], history[0, 6] = 0, 0, 0
     packed[0] = ((s * shape1 + e) * shape2 + w) * 4096 * 8
-    hashing = hashing and not (recording or stochastic)  # else no state is looked up
     mark = 0
     if hashing:
         # seen[slot]: the evaluation after which packed[seen[slot]] was the state, where marks[slot] is this
