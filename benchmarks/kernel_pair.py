@@ -16,13 +16,9 @@ when missing: the table sweep takes about a minute).
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import json
-import statistics
-import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 import numpy as np
@@ -35,29 +31,8 @@ from handeye.simulator.perturb import Perturbation, sample_episodes
 from handeye.study.rig import Rig
 from handeye.study.worlds import prepare
 
-ROOT = Path(__file__).resolve().parent.parent
-
-
-def _kernel_at(commit: str, folder: Path):
-    text = subprocess.run(["git", "-C", str(ROOT), "show", f"{commit}:src/handeye/simulator/execute.py"], capture_output=True, text=True, check=True).stdout
-    path = folder / f"execute_{commit.replace('/', '_')}.py"
-    path.write_text(text)
-    spec = importlib.util.spec_from_file_location(path.stem, path)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[path.stem] = module  # its dataclasses look their module up
-    spec.loader.exec_module(module)
-    return module
-
-
-def _paired(calls: dict, pairs: int) -> dict:
-    times = {k: [] for k in calls}
-    for _ in range(pairs):
-        for k, call in calls.items():
-            started = time.perf_counter()
-            call()
-            times[k].append(time.perf_counter() - started)
-    new, old = times["new"], times["old"]
-    return {"ratio": statistics.median(n / o for n, o in zip(new, old)), "new_ms": 1e3 * statistics.median(new), "old_ms": 1e3 * statistics.median(old)}
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _paired import module_at, paired  # noqa: E402
 
 
 def main() -> None:
@@ -68,7 +43,7 @@ def main() -> None:
     args = parser.parse_args()
     rows = []
     with tempfile.TemporaryDirectory() as folder:
-        old = _kernel_at(args.commit, Path(folder))
+        old = module_at(args.commit, "src/handeye/simulator/execute.py", Path(folder))
         for name in args.problems.split(","):
             sim = Simulator(prepare(name, kinematics="table", rig=Rig(), log=lambda m: None).world)
             codes, offsets = initial_flat(np.random.default_rng(5), 4000, 40, 60)
@@ -84,7 +59,7 @@ def main() -> None:
             for kind, fn, arguments in (("exact", "_run_many", exact), ("episodes", "_run_episodes", robust)):
                 new_fn, old_fn = getattr(execute, fn), getattr(old, fn)
                 assert np.array_equal(new_fn(*arguments), old_fn(*arguments)), f"{name} {kind}: outcomes differ from {args.commit}'s"
-                rows.append({"problem": name, "runs": kind, **_paired({"new": lambda: new_fn(*arguments), "old": lambda: old_fn(*arguments)}, args.pairs)})
+                rows.append({"problem": name, "runs": kind, **paired({"new": lambda: new_fn(*arguments), "old": lambda: old_fn(*arguments)}, args.pairs)})
                 print(json.dumps(rows[-1]), flush=True)
     print(json.dumps({"commit": args.commit, "pairs": args.pairs, "rows": rows}))
 

@@ -11,6 +11,8 @@ simple to store and to send between processes. No ``eval`` of generated code.
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 from numba import njit
 
@@ -93,8 +95,53 @@ def depth(program: np.ndarray) -> int:
     return best
 
 
+@njit(cache=True)
+def _closings(codes, out):
+    """``out[i]``: how many lists the symbol ``codes[i]`` of a prefix program closes (0 for a function's head;
+    for a terminal, the lists it is the last argument of, innermost first); False when the symbols are not
+    exactly one whole tree (then the slow printer says how)."""
+    waiting = np.empty(codes.shape[0] + 1, np.int64)  # arguments still to come at each open list
+    top = 0
+    for i in range(codes.shape[0]):
+        code = codes[i]
+        if code < 0 or code >= ARITY.shape[0]:
+            return False
+        arity = ARITY[code]
+        if arity:
+            waiting[top] = arity
+            top += 1
+            out[i] = 0
+            continue
+        closed = 0
+        while top:
+            waiting[top - 1] -= 1
+            if waiting[top - 1]:
+                break
+            top -= 1
+            closed += 1
+        out[i] = closed
+        if top == 0 and i != codes.shape[0] - 1:
+            return False
+    return top == 0
+
+
+_HEADS = ["(" + name if arity else name for name, arity in zip(SYMBOLS, ARITY.tolist())]
+
+
 def to_sexpr(program: np.ndarray) -> str:
     """The S-expression text of a program, e.g. ``(if-not see? (if-and inc? hit? s- e+) w+)``."""
+    codes = np.asarray(program)
+    if codes.dtype == np.int8 and codes.ndim == 1 and codes.size:
+        closes = np.empty(codes.size, np.int64)
+        if _closings(codes, closes):
+            heads = _HEADS
+            return " ".join([heads[c] + ")" * k if k else heads[c] for c, k in zip(codes.tolist(), closes.tolist())])
+    return _to_sexpr_walk(codes)
+
+
+def _to_sexpr_walk(program: np.ndarray) -> str:
+    """:func:`to_sexpr` symbol by symbol, for anything but one whole tree of int8 opcodes (what it prints of a
+    part of a tree, or the error it raises, is this walk's)."""
     words: list[str] = []
     waiting: list[int] = []  # arguments still to come at each open list
     for code in np.asarray(program).tolist():
@@ -120,8 +167,56 @@ def shown(symbol: str) -> str:
     return "".join(c if c.isprintable() else repr(c)[1:-1] for c in symbol)
 
 
+_TOKEN = re.compile(r"[()]|[^\s();]+")  # \s is str.isspace's whitespace, as the reader's
+_TERMINAL_CODES = {name: OPCODE[name] for name in TERMINALS}
+_FUNCTION_CODES = {name: OPCODE[name] for name in FUNCTIONS}
+
+
+def _parse_plain(text: str) -> list[int] | None:
+    """The opcodes of a text without comments that is one well-formed program, from a regular expression's
+    tokens; None for any other text (the full reader then says where and why). It takes the texts the full
+    reader takes, and reads them the same (tests/gp/test_program.py holds the two equal)."""
+    codes: list[int] = []
+    need = [1]  # arguments still to come at each open level; the bottom one is the whole program
+    terminals, functions = _TERMINAL_CODES, _FUNCTION_CODES
+    head = False  # the token before was '(': a function's name must follow
+    for token in _TOKEN.findall(text):
+        if head:
+            code = functions.get(token)
+            if code is None:
+                return None
+            codes.append(code)
+            need.append(_ARITY_LIST[code])
+            head = False
+        elif token == "(":
+            if not need[-1]:
+                return None
+            need[-1] -= 1
+            head = True
+        elif token == ")":
+            if need[-1] or len(need) == 1:
+                return None
+            need.pop()
+        else:
+            code = terminals.get(token)
+            if code is None or not need[-1]:
+                return None
+            need[-1] -= 1
+            codes.append(code)
+    return codes if need == [0] and not head else None
+
+
 def parse(text: str, source: str = "<program>") -> np.ndarray:
     """Read an S-expression into a prefix array; :class:`ProgramError` says where and why."""
+    if ";" not in text:
+        codes = _parse_plain(text)
+        if codes is not None:
+            return np.array(codes, dtype=np.int8)
+    return _parse_read(text, source)
+
+
+def _parse_read(text: str, source: str) -> np.ndarray:
+    """:func:`parse` character by character: comments, and the message of every error, with its place."""
     tokens: list[tuple[str, int]] = []
     i = 0
     while i < len(text):

@@ -5,7 +5,8 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 from handeye.gp.operators import grow_many
-from handeye.program import ProgramError, depth, is_valid, parse, subtree_end, subtree_ends, to_sexpr
+from handeye import program as program_module
+from handeye.program import SYMBOLS, ProgramError, depth, is_valid, parse, subtree_end, subtree_ends, to_sexpr
 
 
 def test_the_paper_style_example():
@@ -26,6 +27,65 @@ def test_print_then_parse_is_the_identity(seed, max_depth, p):
     assert np.array_equal(parse(to_sexpr(program)), program)
     ends = subtree_ends(program)
     assert all(ends[i] == subtree_end(program, i) for i in range(len(program)))
+
+
+def _read(text):
+    """What the character-by-character reader makes of a text: the program, or its error's message."""
+    try:
+        return program_module._parse_read(text, "<program>").tolist()
+    except ProgramError as exc:
+        return str(exc)
+
+
+def _parsed(text):
+    try:
+        return parse(text).tolist()
+    except ProgramError as exc:
+        return str(exc)
+
+
+#: the pieces random texts are made of: every symbol, parentheses, white space of several kinds, near misses
+_PIECES = list(SYMBOLS) + ["(", ")", " ", "  ", "\n", "\t", "\u00a0", "\x1c", "s", "if", "(if-and", "s+)", "see?see?", "\x07", "é", ";", "; c\n"]
+
+
+@settings(max_examples=400, deadline=None)
+@given(st.lists(st.sampled_from(_PIECES), max_size=40), st.booleans())
+def test_the_fast_reader_reads_every_text_as_the_full_reader(pieces, spaced):
+    """The regular-expression reader (texts without comments) and the character-by-character one give the same
+    program for every text, or the same error: random soups of symbols, parentheses and odd white space."""
+    text = (" " if spaced else "").join(pieces)
+    assert _parsed(text) == _read(text)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(1, 7), st.floats(0.2, 0.9), st.integers(0, 3))
+def test_the_fast_reader_and_printer_on_grown_trees_and_their_damaged_texts(seed, max_depth, p, damage):
+    """Grown trees print as the symbol-by-symbol printer prints them, and read back the same by both readers; a
+    text with a token dropped, or a parenthesis added, gets the full reader's answer (an error, or the program)."""
+    rng = np.random.default_rng(seed)
+    program = grow_many(rng, 1, 1, 3000, max_depth, p)[0]
+    text = to_sexpr(program)
+    assert text == program_module._to_sexpr_walk(program)
+    tokens = text.replace("(", "( ").replace(")", " )").split()
+    if damage == 1:
+        del tokens[int(rng.integers(len(tokens)))]
+    elif damage == 2:
+        tokens.insert(int(rng.integers(len(tokens) + 1)), "(" if rng.random() < 0.5 else ")")
+    elif damage == 3:
+        tokens.append(SYMBOLS[int(rng.integers(len(SYMBOLS)))])
+    damaged = " ".join(tokens)
+    assert _parsed(damaged) == _read(damaged)
+    if damage == 0:
+        assert _parsed(damaged) == program.tolist()
+
+
+def test_parts_of_trees_print_symbol_by_symbol():
+    """What is not one whole tree (a tree cut short, two trees, a list of codes) prints as the symbol-by-symbol
+    printer prints it."""
+    for codes in ([13, 0, 1], [13, 0], [0, 1], [12, 13, 6, 0, 1, 2, 3, 4]):
+        for program in (np.array(codes, np.int8), codes, np.array(codes, np.int64)):
+            assert to_sexpr(program) == program_module._to_sexpr_walk(program)
+    assert to_sexpr(np.array([13, 0, 1], np.int8)) == "(if-not s+ s-" and to_sexpr(np.array([0, 1], np.int8)) == "s+ s-"
 
 
 def test_comments_and_layout_are_ignored():

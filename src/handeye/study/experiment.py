@@ -80,7 +80,7 @@ def run_one(simulator: Simulator, config: GPConfig, seed: int, run: int, perturb
         "first_solution": to_sexpr(result.first_solution) if result.first_solution is not None else None,
         "best_solution": to_sexpr(result.best_solution) if result.best_solution is not None else None,
         "elite_sizes": result.elite_sizes,
-        "generations": [asdict(g) for g in result.generations],
+        "generations": [dict(vars(g)) for g in result.generations],  # its fields are numbers and a string: asdict's deep copy is not needed
         "seconds": time.perf_counter() - started,
     }
 
