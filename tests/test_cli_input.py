@@ -150,6 +150,26 @@ def test_no_progress_bar_when_the_table_is_cached(monkeypatch):
         assert "0/?" not in text
 
 
+def test_reproduce_stage_bars_appear_when_their_stage_reports():
+    """reproduce's bars: one for a stage that reports (its count shown), none for a stage that never does (the
+    table loaded from the cache), so no empty "calibrating 0/?" bar."""
+    import io
+
+    from rich.console import Console
+    from rich.progress import MofNCompleteColumn, Progress, TextColumn
+
+    stream = io.StringIO()
+    with Progress(TextColumn("{task.description}"), MofNCompleteColumn(), console=Console(file=stream, force_terminal=False, width=100)) as bar:
+        factory = cli._stage_bars(bar)
+        factory("calibrating")  # the table came from the cache: its stage never reports
+        runs = factory("problem1 (table): GP runs")
+        runs(0, 4)
+        runs(4, 4)
+        assert [t.description for t in bar.tasks] == ["problem1 (table): GP runs"]
+    text = stream.getvalue()
+    assert "calibrating" not in text and "0/?" not in text and "problem1 (table): GP runs 4/4" in text, text
+
+
 def test_effort_of_an_experiment_no_run_solved(tmp_path, monkeypatch):
     """No run solved: the table says "none (no run solved)", not "None"; the JSON keeps null."""
     from types import SimpleNamespace

@@ -198,6 +198,22 @@ def _progress(description: str):
     return bar, update
 
 
+def _stage_bars(bar):
+    """A ``progress_factory`` of stages' bars in one rich Progress: a stage's bar appears when the stage first
+    reports, so that a stage with nothing to do (a table loaded from the cache) shows no empty "0/?" bar."""
+    def factory(description: str):
+        task = []
+
+        def update(done: int, total: int) -> None:
+            if not task:
+                task.append(bar.add_task(description, total=None))
+            bar.update(task[0], completed=done, total=total)
+
+        return update
+
+    return factory
+
+
 def _table(scene, repeats: int = 3, workers: int = 2, output: Optional[Path] = None, rebuild: bool = False, quiet: bool = False, rig=None):
     from handeye.kinematics.table import TableError
     from handeye.study.rig import Rig, table_for
@@ -876,10 +892,7 @@ def reproduce_command(
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
     with Progress(TextColumn("{task.description:36s}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), console=err) as bar:
-        def factory(description):
-            task = bar.add_task(description, total=None)
-            return lambda done, total: bar.update(task, completed=done, total=total)
-
+        factory = _stage_bars(bar)
         try:
             options = dict(seed=seed, runs_scale=runs_scale, workers=workers, dask=dask, status=lambda m: bar.console.print(m, highlight=False), progress_factory=factory, beyond=beyond,
                            scale_runs=scale_runs, semantics=semantics, ablation_path=ablation_file, table2_trials=table2_trials)

@@ -152,6 +152,8 @@ def test_reproduce_end_to_end_small(lab_table, small_report, tmp_path):
     env = {**os.environ, "HANDEYE_CACHE": str(table_path.parent.parent)}
     out, done = small_report
     assert done.returncode == 0, done.stderr
+    # the session's table is in the cache: a line says so, and no empty "calibrating 0/?" bar stands for the sweep not made
+    assert "look-up table loaded from cache" in done.stderr and "calibrating" not in done.stderr and "0/?" not in done.stderr, done.stderr
     page = (out / "report.html").read_text()
     assert page.count("data:image/png;base64,") == 4 and "Table 1" in page and "Table 2" in page
     assert 'id="viewer-data"' in page and "http://" not in page.replace("http://www.w3.org/2000/svg", "") and "https://" not in page
