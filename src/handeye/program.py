@@ -99,7 +99,7 @@ def depth(program: np.ndarray) -> int:
 def _closings(codes, out):
     """``out[i]``: how many lists the symbol ``codes[i]`` of a prefix program closes (0 for a function's head;
     for a terminal, the lists it is the last argument of, innermost first); False when the symbols are not
-    exactly one whole tree (then the slow printer says how)."""
+    exactly one whole tree (then :func:`_to_sexpr_walk` prints them, symbol by symbol)."""
     waiting = np.empty(codes.shape[0] + 1, np.int64)  # arguments still to come at each open list
     top = 0
     for i in range(codes.shape[0]):
