@@ -203,3 +203,125 @@ def test_output_lines_keep_bracketed_paths(tmp_path):
     path = tmp_path / "[old]" / "p1.png"
     done = invoke("scene", "render", "problem1", "-o", path)
     assert done.exit_code == 0 and done.stdout == f"wrote {path}\n"
+
+
+def _table_file(path, ranges, rig=None):
+    """A table file of the given joint ranges (every pose unknown) and rig description, for the checks made on it."""
+    import numpy as np
+
+    from handeye.geometry import lattice_axes
+    from handeye.kinematics.table import LookupTable
+
+    shape = tuple(len(a) for a in lattice_axes(np.asarray(ranges, float), 5.0))
+    LookupTable(points=np.full(shape + (3, 2), np.nan, np.float32), readable=np.zeros(shape, np.uint8), shoulder=np.zeros(2), ranges=ranges,
+                step=5.0, repeats=3, rig=rig or {}).save(path)
+    return path
+
+
+def test_a_table_of_another_arm_is_refused_for_a_scene(tmp_path, no_table):
+    """`--table` swept over other joint ranges, or with other links than the scene's arm: exit 2 naming the
+    difference, before any world is made of it (it used to be taken without a word, the runs wrong)."""
+    from handeye.lab.scene import load_scene
+    from handeye.study.rig import Rig
+
+    scene = load_scene("problem1")
+    narrow = _table_file(tmp_path / "narrow.npz", ((80.0, 100.0), (-50.0, -30.0), (-50.0, -30.0)))
+    done = invoke("run", "s+", "problem1", "--table", narrow)
+    assert done.exit_code == 2 and "swept over the joint ranges [[80.0, 100.0]" in done.stderr and "a table of another arm" in done.stderr, done.stderr
+    described = Rig().description(scene.cleared())
+    other = {**described, "arm": {**described["arm"], "links": [110.0, 90.0, 40.0]}}
+    short = _table_file(tmp_path / "short.npz", scene.arm.ranges, other)
+    done = invoke("evolve", "problem1", "--table", short, "--generations", "1")
+    assert done.exit_code == 2 and "swept with another arm than the scene's (different: links)" in done.stderr, done.stderr
+
+
+def test_the_default_program_file_stays_in_its_folder_whatever_the_scene_is_called():
+    """`evolve`'s default file is named after the scene, made safe: no '/' or '..' to leave evolved/, no control
+    byte, no name too long for the file system (each of these was a traceback or a file elsewhere)."""
+    from types import SimpleNamespace
+
+    for name, stem in (("problem1", "problem1"), ("../../escape", "_.._escape"), ("/tmp/ABSOLUTE", "_tmp_ABSOLUTE"), ("a b\nc\x00d", "a_b_c_d"),
+                       ("é" * 120, "_" * 64), ("...", "scene"), ("v1.2+x", "v1.2+x")):
+        assert cli._file_stem(name) == stem
+    ctx = SimpleNamespace(params={"scene": "x.toml", "seed": 0, "output": None, "as_json": False})
+    path = cli._default_program_path(ctx, SimpleNamespace(name="../../escape", world=SimpleNamespace(source_hash="abc")), 0)
+    assert path.parent.name == "evolved" and path.name.startswith("_.._escape-seed0-") and ".." not in path.parts
+
+
+def test_program_files_that_are_not_utf8_text_are_refused_and_a_byte_order_mark_is_not_a_symbol(tmp_path, no_table):
+    """A program file in Latin-1, or a picture given where the program goes: exit 2, saying it is not UTF-8 text
+    (it was a UnicodeDecodeError traceback); the same for a --pool file; a byte-order mark is read past."""
+    latin = tmp_path / "latin.sexp"
+    latin.write_bytes(b"; caf\xe9\n(if-not see? s- e+)\n")
+    picture = tmp_path / "p.png"
+    picture.write_bytes(b"\x89PNG\r\n\x1a\n" + bytes(40))
+    for program in (latin, picture):
+        done = invoke("run", program, "problem1")
+        assert done.exit_code == 2 and "is not a UTF-8 text file" in done.stderr, done.stderr
+    done = invoke("evolve", "problem1", "--robust", "--pool", latin, "--pool-draws", "1")
+    assert done.exit_code == 2 and "--pool" in done.stderr and "is not a UTF-8 text file" in done.stderr, done.stderr
+    marked = tmp_path / "bom.sexp"
+    marked.write_bytes(b"\xef\xbb\xbf(if-not see? s- e+)\n")
+    assert cli._read_program(str(marked)).tolist() == cli._read_program("(if-not see? s- e+)").tolist()
+
+
+@pytest.mark.parametrize("command", [
+    ("evolve", "problem1", "--population", "5"),
+    ("experiment", "problem1", "--population", "9", "--out", "{tmp}/res"),
+])
+def test_a_population_too_small_for_the_papers_proportions_is_refused(tmp_path, no_table, command):
+    """Fewer than 10 programs cannot keep the paper's 10% elite: exit 2 naming --population (experiment raised a
+    traceback), and `experiment` writes no results folder."""
+    done = invoke(*[c.format(tmp=tmp_path) for c in command])
+    assert done.exit_code == 2 and "--population" in done.stderr and "greater than or equal to 10" in done.stderr, done.stderr
+    assert not (tmp_path / "res").exists()
+
+
+@pytest.mark.parametrize("command", [
+    ("experiment", "problem1", "--out", "{tmp}/res"),
+    ("evolve", "problem1"),
+    ("plan", "problem1", "--method", "rrtconnect"),
+    ("reproduce", "--out", "{tmp}/res"),
+])
+def test_a_seed_beyond_64_bits_is_refused_naming_the_option(tmp_path, no_table, command):
+    """`--seed 2**63`: exit 2 naming --seed (SQLite's integers and OMPL's seed hold 2**63 - 1; it was a traceback)."""
+    done = invoke(*[c.format(tmp=tmp_path) for c in command], "--seed", str(2**63))
+    assert done.exit_code == 2 and "--seed" in done.stderr and "9223372036854775807" in done.stderr, done.stderr
+    assert not (tmp_path / "res").exists()
+
+
+@pytest.mark.parametrize("command", [("experiment", "problem1", "--out", "{tmp}/res"), ("reproduce", "--out", "{tmp}/res")])
+def test_a_malformed_dask_address_is_refused_before_any_work(tmp_path, no_table, command):
+    """`--dask notanaddress`: exit 2 with Dask's reason, before the table (it was a ValueError traceback after the world)."""
+    done = invoke(*[c.format(tmp=tmp_path) for c in command], "--dask", "notanaddress")
+    assert done.exit_code == 2 and "--dask notanaddress: not a scheduler address (missing port number" in done.stderr, done.stderr
+
+
+def test_eye_test_json_of_a_scene_with_no_readable_frame_is_valid_json():
+    """No frame readable: the figures are null, not NaN (which JSON parsers refuse)."""
+    import json
+    import math
+
+    from handeye.study.groundtruth import EyeTest
+
+    data = EyeTest(5, math.nan, math.nan, math.nan, 0, 5).to_json()
+    assert data["median_error_px"] is None and data["p99_error_px"] is None and data["max_error_px"] is None
+    json.loads(json.dumps(data, allow_nan=False))
+    assert EyeTest(5, 0.123456, 1.0, 2.0, 0, 0).to_json()["median_error_px"] == 0.1235
+
+
+def test_calibrate_a_tiny_arm_that_knows_too_few_poses_for_a_model(tmp_path):
+    """An arm of 8 mm links the camera barely sees: the table is swept and reported (exit 0), and the fitted model,
+    which cannot be fitted to it, is reported as such (null in JSON) instead of a traceback."""
+    import json
+
+    scene = tmp_path / "tiny.toml"
+    scene.write_text('name = "tiny8"\ninitial = [90.0, -45.0, -45.0]\n[target]\ncenter = [13.66, 13.66]\nradius = 3.0\n'
+                     '[arm]\nlinks = [8.0, 8.0, 8.0]\nranges = [[70, 110], [-65, -25], [-65, -25]]\n')
+    done = invoke("calibrate", scene, "--json", "--workers", "1")
+    assert done.exit_code == 0, done.stderr
+    data = json.loads(done.stdout)
+    assert data["poses"] == 9 * 9 * 9 and data["model_error"] is None and "too few poses" in data["model"]["error"]
+    assert data["known"] == data["table_error"]["poses"]
+    text = invoke("calibrate", scene, "--workers", "1")
+    assert text.exit_code == 0 and "fitted model" in text.stdout and "none: the table" in text.stdout and "few poses to fit a model" in text.stdout, text.stdout

@@ -38,12 +38,30 @@ Fitness = Literal["text", "printed"]
 Method = Literal["bfs", "rrtconnect", "prm"]
 
 
+#: the largest --seed: what SQLite's integers and OMPL's seed hold (2**63 - 1)
+SEED_MAX = 2**63 - 1
+
+
 def fail(message: str, code: int = EXIT_BAD_INPUT) -> "typer.Exit":
     from rich.markup import escape
 
     message = "".join(c if c.isprintable() else repr(c)[1:-1] for c in message)  # one visible line: control bytes as \x07
     err.print(f"[bold red]error:[/] {escape(message)}", highlight=False, soft_wrap=True)
     return typer.Exit(code)
+
+
+def _check_dask(address: str | None) -> None:
+    """``--dask``: a scheduler address Dask can parse (``tcp://host:8786``, ``host:8786``), checked before any work."""
+    if address is None:
+        return
+    from distributed.comm.addressing import parse_address, parse_host_port
+
+    try:
+        protocol, location = parse_address(address)
+        if protocol in ("tcp", "tls", "ws", "wss"):
+            parse_host_port(location)
+    except (ValueError, TypeError) as exc:
+        raise fail(f"--dask {address}: not a scheduler address ({exc}); give one like tcp://host:8786")
 
 
 def _interrupted(exc) -> "typer.Exit":
@@ -161,7 +179,7 @@ def scene_render(
     scene: str = typer.Argument(..., help="A built-in scene name or a TOML file."),
     output: Path = typer.Option(..., "-o", "--output", help="The PNG to write."),
     pose: Optional[tuple[float, float, float]] = typer.Option(None, "--pose", help="Shoulder, elbow, wrist [deg]; default: the scene's initial pose."),
-    seed: int = typer.Option(0, "--seed", min=0, help="Seed of the servo and camera noise."),
+    seed: int = typer.Option(0, "--seed", min=0, max=SEED_MAX, help="Seed of the servo and camera noise."),
 ) -> None:
     """Render what the lab's camera sees of a scene."""
     loaded = _load_scene(scene)
@@ -170,7 +188,7 @@ def scene_render(
 
 
 @scene_app.command("render-all")
-def scene_render_all(out_dir: Path = typer.Option(Path("out"), "--out", help="Folder for the PNGs."), seed: int = typer.Option(0, "--seed", min=0, help="Seed of the servo and camera noise.")) -> None:
+def scene_render_all(out_dir: Path = typer.Option(Path("out"), "--out", help="Folder for the PNGs."), seed: int = typer.Option(0, "--seed", min=0, max=SEED_MAX, help="Seed of the servo and camera noise.")) -> None:
     """Render the three built-in problems into a folder."""
     from handeye.lab.scene import BUILTIN
 
@@ -275,11 +293,14 @@ def calibrate_command(
 
     camera = Camera(rig.camera)
     truth = lattice_truth(loaded, camera, rig.servo)
-    model = fit_model(table)
+    try:
+        model, unfitted = fit_model(table), None
+    except ValueError as exc:  # a table of too few known poses: the table stands, the model cannot be fitted to it
+        model, unfitted = None, str(exc)
     known = table.known
     w, h = rig.camera.width, rig.camera.height
     table_error = kinematics_error(table.all_joints(), known, truth, w, h)
-    model_error = kinematics_error(model.all_joints(), known, truth, w, h)
+    model_error = kinematics_error(model.all_joints(), known, truth, w, h) if model is not None else None
     result = {
         "table": str(path),
         "output": str(output) if output else None,
@@ -292,7 +313,7 @@ def calibrate_command(
         "content_hash": table.content_hash(),
         "table_error": table_error,
         "model_error": model_error,
-        "model": {"links": model.links, "offsets": model.offsets, "rms_px": model.rms_px},
+        "model": {"links": model.links, "offsets": model.offsets, "rms_px": model.rms_px} if model is not None else {"error": unfitted},
     }
     if as_json:
         print(json.dumps(result, indent=2))
@@ -301,8 +322,12 @@ def calibrate_command(
     out.print(f"{result['known']} of {result['poses']} poses known; {table.repeats} repeats; {table.moves} robot moves; {seconds:.1f} s")
     grid = Table("fingertip error vs ground truth \\[px]", "mean", "p99", "max", "worst image cell (mean)")
     for name, e in (("look-up table", table_error), ("fitted model", model_error)):
-        worst = max(v for row in e["grid_mean_px"] for v in row if v is not None)
-        grid.add_row(name, f"{e['mean_px']:.2f}", f"{e['p99_px']:.2f}", f"{e['max_px']:.2f}", f"{worst:.2f}")
+        if e is None:
+            grid.add_row(name, "-", "-", "-", f"none: {unfitted}")
+            continue
+        worst = max((v for row in e["grid_mean_px"] for v in row if v is not None), default=None)
+        px = lambda v: "-" if v is None else f"{v:.2f}"  # noqa: E731  (no pose known: no error)
+        grid.add_row(name, px(e["mean_px"]), px(e["p99_px"]), px(e["max_px"]), px(worst))
     out.print(grid)
 
 
@@ -344,7 +369,7 @@ def see_command(
 def eye_test_command(
     scene: str = typer.Argument(..., help="A built-in scene name or a TOML file."),
     poses: int = typer.Option(2000, "--poses", min=1, help="Random collision-free poses to test."),
-    seed: int = typer.Option(0, "--seed", min=0, help="Seed of the poses, the servos and the camera noise."),
+    seed: int = typer.Option(0, "--seed", min=0, max=SEED_MAX, help="Seed of the poses, the servos and the camera noise."),
     as_json: bool = typer.Option(False, "--json", help="Print JSON."),
 ) -> None:
     """Vision accuracy against the lab's ground truth, camera noise on."""
@@ -428,9 +453,11 @@ def _read_program(program: str):
     try:
         if path.suffix in (".sexp", ".lisp", ".txt") or is_file():
             try:
-                text = path.read_text(encoding="utf-8")
+                text = path.read_text(encoding="utf-8-sig")  # a byte-order mark some editors write is not a symbol
             except OSError as exc:
                 raise fail(f"{program}: cannot read the program: {exc.strerror}")
+            except UnicodeDecodeError as exc:
+                raise fail(f"{program}: is not a UTF-8 text file (byte {exc.start}); a program is an S-expression in a text file, or inline")
             return parse(text, source=str(path))
         return parse(program, source="<PROGRAM>")
     except ProgramError as exc:
@@ -474,9 +501,11 @@ def _read_pool(path: Path | None, draws: int, robust: bool) -> list:
     if not robust:
         raise fail("--pool: a seeded start is robust evolution's (add --robust)")
     try:
-        lines = path.read_text(encoding="utf-8").splitlines()
+        lines = path.read_text(encoding="utf-8-sig").splitlines()
     except OSError as exc:
         raise fail(f"--pool {path}: cannot read it: {exc.strerror or exc}")
+    except UnicodeDecodeError as exc:
+        raise fail(f"--pool {path}: is not a UTF-8 text file (byte {exc.start}); a pool is one S-expression a line")
     programs = []
     for number, line in enumerate(lines, 1):
         if line.strip() and not line.lstrip().startswith("#"):
@@ -504,7 +533,17 @@ def _default_program_path(ctx: typer.Context, prepared, seed: int) -> Path:
             pass
     settings = {"world": prepared.world.source_hash, "options": options}
     digest = hashlib.sha256(json.dumps(settings, sort_keys=True, default=str).encode()).hexdigest()[:8]
-    return Path("evolved") / f"{prepared.name}-seed{seed}-{digest}.sexp"
+    return Path("evolved") / f"{_file_stem(prepared.name)}-seed{seed}-{digest}.sexp"
+
+
+def _file_stem(name: str) -> str:
+    """A scene's name as the start of a file name inside a folder: letters, digits, '_', '-', '+' and '.' kept
+    (ASCII), anything else (a '/', a space, a control byte, a letter of another script) made '_', no leading dot,
+    at most 64 characters; 'scene' for a name with nothing left."""
+    import re
+
+    stem = re.sub(r"[^A-Za-z0-9_+.-]", "_", name).lstrip(".")[:64]
+    return stem or "scene"
 
 
 def _save_program(path: Path, text: str) -> None:
@@ -544,8 +583,8 @@ def _save_interrupted(simulator, done: list, path: Path, as_json: bool) -> None:
 def evolve_command(
     ctx: typer.Context,
     scene: str = typer.Argument(..., help="A built-in scene, a TOML file, or a picture (PNG/JPEG) of the arm among obstacles and target."),
-    seed: int = typer.Option(0, "--seed", min=0, help="The run's seed: the same seed gives the same run."),
-    population: int = typer.Option(400, "--population", min=2, help="Programs per generation (the paper's proportions are kept)."),
+    seed: int = typer.Option(0, "--seed", min=0, max=SEED_MAX, help="The run's seed: the same seed gives the same run."),
+    population: int = typer.Option(400, "--population", min=10, help="Programs per generation (the paper's proportions are kept)."),
     generations: int = typer.Option(10, "--generations", min=1),
     kinematics: Kinematics = typer.Option("table", "--kinematics", help="table (learned look-up table) or model (fitted mathematical model)."),
     table: Optional[Path] = typer.Option(None, "--table", help="A look-up table file (default: the cached table of the lab's arm and camera)."),
@@ -692,7 +731,7 @@ def show_command(
     output: Optional[Path] = typer.Option(None, "-o", "--output", help="The GIF to write (default: SCENE-sim.gif or SCENE-robot.gif)."),
     kinematics: Kinematics = typer.Option("table", "--kinematics", help="table or model (the simulator's kinematics)."),
     table: Optional[Path] = typer.Option(None, "--table", help="A look-up table file."),
-    seed: int = typer.Option(0, "--seed", min=0, help="The robot's seed (servo errors and camera noise)."),
+    seed: int = typer.Option(0, "--seed", min=0, max=SEED_MAX, help="The robot's seed (servo errors and camera noise)."),
     fps: float = typer.Option(12.0, "--fps", min=1.0, max=50.0, help="Frames per second."),
     scale: int = typer.Option(2, "--scale", min=1, max=4, help="Enlarge the camera image this many times (simulator only)."),
     reach_margin: float = typer.Option(0.0, "--reach-margin", min=0.0, help="With --robot: the target counts as reached only when the fingertip is seen this far inside its rim [px] (the rule of `evolve --robust --reach-margin`)."),
@@ -764,10 +803,10 @@ def _open_results(out_dir: Path):
 def experiment_command(
     scene: str = typer.Argument(..., help="A built-in scene, a TOML file, or a picture."),
     runs: int = typer.Option(20, "--runs", min=1, help="Seeded GP runs."),
-    seed: int = typer.Option(0, "--seed", min=0, help="Run k is seeded by (seed, k)."),
+    seed: int = typer.Option(0, "--seed", min=0, max=SEED_MAX, help="Run k is seeded by (seed, k)."),
     workers: int = typer.Option(2, "--workers", min=1, help="Worker processes (the results do not depend on it)."),
     out_dir: Path = typer.Option(Path("results"), "--out", help="Folder of the results database; an interrupted experiment started again on it goes on where it stopped."),
-    population: int = typer.Option(400, "--population", min=2),
+    population: int = typer.Option(400, "--population", min=10),
     generations: int = typer.Option(10, "--generations", min=1),
     kinematics: Kinematics = typer.Option("table", "--kinematics", help="table or model."),
     table: Optional[Path] = typer.Option(None, "--table", help="A look-up table file."),
@@ -780,9 +819,13 @@ def experiment_command(
     from handeye.gp.evolve import GPConfig
     from handeye.study.experiment import Interrupted, run_experiment, summarise
 
-    config = GPConfig() if population == 400 else GPConfig.scaled(population)
-    config = GPConfig(**{**config.__dict__, "generations": generations})
+    try:
+        config = GPConfig() if population == 400 else GPConfig.scaled(population)
+        config = GPConfig(**{**config.__dict__, "generations": generations})
+    except ValueError as exc:
+        raise fail(str(exc))
     semantics = _semantics(semantics_text)
+    _check_dask(dask)
     method = "random" if random_search else "gp"
     results = _open_results(out_dir)
     prepared = _prepare(scene, kinematics, table, as_json)
@@ -823,7 +866,7 @@ def plan_command(
     kinematics: Kinematics = typer.Option("table", "--kinematics", help="table or model."),
     table: Optional[Path] = typer.Option(None, "--table", help="A look-up table file."),
     time_limit: float = typer.Option(5.0, "--time-limit", min=0.001, help="The sampling planners' budget [s]."),
-    seed: int = typer.Option(1, "--seed", min=1, help="OMPL's random seed (the sampling planners)."),
+    seed: int = typer.Option(1, "--seed", min=1, max=SEED_MAX, help="OMPL's random seed (the sampling planners)."),
     as_json: bool = typer.Option(False, "--json", help="Print JSON."),
 ) -> None:
     """A planning baseline in the simulator: the shortest lattice path, or RRT-Connect / PRM."""
@@ -857,7 +900,7 @@ def reproduce_command(
     out_dir: Path = typer.Option(Path("report"), "--out", help="Folder for report.html, results.json, the figures and the results database."),
     workers: int = typer.Option(2, "--workers", min=1, help="Worker processes (the results do not depend on it)."),
     runs_scale: float = typer.Option(1.0, "--runs-scale", min=0.01, help="Multiply the paper's run counts (20, 20, 40)."),
-    seed: int = typer.Option(0, "--seed", min=0, help="The base seed of the GP runs, robot trials and studies."),
+    seed: int = typer.Option(0, "--seed", min=0, max=SEED_MAX, help="The base seed of the GP runs, robot trials and studies."),
     dask: Optional[str] = typer.Option(None, "--dask", help="Send the GP runs to an existing Dask cluster (scheduler address)."),
     paper_only: bool = typer.Option(False, "--paper-only", help="Only the paper: skip robust evolution, online learning and the planners."),
     episodes: int = typer.Option(16, "--episodes", min=1, help="Robust evolution: episodes per program and generation."),
@@ -883,6 +926,7 @@ def reproduce_command(
     semantics = _semantics(semantics_text)
     if ablation_file is not None and not ablation_file.is_file():
         raise fail(f"--ablation {ablation_file}: no such file (an ablation.json written by `handeye ablate`)")
+    _check_dask(dask)
     try:
         check_folder(out_dir)
         beyond = None if paper_only else Beyond(perturbation=replace(Beyond().perturbation, episodes=episodes), trials=trials, robust_trials=robust_trials, programs=robust_programs, online_seeds=online_seeds, pool_draws=pool_draws)
@@ -985,7 +1029,7 @@ def ablate_command(
     scenes: Optional[list[str]] = typer.Argument(None, help="Scenes (default: the three problems)."),
     runs: int = typer.Option(1000, "--runs", min=1, help="Runs of GP and of random search per variant and problem."),
     workers: int = typer.Option(2, "--workers", min=1, help="Worker processes (the results do not depend on it)."),
-    seed: int = typer.Option(0, "--seed", min=0, help="Run k is seeded by (seed, k)."),
+    seed: int = typer.Option(0, "--seed", min=0, max=SEED_MAX, help="Run k is seeded by (seed, k)."),
     out_dir: Path = typer.Option(Path("ablation"), "--out", help="Folder of the results database and ablation.json; started again on it, the ablation goes on where it stopped."),
     variant_names: Optional[list[str]] = typer.Option(None, "--variant", help="Only these variants (repeatable; default all: default, each reading flipped, v0.1)."),
     table: Optional[Path] = typer.Option(None, "--table", help="A look-up table file."),

@@ -116,6 +116,13 @@ CASES = [
     # the size limits
     ("too-many-obstacles", scene_text(obstacles=["polygon = [[-50.0, 250.0], [-49.0, 250.0], [-49.0, 251.0]]"] * 1001), "obstacles", "1,001 obstacles; a scene may have at most 1,000"),
     ("too-many-points", scene_text(obstacles=["polygon = [" + ", ".join(f"[{-50.0 + 1e-3 * i}, {250.0 + 1e-6 * i * i}]" for i in range(10_001)) + "]"]), "obstacles[0].polygon", "10,001 points; a scene may have at most 10,000 in all"),
+    # numbers too large to use (issue 15's new-user trial): an integer past a float's range, an obstacle's point
+    # gigabytes of 1-mm edge steps away, a far point beyond the view's 10 m surround
+    ("huge-integer", scene_text(target="center = [250.0, 60.0]\nradius = 99999999999999999999"), "target.radius", "99999999999999999999 is too large"),
+    ("huge-integer-in-vector", scene_text(top=top(initial="[90, -45, 99999999999999999999]")), "initial[2]", "is too large"),
+    ("huge-obstacle-point", scene_text(obstacles=["polygon = [[300.0, 200.0], [1e10, 200.0], [300.0, 1e10]]"]), "obstacles[0].polygon[1][0]", "10000000000.0 is too large"),
+    ("overflowing-obstacle", scene_text(obstacles=["polygon = [[-1e308, -1e308], [1e308, -1e308], [0.0, 1e308]]"]), "obstacles[0].polygon[0][0]", "is too large"),
+    ("far-obstacle-point", scene_text(obstacles=["polygon = [[300.0, 200.0], [1e5, 200.0], [300.0, 1e5]]"]), "obstacles[0].polygon[1]", "(100000, 200) is more than 10000 mm from the camera's view"),
     # not TOML at all
     ("not-toml", "this is not TOML, it is prose.\n", "", "is not valid TOML"),
     ("duplicate-key", scene_text(top=top() + '\nname = "again"'), "", "is not valid TOML"),
@@ -312,3 +319,19 @@ def test_a_picture_where_a_scene_is_needed(tmp_path, run_cli, command):
     assert result.exit_code == 2
     assert_no_traceback(result)
     assert result.stderr == f"error: {picture}: is a picture; this needs a scene: a built-in name (problem1, problem2, problem3) or a TOML scene file\n"
+
+
+def test_a_scene_file_with_a_byte_order_mark_reads_as_without(tmp_path):
+    """A UTF-8 byte-order mark (some editors write one) is not TOML, nor part of the scene: the file reads as without it."""
+    plain = tmp_path / "plain.toml"
+    plain.write_text(scene_text(), encoding="utf-8")
+    marked = tmp_path / "marked.toml"
+    marked.write_bytes(b"\xef\xbb\xbf" + plain.read_bytes())
+    a, b = load_scene(plain), load_scene(marked)
+    assert (a.name, a.initial, a.target, a.obstacles, a.arm) == (b.name, b.initial, b.target, b.obstacles, b.arm)
+
+
+def test_a_far_obstacle_within_the_surround_is_taken(tmp_path):
+    """An obstacle reaching 9 m past the view (inside the 10 m surround) is a scene like any other."""
+    scene = parse_scene(scene_text(obstacles=[f"polygon = {BLOCK}", "polygon = [[300.0, 250.0], [9000.0, 250.0], [300.0, 9000.0]]"]))
+    assert len(scene.obstacles) == 2

@@ -35,6 +35,11 @@ VIEW_Y = (-40.0, 290.0)
 MAX_SCENE_BYTES = 1_000_000
 MAX_OBSTACLES = 1_000
 MAX_POINTS = 10_000
+#: [mm] how far from the camera's view an obstacle's point may lie: 10 m either way. An obstacle reaching
+#: further is cut by the view anyway, and its edges are drawn in 1-mm steps (a point at 1e10 mm would need
+#: gigabytes of them). Every number of a scene is also at most MAX_NUMBER in size.
+MAX_REACH = 10_000.0
+MAX_NUMBER = 1e9
 
 
 class SceneError(ValueError):
@@ -126,7 +131,7 @@ def load_scene(name_or_path: str | Path) -> Scene:
         if size > MAX_SCENE_BYTES:
             raise SceneError(str(path), "", f"is {size:,} bytes; a scene file may be at most {MAX_SCENE_BYTES:,} bytes (1 MB)")
     try:
-        text = path.read_text(encoding="utf-8")
+        text = path.read_text(encoding="utf-8-sig")  # a byte-order mark some editors write is not TOML's
     except (OSError, UnicodeDecodeError) as exc:
         raise SceneError(str(path), "", f"cannot be read: {exc}") from None
     return parse_scene(text, source=text_name if named else str(path))
@@ -135,8 +140,12 @@ def load_scene(name_or_path: str | Path) -> Scene:
 def _number(source: str, key: str, value: Any) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise SceneError(source, key, f"must be a number, got {type(value).__name__} {value!r}")
+    if isinstance(value, int) and abs(value) > MAX_NUMBER:  # also an integer beyond a float's or numpy's range
+        raise SceneError(source, key, f"{value} is too large: a scene's numbers are at most {MAX_NUMBER:g} in size")
     if not np.isfinite(value):
         raise SceneError(source, key, f"must be finite, got {value!r}")
+    if abs(value) > MAX_NUMBER:
+        raise SceneError(source, key, f"{value!r} is too large: a scene's numbers are at most {MAX_NUMBER:g} in size")
     return float(value)
 
 
@@ -230,6 +239,9 @@ def parse_scene(text: str, source: str = "<string>") -> Scene:
         if points_so_far > MAX_POINTS:
             raise SceneError(source, f"{key}.polygon", f"brings the obstacles to {points_so_far:,} points; a scene may have at most {MAX_POINTS:,} in all")
         polygon = tuple(_vector(source, f"{key}.polygon[{i}]", p, 2) for i, p in enumerate(points))
+        for i, (x, y) in enumerate(polygon):
+            if not (VIEW_X[0] - MAX_REACH <= x <= VIEW_X[1] + MAX_REACH and VIEW_Y[0] - MAX_REACH <= y <= VIEW_Y[1] + MAX_REACH):
+                raise SceneError(source, f"{key}.polygon[{i}]", f"({x:g}, {y:g}) is more than {MAX_REACH:g} mm from the camera's view x {VIEW_X}, y {VIEW_Y}")
         if shapely.MultiPoint(polygon).convex_hull.area <= 0:
             raise SceneError(source, f"{key}.polygon", "has no area (its points are in a line)")
         if not shapely.LinearRing(polygon).is_simple:

@@ -25,11 +25,13 @@ class EyeTest:
     unreadable: int
 
     def to_json(self) -> dict:
+        """The figures, each None (JSON's null, not NaN) when no frame was readable."""
+        px = lambda v: None if np.isnan(v) else round(v, 4)  # noqa: E731
         return {
             "poses": self.poses,
-            "median_error_px": round(self.median_error_px, 4),
-            "p99_error_px": round(self.p99_error_px, 4),
-            "max_error_px": round(self.max_error_px, 4),
+            "median_error_px": px(self.median_error_px),
+            "p99_error_px": px(self.p99_error_px),
+            "max_error_px": px(self.max_error_px),
             "misnamed": self.misnamed,
             "unreadable": self.unreadable,
         }
@@ -91,6 +93,8 @@ def kinematics_error(predicted: np.ndarray, known: np.ndarray, truth: np.ndarray
     col = np.clip((tip_true[:, 0] / width * cells).astype(int), 0, cells - 1)
     row = np.clip((tip_true[:, 1] / height * cells).astype(int), 0, cells - 1)
     grid = [[float(np.mean(error[(row == r) & (col == c)])) if ((row == r) & (col == c)).any() else None for c in range(cells)] for r in range(cells)]
+    if not error.size:  # no pose known: no error to give (None, JSON's null, not NaN)
+        return {"poses": 0, "mean_px": None, "p99_px": None, "max_px": None, "grid_mean_px": grid}
     return {"poses": int(known.sum()), "mean_px": float(error.mean()), "p99_px": float(np.percentile(error, 99)), "max_px": float(error.max()), "grid_mean_px": grid}
 
 

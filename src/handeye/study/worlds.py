@@ -9,6 +9,7 @@ the pose the controller commanded.
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
@@ -66,6 +67,25 @@ def _observe(spec: str, image: np.ndarray, params):
         raise SceneUnreadableError(f"{spec}: the vision system cannot read the scene: {exc}") from None
 
 
+def _check_table_fits(table: LookupTable, table_path, scene, rig: Rig) -> None:
+    """A table given by ``--table`` must be of the scene's arm: swept over its joint ranges, and (when both say)
+    of its links and its camera; else the world would be made of another arm's kinematics without a word."""
+    ranges = tuple(tuple(float(v) for v in r) for r in scene.arm.ranges)
+    if tuple(tuple(float(v) for v in r) for r in table.ranges) != ranges:
+        raise SceneSetupError(f"--table {table_path}: swept over the joint ranges {[list(r) for r in table.ranges]}, not the scene's "
+                              f"{[list(r) for r in ranges]}: a table of another arm")
+    plain = lambda value: json.loads(json.dumps(value))  # noqa: E731  (tuples as lists, as the table's file keeps them)
+    swept = plain(table.rig) if isinstance(table.rig, dict) else {}
+    try:
+        ours = plain(rig.description(scene.cleared()))
+    except (AttributeError, TypeError, OSError):  # a rig that cannot describe itself here: the ranges are all that can be checked
+        return
+    for key, what in (("arm", "arm"), ("camera", "camera")):
+        if key in swept and key in ours and swept[key] != ours[key]:
+            differ = sorted(k for k in set(swept[key]) | set(ours[key]) if swept[key].get(k) != ours[key].get(k)) if isinstance(swept[key], dict) and isinstance(ours[key], dict) else []
+            raise SceneSetupError(f"--table {table_path}: swept with another {what} than the scene's" + (f" (different: {', '.join(differ)})" if differ else ""))
+
+
 def prepare(
     spec: str,
     *,
@@ -103,6 +123,8 @@ def prepare(
             raise SceneSetupError(f"{spec}: the picture is {image.shape[1]} x {image.shape[0]} px, not the camera's {width} x {height} "
                                   "(the look-up table is in the camera's pixels: give a frame from the camera, uncropped and unscaled)")
         observation = _observe(spec, image, vision_of(rig))  # before any table is built: a picture vision cannot read costs no sweep
+    if table is not None and scene is not None:
+        _check_table_fits(table, table_path, scene, rig)
     if table is None:
         table, _, _ = table_for(scene if scene is not None else rig.scene("problem1"), rig, repeats=repeats, workers=workers, progress=progress, log=log)
     if scene is not None:
