@@ -325,3 +325,19 @@ def test_calibrate_a_tiny_arm_that_knows_too_few_poses_for_a_model(tmp_path):
     assert data["known"] == data["table_error"]["poses"]
     text = invoke("calibrate", scene, "--workers", "1")
     assert text.exit_code == 0 and "fitted model" in text.stdout and "none: the table" in text.stdout and "few poses to fit a model" in text.stdout, text.stdout
+
+
+def test_pictures_of_every_format_opencv_reads_are_pictures_where_a_scene_or_frame_goes(tmp_path, no_table):
+    """A BMP, TIFF or WebP frame is a camera frame for `evolve`, as for `see` (it was read as a TOML scene file and
+    refused as not UTF-8): here one of the wrong size, refused as such before any table; a scene command says it is
+    a picture."""
+    import cv2
+    import numpy as np
+
+    for suffix in (".bmp", ".tif", ".tiff", ".webp"):
+        picture = tmp_path / f"frame{suffix}"
+        assert cv2.imwrite(str(picture), np.tile(np.array([200, 120, 40], np.uint8), (480, 640, 1)))
+        done = invoke("evolve", picture)
+        assert done.exit_code == 2 and "not the camera's 320 x 240" in done.stderr, (suffix, done.stderr)
+        done = invoke("scene", "show", picture)
+        assert done.exit_code == 2 and "is a picture" in done.stderr, (suffix, done.stderr)

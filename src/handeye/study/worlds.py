@@ -18,11 +18,12 @@ import numpy as np
 
 from handeye.kinematics.model import fit_model
 from handeye.kinematics.table import LookupTable, TableError, cache_dir
+from handeye.lab.scene import PICTURE_SUFFIXES
 from handeye.simulator.world import SimWorld, build_world, match_pose, world_hash
 from handeye.study.rig import Rig, table_for
 from handeye.vision import VisionError, observe, read_image, vision_of
 
-IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg")
+IMAGE_SUFFIXES = PICTURE_SUFFIXES  # a spec with one of these is a camera frame, not a scene file
 MATCH_LIMIT = 3.0  # [px] a picture's arm must match a table pose this well
 KINEMATICS = ("table", "model")
 
