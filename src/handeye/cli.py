@@ -767,26 +767,29 @@ def show_command(
         except VisionError as exc:
             raise fail(f"{scene}: the robot's camera cannot be read: {exc}", EXIT_FAILED)
         frames = []
-        for i, image in enumerate(film.images):
+        for i, image in zip(film.image_index, film.images):  # a long run's frames every k-th (playback.MAX_FRAMES at most)
             big = cv2.resize(image, None, fx=scale, fy=scale, interpolation=cv2.INTER_LINEAR)
-            cv2.putText(big, f"robot  {i}/{len(film.images) - 1}", (8, 18), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (20, 20, 20), 1, cv2.LINE_AA)
+            cv2.putText(big, f"robot  {i}/{film.image_count - 1}", (8, 18), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (20, 20, 20), 1, cv2.LINE_AA)
             frames.append(big)
+        run_frames = film.image_count
         summary = {"reached": run.reached, "moves": run.moves, "contacts": run.contacts, "evaluations": run.evaluations}
     else:
         prepared = _prepare(scene, kinematics, table, as_json)
         outcome, film = playback.sim_film(prepared.world, playback.kinematics_grid(prepared), code, semantics)
         frames = playback.render_frames(prepared.image, film, playback.SIM_COLOUR, scale=scale, label="simulator")
+        run_frames = len(film.frames)
         summary = {"reached": outcome.reached, "moves": outcome.moves, "dead": outcome.dead, "evaluations": outcome.evaluations}
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         playback.write_gif(frames, path, fps=fps)
     except OSError as exc:
         raise fail(f"{path}: cannot write: {exc.strerror or exc}", EXIT_FAILED)
-    data = {"output": str(path), "frames": len(frames), "on": "robot" if robot else "simulator", **summary}
+    data = {"output": str(path), "frames": len(frames), "run_frames": run_frames, "on": "robot" if robot else "simulator", **summary}
     if as_json:
         print(json.dumps(data, indent=2))
         return
-    out.print(f"wrote {path}: {len(frames)} frames on the {data['on']}; {'reached the target' if data['reached'] else 'did not reach the target'} in {data['moves']} moves", markup=False, soft_wrap=True)
+    shown_frames = f"{len(frames)} frames" + (f" (of the run's {run_frames}, at most {playback.MAX_FRAMES} in a GIF)" if run_frames > len(frames) else "")
+    out.print(f"wrote {path}: {shown_frames} on the {data['on']}; {'reached the target' if data['reached'] else 'did not reach the target'} in {data['moves']} moves", markup=False, soft_wrap=True)
 
 
 def _open_results(out_dir: Path):

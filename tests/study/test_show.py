@@ -116,3 +116,29 @@ def test_the_robots_reach_margin_stops_the_arm_inside_the_rim(lab_table):
         assert (plain.final_distance <= radius - 1.0) == deep_enough
     with pytest.raises(ValueError, match="reach_margin"):
         RobotController(Rig().robot(scene, seed=3), reach_margin=-1.0)
+
+
+def test_long_runs_are_shown_every_kth_frame_within_the_limit():
+    """An animation holds at most playback.MAX_FRAMES frames: a longer run every k-th frame from the first, and its
+    last; a robot's camera frames are kept at most that many while it runs, with the index each was taken at (a
+    program of 18,000 moves used to hold every frame and run out of memory)."""
+    import numpy as np
+
+    from handeye.study import playback
+
+    assert playback.sampled(5, 10) == [0, 1, 2, 3, 4]
+    assert playback.sampled(10, 10) == list(range(10))
+    for count in (11, 1201, 18441, 100_000):
+        for limit in (2, 3, 10, 1200):
+            picks = playback.sampled(count, limit)
+            steps = set(np.diff(picks[:-1])) if len(picks) > 2 else set()
+            assert len(picks) <= limit and picks[0] == 0 and picks[-1] == count - 1 and picks == sorted(set(picks)) and len(steps) <= 1, (count, limit)
+    for count in (1, 7, 9, 10, 11, 50, 1000, 5000):
+        kept = playback._Kept(limit=10)
+        for k in range(count):
+            kept.append(np.full((2, 2), k))
+        index, images = kept.frames()
+        assert len(index) <= 10 and index[0] == 0 and index[-1] == count - 1 and index == sorted(set(index)), (count, index)
+        assert all(int(image[0, 0]) == i for i, image in zip(index, images)) and kept.count == count
+        if count <= 9:
+            assert index == list(range(count))

@@ -32,13 +32,54 @@ ROBOT_COLOUR = (60, 200, 60)  # BGR: green
 TRAIL_COLOUR = (255, 255, 255)
 
 
+#: The most frames an animation holds. A longer run is shown every k-th frame, its last kept too
+#: (:func:`sampled`), and a robot's camera frames are kept at most this many while it runs (:class:`_Kept`), so that
+#: a program of thousands of moves makes a GIF of bounded size and memory (a frame is about 1 MB while drawn).
+MAX_FRAMES = 1200
+
+
+def sampled(count: int, limit: int = MAX_FRAMES) -> list[int]:
+    """The indices of the frames an animation of ``count`` frames shows: all of them up to ``limit``; else every
+    k-th from the first (k the least that fits) and the last."""
+    if count <= limit:
+        return list(range(count))
+    k = -(-(count - 1) // (limit - 1))
+    return list(range(0, count - 1, k)) + [count - 1]
+
+
+class _Kept:
+    """Camera frames kept at most ``limit`` at a time while a run goes on: every frame while they fit, then every
+    2nd, 4th, ... from the first (the stride doubling whenever they would not), with the index each was taken at;
+    the last frame taken is always kept."""
+
+    def __init__(self, limit: int = MAX_FRAMES):
+        self.limit, self.stride, self.items, self.last, self.count = max(int(limit), 2), 1, [], None, 0
+
+    def append(self, image: np.ndarray) -> None:
+        index, self.count = self.count, self.count + 1
+        self.last = (index, image)
+        if index % self.stride:
+            return
+        self.items.append(self.last)
+        if len(self.items) > self.limit - 1:  # room is kept for the last frame
+            self.stride *= 2
+            self.items = [item for item in self.items if item[0] % self.stride == 0]
+
+    def frames(self) -> tuple[list[int], list[np.ndarray]]:
+        """(indices, images) of the frames kept, in order."""
+        items = self.items + ([self.last] if self.last is not None and (not self.items or self.items[-1][0] != self.last[0]) else [])
+        return [i for i, _ in items], [image for _, image in items]
+
+
 @dataclass
 class Film:
     """The frames of one program's run."""
 
     frames: list[np.ndarray]  # each (4, 2) [px]
     contacts: list[int]  # steps refused by contact while the arm stood in that frame
-    images: list[np.ndarray] = field(default_factory=list)  # camera frames (robot runs, when kept)
+    images: list[np.ndarray] = field(default_factory=list)  # camera frames (robot runs, when kept): at most MAX_FRAMES of them
+    image_index: list[int] = field(default_factory=list)  # which of the camera's frames each of ``images`` is (0: the first taken)
+    image_count: int = 0  # the camera frames the run took
 
     def to_json(self, digits: int = 1) -> dict:
         return {"frames": [np.round(f.reshape(-1), digits).tolist() for f in self.frames], "contacts": list(self.contacts)}
@@ -53,6 +94,7 @@ class FilmingRobot(RobotProxy):
     def __init__(self, robot: LabRobot, keep_images: bool = False):
         super().__init__(robot)
         self.keep_images = keep_images
+        self._kept = _Kept()
         self.film = Film([], [])
         self.film.frames.append(self._where())
         self.film.contacts.append(0)
@@ -82,8 +124,13 @@ class FilmingRobot(RobotProxy):
     def capture(self) -> np.ndarray:
         image = self.robot.capture()
         if self.keep_images:
-            self.film.images.append(image)
+            self._kept.append(image.copy())  # a copy: a camera's driver may reuse its buffer for the next frame
         return image
+
+    def kept_images(self) -> None:
+        """Put the camera frames kept so far (:class:`_Kept`) in the film."""
+        self.film.image_index, self.film.images = self._kept.frames()
+        self.film.image_count = self._kept.count
 
 
 def kinematics_grid(prepared) -> np.ndarray:
@@ -107,6 +154,7 @@ def robot_film(robot: LabRobot, program: np.ndarray, keep_images: bool = False, 
     if keep_images:
         filming.capture()
     run = run_on_robot(filming, program, reach_margin=reach_margin, semantics=semantics)
+    filming.kept_images()
     return run, filming.film
 
 
@@ -132,7 +180,8 @@ def render_frames(background: np.ndarray, film: Film, colour, scale: int = 2, la
     big = cv2.addWeighted(big, 0.7, np.full_like(big, 255), 0.3, 0)  # the arm of the still image fades behind the animated one
     tips = np.array([f[3] for f in film.frames]) if film.frames else np.zeros((0, 2))
     out = []
-    for i, joints in enumerate(film.frames):
+    for i in sampled(len(film.frames)):  # a long run every k-th frame (MAX_FRAMES at most), the trail whole
+        joints = film.frames[i]
         frame = draw_arm(big, joints, colour, tips[: i + 1], film.contacts[i] > 0, scale)
         if label:
             cv2.putText(frame, f"{label}  {i}/{len(film.frames) - 1}", (8, 18), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (20, 20, 20), 1, cv2.LINE_AA)
