@@ -341,3 +341,25 @@ def test_pictures_of_every_format_opencv_reads_are_pictures_where_a_scene_or_fra
         assert done.exit_code == 2 and "not the camera's 320 x 240" in done.stderr, (suffix, done.stderr)
         done = invoke("scene", "show", picture)
         assert done.exit_code == 2 and "is a picture" in done.stderr, (suffix, done.stderr)
+
+
+@pytest.mark.parametrize("options", [("--episodes", "3"), ("--slip", "0.1"), ("--margin", "1", "--noise", "0.5"), ("--ranking", "cost"), ("--exact-generations", "2")])
+def test_robust_options_without_robust_are_refused(no_table, options):
+    """`evolve --episodes 3` without --robust: exit 2 naming the options (they were ignored without a word), as
+    --pool without --robust is."""
+    done = invoke("evolve", "problem1", *options)
+    named = [o for o in options if o.startswith("--")]
+    assert done.exit_code == 2 and "of robust evolution (add --robust)" in done.stderr and all(o in done.stderr for o in named), done.stderr
+
+
+def test_see_refuses_to_overwrite_the_frame_it_reads(tmp_path):
+    """`see frame.png --overlay frame.png` would write the overlay over the camera's frame: refused, the frame kept."""
+    import cv2
+    import numpy as np
+
+    frame = tmp_path / "frame.png"
+    cv2.imwrite(str(frame), np.tile(np.array([200, 120, 40], np.uint8), (240, 320, 1)))
+    before = frame.read_bytes()
+    done = invoke("see", frame, "--overlay", frame)
+    assert done.exit_code == 2 and "is the frame being read" in done.stderr, done.stderr
+    assert frame.read_bytes() == before

@@ -342,6 +342,12 @@ def see_command(
 
     if overlay is not None:
         _check_output(overlay, (".png", ".jpg", ".jpeg"), "the overlay")
+        try:
+            same = overlay.resolve() == image.resolve()
+        except OSError:
+            same = False
+        if same:
+            raise fail(f"--overlay {overlay}: is the frame being read; write the overlay to another file")
     try:
         frame = read_image(image)
         seen = observe(frame)
@@ -490,6 +496,23 @@ def _perturbation(robust: bool, episodes: int, slip: float, margin: float, noise
         raise fail(f"--robust: {exc}")
 
 
+ROBUST_OPTIONS = ("episodes", "slip", "margin", "noise", "reach_margin", "ranking", "exact_generations")
+
+
+def _robust_options_need_robust(ctx: typer.Context, robust: bool) -> None:
+    """``evolve``'s robust options given without ``--robust`` are refused (they were ignored without a word), as
+    ``--pool`` without it is."""
+    if robust:
+        return
+    given = []
+    for name in ROBUST_OPTIONS:
+        source = ctx.get_parameter_source(name)
+        if source is not None and source.name not in ("DEFAULT", "DEFAULT_MAP"):
+            given.append("--" + name.replace("_", "-"))
+    if given:
+        raise fail(f"{', '.join(given)}: {'options' if len(given) > 1 else 'an option'} of robust evolution (add --robust)")
+
+
 def _read_pool(path: Path | None, draws: int, robust: bool) -> list:
     """``evolve --pool FILE``: its programs (one S-expression a line), checked with --pool-draws and --robust."""
     from handeye.program import ProgramError, parse
@@ -618,6 +641,7 @@ def evolve_command(
     except ValueError as exc:
         raise fail(str(exc))
     semantics = _semantics(semantics_text, fitness)
+    _robust_options_need_robust(ctx, robust)
     perturbation = _perturbation(robust, episodes, slip, margin, noise, reach_margin, ranking, exact_generations)
     if perturbation is not None and perturbation.exact_generations >= generations:
         raise fail(f"--exact-generations {exact_generations} leaves none of the {generations} generations to robust evolution")
