@@ -499,6 +499,17 @@ def _perturbation(robust: bool, episodes: int, slip: float, margin: float, noise
 ROBUST_OPTIONS = ("episodes", "slip", "margin", "noise", "reach_margin", "ranking", "exact_generations")
 
 
+def _gp_config(population: int, generations: int):
+    """``--population`` and ``--generations`` as a GPConfig of the paper's proportions (the paper's own at 400)."""
+    from handeye.gp.evolve import GPConfig
+
+    try:
+        config = GPConfig() if population == 400 else GPConfig.scaled(population)
+        return GPConfig(**{**config.__dict__, "generations": generations})
+    except ValueError as exc:
+        raise fail(str(exc))
+
+
 def _robust_options_need_robust(ctx: typer.Context, robust: bool) -> None:
     """``evolve``'s robust options given without ``--robust`` are refused (they were ignored without a word), as
     ``--pool`` without it is."""
@@ -628,18 +639,14 @@ def evolve_command(
     rig_spec: Optional[str] = typer.Option(None, "--rig", help="Photograph the bench of a real arm (its rig file, or replay:recording.npz) instead of the lab's; SCENE is then the bench's label (or a picture)."),
 ) -> None:
     """Evolve robot programs by genetic programming in the simulator (paper, section 5; --robust: beyond it)."""
-    from handeye.gp.evolve import GPConfig, evolve
+    from handeye.gp.evolve import evolve
     from handeye.gp.fitness import FORMULAS
     from handeye.program import to_sexpr
     from handeye.simulator.execute import Simulator
 
     if fitness not in FORMULAS:
         raise fail(f"--fitness must be one of {', '.join(FORMULAS)}, got {fitness!r}")
-    try:
-        config = GPConfig() if population == 400 else GPConfig.scaled(population)
-        config = GPConfig(**{**config.__dict__, "generations": generations})
-    except ValueError as exc:
-        raise fail(str(exc))
+    config = _gp_config(population, generations)
     semantics = _semantics(semantics_text, fitness)
     _robust_options_need_robust(ctx, robust)
     perturbation = _perturbation(robust, episodes, slip, margin, noise, reach_margin, ranking, exact_generations)
@@ -843,14 +850,9 @@ def experiment_command(
     as_json: bool = typer.Option(False, "--json", help="Print JSON."),
 ) -> None:
     """N seeded GP runs of one scene (or random search at GP's cost) and Koza's statistics over them (paper, section 6)."""
-    from handeye.gp.evolve import GPConfig
     from handeye.study.experiment import Interrupted, run_experiment, summarise
 
-    try:
-        config = GPConfig() if population == 400 else GPConfig.scaled(population)
-        config = GPConfig(**{**config.__dict__, "generations": generations})
-    except ValueError as exc:
-        raise fail(str(exc))
+    config = _gp_config(population, generations)
     semantics = _semantics(semantics_text)
     _check_dask(dask)
     method = "random" if random_search else "gp"

@@ -8,6 +8,7 @@ relative to the previous link.
 
 from __future__ import annotations
 
+import math
 import tomllib
 from dataclasses import dataclass, field, replace
 from importlib import resources
@@ -140,9 +141,7 @@ def load_scene(name_or_path: str | Path) -> Scene:
 def _number(source: str, key: str, value: Any) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise SceneError(source, key, f"must be a number, got {type(value).__name__} {value!r}")
-    if isinstance(value, int) and abs(value) > MAX_NUMBER:  # also an integer beyond a float's or numpy's range
-        raise SceneError(source, key, f"{value} is too large: a scene's numbers are at most {MAX_NUMBER:g} in size")
-    if not np.isfinite(value):
+    if isinstance(value, float) and not math.isfinite(value):  # an integer is finite, however large
         raise SceneError(source, key, f"must be finite, got {value!r}")
     if abs(value) > MAX_NUMBER:
         raise SceneError(source, key, f"{value!r} is too large: a scene's numbers are at most {MAX_NUMBER:g} in size")

@@ -67,7 +67,7 @@ class _Kept:
 
     def frames(self) -> tuple[list[int], list[np.ndarray]]:
         """(indices, images) of the frames kept, in order."""
-        items = self.items + ([self.last] if self.last is not None and (not self.items or self.items[-1][0] != self.last[0]) else [])
+        items = self.items + ([self.last] if self.last is not None and self.items[-1][0] != self.last[0] else [])  # frame 0 is always kept
         return [i for i, _ in items], [image for _, image in items]
 
 
