@@ -25,7 +25,6 @@ import warnings
 import zipfile
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
-from multiprocessing import get_context
 from pathlib import Path
 from typing import Callable, Iterator
 
@@ -33,6 +32,7 @@ import numpy as np
 
 from handeye.files import write_atomic
 from handeye.geometry import lattice_axes
+from handeye.processes import spawn_context
 from handeye.robot import STEP_DEGREES, Joint, Robot, RobotError
 from handeye.vision import VisionError, locate_joints, vision_of
 
@@ -300,7 +300,7 @@ def calibrate(
         for chunk, a in zip(plan, args):
             collect(chunk, _sweep_chunk(*a))
     else:
-        with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn"), initializer=_worker_init) as pool:
+        with ProcessPoolExecutor(max_workers=workers, mp_context=spawn_context(), initializer=_worker_init) as pool:
             futures = [pool.submit(_sweep_chunk, *a) for a in args]
             for chunk, future in zip(plan, futures):
                 collect(chunk, future.result())

@@ -484,10 +484,10 @@ def differential(harness: Harness, programs, semantics: Semantics = DEFAULT, lim
     programs = [as_program(p, f"program {k}") for k, p in enumerate(programs)]
     if workers > 1 and len(programs) > 1:
         from concurrent.futures import ProcessPoolExecutor
-        from multiprocessing import get_context
+        from handeye.processes import spawn_context
 
         parts = [part for part in np.array_split(np.arange(len(programs)), workers) if len(part)]
-        with ProcessPoolExecutor(len(parts), mp_context=get_context("spawn")) as pool:
+        with ProcessPoolExecutor(len(parts), mp_context=spawn_context()) as pool:
             futures = [pool.submit(_divergences, harness, [programs[i] for i in part], semantics, limits, int(part[0])) for part in parts]
             divergences = [d for f in futures for d in f.result()]
     else:

@@ -23,7 +23,6 @@ import time
 from contextlib import contextmanager
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import asdict
-from multiprocessing import get_context
 from collections.abc import Sequence
 from typing import Callable
 
@@ -31,6 +30,7 @@ import numpy as np
 
 from handeye.gp.evolve import GPConfig, check_pool, evolve
 from handeye.gp.random_search import random_search
+from handeye.processes import spawn_context
 from handeye.program import parse, to_sexpr
 from handeye.semantics import DEFAULT, Semantics
 from handeye.simulator.execute import Simulator
@@ -135,7 +135,7 @@ class RunPool:
     def __init__(self, worlds: list[SimWorld], workers: int):
         self.worlds = {w.source_hash for w in worlds}
         self.workers = workers
-        self._pool = ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn"), initializer=_init_worker, initargs=(list(worlds),))
+        self._pool = ProcessPoolExecutor(max_workers=workers, mp_context=spawn_context(), initializer=_init_worker, initargs=(list(worlds),))
 
     def submit(self, world: SimWorld, *args):
         if world.source_hash not in self.worlds:

@@ -34,13 +34,13 @@ import json
 import sys
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, replace
-from multiprocessing import get_context
 from typing import Callable
 
 import numpy as np
 
 from handeye.act import watch_margins
 from handeye.lab.scene import Scene
+from handeye.processes import spawn_context
 from handeye.program import parse
 from handeye.robot import RobotError
 from handeye.semantics import DEFAULT, Semantics
@@ -257,7 +257,7 @@ class _TrialPool:
 
     def __init__(self, workers: int):
         self.workers = workers
-        self._pool = ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn"), initializer=_init_worker, initargs=([],))
+        self._pool = ProcessPoolExecutor(max_workers=workers, mp_context=spawn_context(), initializer=_init_worker, initargs=([],))
 
     def call(self, fn, *args):
         return self._pool.submit(fn, *args)
