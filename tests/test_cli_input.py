@@ -363,3 +363,32 @@ def test_see_refuses_to_overwrite_the_frame_it_reads(tmp_path):
     done = invoke("see", frame, "--overlay", frame)
     assert done.exit_code == 2 and "is the frame being read" in done.stderr, done.stderr
     assert frame.read_bytes() == before
+
+
+def test_one_scene_file_spelled_two_ways_is_one_experiment(tmp_path, monkeypatch):
+    """`experiment ./s.toml` then `experiment s.toml --runs 3` (and by its absolute path): one experiment, extended,
+    its first runs not run again."""
+    import json
+    from types import SimpleNamespace
+
+    from cli_helpers import tiny_world
+
+    from handeye.study.worlds import scene_key
+
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "s.toml").write_text("")
+    (tmp_path / "sub").mkdir()
+    assert scene_key("./s.toml") == scene_key("s.toml") == scene_key("sub/../s.toml") == scene_key(str(tmp_path / "s.toml")) == "s.toml"
+    assert scene_key("problem1") == "problem1" and scene_key("no-such.toml") == "no-such.toml"
+    monkeypatch.setattr("handeye.cli._prepare", lambda *a: SimpleNamespace(name="tiny", world=tiny_world("reachable")))
+    common = ["--workers", "1", "--population", "20", "--generations", "2", "--out", "res", "--json"]
+    assert invoke("experiment", "./s.toml", "--runs", "2", *common).exit_code == 0
+    import handeye.study.experiment as experiment
+
+    real, seen = experiment.run_one, []
+    monkeypatch.setattr(experiment, "run_one", lambda *a, **k: seen.append(a[3]) or real(*a, **k))
+    assert invoke("experiment", "s.toml", "--runs", "3", *common).exit_code == 0
+    assert invoke("experiment", str(tmp_path / "s.toml"), "--runs", "3", *common).exit_code == 0
+    assert seen == [2]
+    listing = json.loads(invoke("results", "res", "--json").stdout)
+    assert len(listing["experiments"]) == 1 and listing["experiments"][0]["scene"] == "s.toml", listing

@@ -851,6 +851,7 @@ def experiment_command(
 ) -> None:
     """N seeded GP runs of one scene (or random search at GP's cost) and Koza's statistics over them (paper, section 6)."""
     from handeye.study.experiment import Interrupted, run_experiment, summarise
+    from handeye.study.worlds import scene_key
 
     config = _gp_config(population, generations)
     semantics = _semantics(semantics_text)
@@ -863,7 +864,7 @@ def experiment_command(
 
     try:
         with bar:
-            records = run_experiment(prepared.world, results, f"{prepared.name}/{kinematics}" + ("/random" if random_search else ""), scene, runs=runs, seed=seed, config=config, workers=workers, progress=update, dask=dask, semantics=semantics, method=method)
+            records = run_experiment(prepared.world, results, f"{prepared.name}/{kinematics}" + ("/random" if random_search else ""), scene_key(scene), runs=runs, seed=seed, config=config, workers=workers, progress=update, dask=dask, semantics=semantics, method=method)
     except Interrupted as exc:
         raise _interrupted(exc)
     except DatabaseError as exc:

@@ -51,6 +51,23 @@ def is_image(spec: str) -> bool:
     return Path(spec).suffix.lower() in IMAGE_SUFFIXES
 
 
+def scene_key(spec: str) -> str:
+    """How a scene names itself in an experiment's identity: a built-in scene's name as it is; a file's path made
+    one spelling (``./s.toml``, ``s.toml``, ``sub/../s.toml`` and the absolute path of the same file are one scene),
+    relative to the working folder when the file is under it, so that a copied project keeps its experiments."""
+    path = Path(spec)
+    try:
+        if not path.is_file():
+            return spec
+        resolved = path.resolve()
+    except (OSError, RuntimeError):  # a name the file system cannot hold, a symlink loop: no file, the name as given
+        return spec
+    try:
+        return resolved.relative_to(Path.cwd().resolve()).as_posix()
+    except ValueError:
+        return resolved.as_posix()
+
+
 def camera_size(table: LookupTable | None, rig: Rig) -> tuple[int, int]:
     """(width, height) [px] of the camera a table was learned with (the rig's when unknown)."""
     camera = (table.rig or {}).get("camera") if table is not None else None
