@@ -294,6 +294,11 @@ def check_scene(scene: Scene) -> None:
         if hits:
             raise SceneError(source, "initial", f"is too close to obstacles[{hits[0].obstacle}]: within the servos' error (+-{', '.join(f'{e:.1f}' for e in envelope)} deg) the {hits[0].link} touches it")
     target_disc = shapely.Point(scene.target.center).buffer(scene.target.radius)
+    drawn = shapely.union_all([*shapely.buffer(world.link_segments(joints), arm.link_width / 2, cap_style="flat"),
+                               *shapely.buffer(shapely.points(joints[:3]), arm.marker_radius), shapely.Point(joints[3]).buffer(arm.tip_radius)])
+    if drawn.intersects(target_disc):
+        raise SceneError(source, "initial", f"puts the arm over the target (the fingertip at ({joints[3][0]:.1f}, {joints[3][1]:.1f})): "
+                                            "the camera would see the target partly hidden and misread it")
     for k, geom in enumerate(geoms):
         if geom.intersects(target_disc):
             raise SceneError(source, f"obstacles[{k}]", "overlaps the target")
