@@ -265,6 +265,18 @@ def test_program_files_that_are_not_utf8_text_are_refused_and_a_byte_order_mark_
     assert cli._read_program(str(marked)).tolist() == cli._read_program("(if-not see? s- e+)").tolist()
 
 
+def test_a_terminal_is_a_program_even_where_a_file_has_its_name(tmp_path, monkeypatch):
+    """`run see? problem1` beside a file called `see?` runs the one-terminal program, not the file's text."""
+    from handeye.program import parse
+
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "see?").write_text("(if-and hit? see? s+ s-)")
+    (tmp_path / "prog").write_text("(if-and hit? see? s+ s-)")
+    assert cli._read_program("see?").tolist() == parse("see?").tolist()
+    assert cli._read_program(" s+ ").tolist() == parse("s+").tolist()
+    assert cli._read_program("prog").tolist() == parse("(if-and hit? see? s+ s-)").tolist()  # a file by any other name is read
+
+
 @pytest.mark.parametrize("command", [
     ("evolve", "problem1", "--population", "5"),
     ("experiment", "problem1", "--population", "9", "--out", "{tmp}/res"),

@@ -444,13 +444,13 @@ def _prepare(scene: str, kinematics: str, table: Optional[Path], quiet: bool, ri
 
 
 def _read_program(program: str):
-    from handeye.program import ProgramError, parse
+    from handeye.program import TERMINALS, ProgramError, parse
 
     path = Path(program)
 
     def is_file() -> bool:
-        if program.lstrip().startswith("("):
-            return False  # an S-expression, however long
+        if program.lstrip().startswith("(") or program.strip() in TERMINALS:
+            return False  # an S-expression, however long, or a program of one terminal (a file named `see?` is not meant)
         try:
             return path.is_file()
         except OSError:  # not a name the file system could hold

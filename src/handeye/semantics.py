@@ -175,6 +175,8 @@ def parse_semantics(text: str) -> Semantics:
             raise SemanticsError(f"semantics: {part!r} is neither a variant ({', '.join(VARIANTS)}) nor a reading KEY=VALUE")
         if key not in known:
             raise SemanticsError(f"semantics: unknown reading {key!r} (known: {', '.join(sorted(known))})")
+        if key in values:
+            raise SemanticsError(f"semantics: the reading {key!r} is given twice (in {text!r}): which one was meant?")
         if key == "initial_sizes":
             least, dash, most = value.partition("-")
             if not dash or not least.strip().isdigit() or not most.strip().isdigit():

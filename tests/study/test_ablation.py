@@ -64,7 +64,8 @@ def test_random_semantics_ignores_fitness_and_size_pressure():
 def test_semantics_parse_and_refuse():
     assert parse_semantics("v0.1") == PREVIOUS
     assert parse_semantics("termination=move,initial_sizes=40-60") == Semantics(termination="move", initial_sizes=(40, 60))
-    for bad, word in (("termination=sometimes", "termination"), ("colour=red", "unknown reading"), ("initial_sizes=40", "LEAST-MOST"), ("initial_sizes=1-3", "at least 4"), ("nonsense", "neither a variant")):
+    for bad, word in (("termination=sometimes", "termination"), ("colour=red", "unknown reading"), ("initial_sizes=40", "LEAST-MOST"), ("initial_sizes=1-3", "at least 4"), ("nonsense", "neither a variant"),
+                      ("termination=move,termination=command", "given twice"), ("initial-sizes=40-60, initial_sizes = 40-80", "given twice")):
         with pytest.raises(SemanticsError, match=word):
             parse_semantics(bad)
     assert Semantics.from_json(DEFAULT.to_json()) == DEFAULT
