@@ -404,3 +404,24 @@ def test_one_scene_file_spelled_two_ways_is_one_experiment(tmp_path, monkeypatch
     assert seen == [2]
     listing = json.loads(invoke("results", "res", "--json").stdout)
     assert len(listing["experiments"]) == 1 and listing["experiments"][0]["scene"] == "s.toml", listing
+
+
+def test_an_interrupted_experiment_under_json_answers_on_stdout(tmp_path, monkeypatch):
+    """Ctrl-C during `experiment --json`: exit 130, the message on stderr, and JSON on stdout saying what was saved."""
+    import json
+    from types import SimpleNamespace
+
+    from cli_helpers import tiny_world
+
+    from handeye.study.experiment import Interrupted
+
+    def interrupted(*a, **k):
+        raise Interrupted(3, 10)
+
+    monkeypatch.setattr("handeye.cli._prepare", lambda *a: SimpleNamespace(name="tiny", world=tiny_world()))
+    monkeypatch.setattr("handeye.study.experiment.run_experiment", interrupted)
+    done = invoke("experiment", "problem1", "--runs", "10", "--out", tmp_path / "res", "--json")
+    assert done.exit_code == 130 and "3 of 10 runs saved" in done.stderr
+    assert json.loads(done.stdout) == {"interrupted": True, "saved": 3, "total": 10, "message": "interrupted: 3 of 10 runs saved; run the same command again to go on"}
+    done = invoke("experiment", "problem1", "--runs", "10", "--out", tmp_path / "res")
+    assert done.exit_code == 130 and done.stdout == ""

@@ -64,9 +64,12 @@ def _check_dask(address: str | None) -> None:
         raise fail(f"--dask {address}: not a scheduler address ({exc}); give one like tcp://host:8786")
 
 
-def _interrupted(exc) -> "typer.Exit":
-    """Ctrl-C: what was saved, and how to go on; exit 130."""
+def _interrupted(exc, as_json: bool = False) -> "typer.Exit":
+    """Ctrl-C: what was saved, and how to go on; exit 130. Under --json, the same on stdout as JSON too
+    (``interrupted``, ``saved``, ``total``, ``message``), so that a script reading it gets an answer."""
     err.print(str(exc), highlight=False, soft_wrap=True)
+    if as_json:
+        print(json.dumps({"interrupted": True, "saved": exc.saved, "total": exc.total, "message": str(exc)}, indent=2))
     return typer.Exit(130)
 
 
@@ -866,7 +869,7 @@ def experiment_command(
         with bar:
             records = run_experiment(prepared.world, results, f"{prepared.name}/{kinematics}" + ("/random" if random_search else ""), scene_key(scene), runs=runs, seed=seed, config=config, workers=workers, progress=update, dask=dask, semantics=semantics, method=method)
     except Interrupted as exc:
-        raise _interrupted(exc)
+        raise _interrupted(exc, as_json)
     except DatabaseError as exc:
         raise fail(str(exc))
     except OSError as exc:
@@ -1092,7 +1095,7 @@ def ablate_command(
         data = ablation.ablate(worlds, results, runs=runs, seed=seed, workers=workers, variants=chosen, progress_factory=factory,
                                status=(lambda m: None) if as_json else (lambda m: err.print(m, highlight=False)))
     except Interrupted as exc:
-        raise _interrupted(exc)
+        raise _interrupted(exc, as_json)
     except DatabaseError as exc:
         raise fail(str(exc))
     finally:
