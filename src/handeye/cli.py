@@ -547,9 +547,9 @@ def _read_pool(path: Path | None, draws: int, robust: bool) -> list:
     for number, line in enumerate(lines, 1):
         if line.strip() and not line.lstrip().startswith("#"):
             try:
-                programs.append(parse(line, source=f"{path}:{number}"))
+                programs.append(parse(line, source=str(path), first_line=number))
             except ProgramError as exc:
-                raise fail(f"--pool {path}, line {number}: {exc}")
+                raise fail(f"--pool: {exc}")
     if not programs:
         raise fail(f"--pool {path}: holds no program")
     return programs

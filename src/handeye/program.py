@@ -206,16 +206,17 @@ def _parse_plain(text: str) -> list[int] | None:
     return codes if need == [0] and not head else None
 
 
-def parse(text: str, source: str = "<program>") -> np.ndarray:
-    """Read an S-expression into a prefix array; :class:`ProgramError` says where and why."""
+def parse(text: str, source: str = "<program>", first_line: int = 1) -> np.ndarray:
+    """Read an S-expression into a prefix array; :class:`ProgramError` says where and why (``source:line:column``,
+    the text's first line numbered ``first_line``: a line of a longer file)."""
     if ";" not in text:
         codes = _parse_plain(text)
         if codes is not None:
             return np.array(codes, dtype=np.int8)
-    return _parse_read(text, source)
+    return _parse_read(text, source, first_line)
 
 
-def _parse_read(text: str, source: str) -> np.ndarray:
+def _parse_read(text: str, source: str, first_line: int = 1) -> np.ndarray:
     """:func:`parse` character by character: comments, and the message of every error, with its place."""
     tokens: list[tuple[str, int]] = []
     i = 0
@@ -237,7 +238,7 @@ def _parse_read(text: str, source: str) -> np.ndarray:
             i = j
 
     def where(pos: int) -> str:
-        line = text.count("\n", 0, pos) + 1
+        line = text.count("\n", 0, pos) + first_line
         col = pos - (text.rfind("\n", 0, pos) + 1) + 1
         return f"{source}:{line}:{col}"
 

@@ -196,3 +196,11 @@ def test_a_deep_program_runs_in_the_simulator():
     simulator = Simulator(tiny_world())
     deep = simulator.run(parse(_nested(3000)))
     assert deep == simulator.run(parse("(if-not hit? s- s+)")) and deep.reached
+
+
+def test_an_error_names_the_line_of_the_file_the_text_came_from():
+    """parse(line, source, first_line=N): the place is the file's, not the line's own (a --pool file's line N)."""
+    with pytest.raises(ProgramError, match=r"^pool.txt:7:11: 'if-and' takes 4 arguments"):
+        parse("(if-and s+)", source="pool.txt", first_line=7)
+    with pytest.raises(ProgramError, match=r"^f:8:5: unknown symbol 'foo'"):
+        parse("(if-not\n s+ foo)", source="f", first_line=7)
