@@ -341,7 +341,7 @@ def see_command(
     overlay: Optional[Path] = typer.Option(None, "--overlay", help="Write the frame with what was found drawn on it."),
 ) -> None:
     """Find the target, the obstacles and the arm's joints in a camera image."""
-    from handeye.vision import JOINT_NAMES, VisionError, draw_overlay, observe, read_image
+    from handeye.vision import JOINT_NAMES, VisionError, draw_overlay, draw_regions, observe, read_image
 
     if overlay is not None:
         _check_output(overlay, (".png", ".jpg", ".jpeg"), "the overlay")
@@ -353,9 +353,19 @@ def see_command(
             raise fail(f"--overlay {overlay}: is the frame being read; write the overlay to another file")
     try:
         frame = read_image(image)
+    except ValueError as exc:
+        raise fail(str(exc))
+    try:
         seen = observe(frame)
     except VisionError as exc:
-        raise fail(f"{image}: cannot read the frame: {exc}", EXIT_FAILED)
+        note = ""
+        if overlay is not None:  # what the colour thresholds found, to see why
+            try:
+                _write_png(overlay, draw_regions(frame))
+                note = f" (--overlay {overlay}: the colour regions vision found)"
+            except VisionError:  # not a colour frame at all: nothing to draw
+                pass
+        raise fail(f"{image}: cannot read the frame: {exc}{note}", EXIT_FAILED)
     except ValueError as exc:
         raise fail(str(exc))
     if overlay is not None:

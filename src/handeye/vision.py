@@ -514,3 +514,19 @@ def draw_overlay(image: np.ndarray, observation: Observation) -> np.ndarray:
         cv2.drawMarker(canvas, q, (0, 0, 0), cv2.MARKER_CROSS, 10, 1)
         cv2.putText(canvas, name, (q[0] + 6, q[1] - 6), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (0, 0, 0), 1, cv2.LINE_AA)
     return canvas
+
+
+def draw_regions(image: np.ndarray, params: VisionParams = LAB_VISION) -> np.ndarray:
+    """A copy of a frame vision could not read, scaled up 2x, with the colour regions it found tinted: the
+    obstacles red, the target's green yellow, the links orange and the markers' blue cyan; what the frame
+    lacks (or shows where it should not) is then plain to see."""
+    image = _check_frame(image)
+    scale = 2
+    canvas = cv2.resize(image, None, fx=scale, fy=scale, interpolation=cv2.INTER_NEAREST)
+    tint = canvas.copy()
+    big = lambda m: cv2.resize(m.astype(np.uint8), None, fx=scale, fy=scale, interpolation=cv2.INTER_NEAREST).astype(bool)  # noqa: E731
+    for mask, colour in ((obstacle_mask(image, params), (0, 0, 255)), (target_mask(image, params), (0, 255, 255)),
+                         (link_mask(image, params), (0, 140, 255)), (marker_binary(image, params) > 0, (255, 255, 0))):
+        tint[big(mask)] = colour
+    return cv2.addWeighted(canvas, 0.4, tint, 0.6, 0)
+

@@ -179,6 +179,18 @@ def test_see_cli_refuses_a_doctored_frame_without_traceback(tmp_path):
     assert done.returncode == 1
     assert "target" in done.stderr and "no-target.png" in done.stderr
     assert "Traceback" not in done.stderr + done.stdout
+    overlay = tmp_path / "why.png"
+    done = run_cli("see", str(path), "--overlay", str(overlay))  # the overlay shows the regions found: the arm's, no target's
+    assert done.returncode == 1 and "the colour regions vision found" in done.stderr, done.stderr
+    drawn = cv2.imread(str(overlay))
+    assert drawn.shape == (2 * image.shape[0], 2 * image.shape[1], 3)
+    orange = lambda frame: (cv2.inRange(frame, (0, 90, 180), (90, 190, 255)) > 0).sum()  # noqa: E731
+    yellow = lambda frame: (cv2.inRange(frame, (0, 200, 120), (80, 255, 255)) > 0).sum()  # noqa: E731
+    assert orange(drawn) > 500 and yellow(drawn) < 50  # (a few blended pixels at the links' edges)
+    from handeye.vision import draw_regions
+
+    whole, _ = rendered()
+    assert yellow(draw_regions(whole)) > 300  # the same frame with its target: the target's region drawn
 
 
 def test_see_cli_bad_file_exits_2(tmp_path):
