@@ -328,12 +328,12 @@ def test_calibrate_a_tiny_arm_that_knows_too_few_poses_for_a_model(tmp_path):
     import json
 
     scene = tmp_path / "tiny.toml"
-    scene.write_text('name = "tiny8"\ninitial = [90.0, -45.0, -45.0]\n[target]\ncenter = [13.66, 13.66]\nradius = 3.0\n'
-                     '[arm]\nlinks = [8.0, 8.0, 8.0]\nranges = [[70, 110], [-65, -25], [-65, -25]]\n')
+    scene.write_text('name = "tiny8"\ninitial = [90.0, -45.0, -45.0]\n[target]\ncenter = [13.66, -13.66]\nradius = 3.0\n'  # the fingertip's at shoulder 0
+                     '[arm]\nlinks = [8.0, 8.0, 8.0]\nranges = [[0, 90], [-65, -25], [-65, -25]]\n')
     done = invoke("calibrate", scene, "--json", "--workers", "1")
     assert done.exit_code == 0, done.stderr
     data = json.loads(done.stdout)
-    assert data["poses"] == 9 * 9 * 9 and data["model_error"] is None and "too few poses" in data["model"]["error"]
+    assert data["poses"] == 19 * 9 * 9 and data["model_error"] is None and "too few poses" in data["model"]["error"]
     assert data["known"] == data["table_error"]["poses"]
     text = invoke("calibrate", scene, "--workers", "1")
     assert text.exit_code == 0 and "fitted model" in text.stdout and "none: the table" in text.stdout and "few poses to fit a model" in text.stdout, text.stdout

@@ -431,6 +431,8 @@ def _locate(image: np.ndarray, corner: tuple[int, int], shape, params: VisionPar
             blobs.append((contour, x, y, w, h, area))
     if not blobs:
         raise VisionError("arm", "no joint markers in the frame")
+    if len(blobs) > 4:
+        blobs = _without_specks(blobs)
     if len(blobs) != 4:
         raise VisionError("joints", f"{len(blobs)} joint markers found, 4 expected (markers overlap, are hidden or out of view)")
     fills, centres = [], []
@@ -454,6 +456,20 @@ def _locate(image: np.ndarray, corner: tuple[int, int], shape, params: VisionPar
     wrist = min(rest, key=lambda c: float(np.hypot(c[0] - fingertip[0], c[1] - fingertip[1])))
     elbow = rest[0] if rest[1] is wrist else rest[1]
     return np.array([shoulder, elbow, wrist, fingertip])
+
+
+#: a blob under this share of the four largest blobs' median area is a speck, not a marker (when more than four are found)
+SPECK_SHARE = 0.25
+
+
+def _without_specks(blobs: list) -> list:
+    """More than four marker blobs: those far smaller than the four largest (under :data:`SPECK_SHARE` of their
+    median area) are dropped. The markers are of one size, and a compressed frame (a webcam's JPEG) rings into
+    specks of marker blue of a few pixels along dark edges; with no more than four blobs nothing is dropped, so a
+    frame that read before reads the same."""
+    areas = sorted((b[5] for b in blobs), reverse=True)
+    floor = SPECK_SHARE * float(np.median(areas[:4]))
+    return [b for b in blobs if b[5] >= floor]
 
 
 def _target_disc(image: np.ndarray, region: np.ndarray, params: VisionParams = LAB_VISION) -> tuple[np.ndarray, float]:

@@ -86,6 +86,27 @@ def rendered(pose=(60.0, -30.0, -30.0)) -> tuple[np.ndarray, LabRobot]:
     return robot.capture(), robot
 
 
+def test_a_speck_of_marker_blue_beside_four_markers_is_not_a_fifth_marker():
+    """A few pixels of marker blue away from the arm (a JPEG's ringing on a dark edge): the four markers are read
+    as without it; a fifth blob of a marker's size is still refused."""
+    image, robot = rendered()
+    clean = locate_joints(image)
+    specked = image.copy()
+    specked[200:203, 20:23] = MARKER  # 9 px: above the blob floor, far below a marker's ~100
+    assert np.array_equal(locate_joints(specked), clean)
+    fifth = image.copy()
+    cv2.circle(fifth, (30, 200), 5, MARKER, -1)  # a disc as large as a marker
+    with pytest.raises(VisionError, match="5 joint markers found"):
+        locate_joints(fifth)
+
+
+def test_a_webcam_jpeg_frame_reads_as_its_png():
+    """The same frame saved as JPEG at quality 60: the joints within half a pixel of the PNG's."""
+    image, _ = rendered()
+    jpeg = cv2.imdecode(cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, 60])[1], cv2.IMREAD_COLOR)
+    assert np.abs(locate_joints(jpeg) - locate_joints(image)).max() < 0.5
+
+
 def test_hidden_fingertip_is_refused():
     """Painting over the fingertip triangle leaves three markers: refused, not guessed."""
     image, robot = rendered()
