@@ -15,6 +15,7 @@ from filelock import FileLock
 
 from handeye.lab.scene import load_scene
 from handeye.study.rig import Rig, table_for
+from small_report_options import SMALL_OPTIONS
 
 
 def _shared_dir(tmp_path_factory, worker_id: str, name: str):
@@ -51,7 +52,7 @@ def _lab_table(cache: Path):
 
 @pytest.fixture(scope="session")
 def small_report(lab_table, tmp_path_factory, worker_id):
-    """`handeye reproduce --runs-scale 0.5 --scale-runs 24` (and the studies beyond the paper, small) on the session's table: (the output folder, the command's result).
+    """`handeye reproduce --runs-scale 0.5 --scale-runs 24` (and the studies beyond the paper, small: :data:`SMALL_OPTIONS`) on the session's table: (the output folder, the command's result).
     The tests that change the folder work on a copy of it."""
     folder, lock = _shared_dir(tmp_path_factory, worker_id, "small-report")
     with lock:  # the first worker runs it; the others read its result back
@@ -72,5 +73,5 @@ def _small_report(lab_table, out: Path):
     _, table_path = lab_table
     env = {**os.environ, "HANDEYE_CACHE": str(table_path.parent.parent)}
     done = subprocess.run([sys.executable, "-m", "handeye.cli", "reproduce", "--out", str(out), "--runs-scale", "0.5", "--scale-runs", "24",
-                           "--trials", "5", "--robust-programs", "2", "--online-seeds", "1"], capture_output=True, text=True, env=env)
+                           *SMALL_OPTIONS], capture_output=True, text=True, env=env)
     return out, done

@@ -10,6 +10,7 @@ import sys
 import time
 
 import pytest
+from small_report_options import SMALL_OPTIONS
 
 SCRIPT = """
 import sys
@@ -97,16 +98,16 @@ def test_reproduce_on_a_finished_folder_reloads_every_stage(lab_table, small_rep
     assert done.returncode == 0, done.stderr
     data = json.loads((out / "results.json").read_text())
     programs = [p for r in data["problems"].values() for k in ("table", "model") for p in r["transfer"][k]["per_program"]]
-    assert programs and all(p["trials"] == 20 and isinstance(p["trials"], int) for p in programs)  # each program's record: its trial count under `trials`
-    assert all(row["trials_per_program"] == 20 and row["reliable_threshold"] == 19 for row in data["table2"])
+    assert programs and all(p["trials"] == 10 and isinstance(p["trials"], int) for p in programs)  # each program's record: its trial count under `trials`
+    assert all(row["trials_per_program"] == 10 and row["reliable_threshold"] == 10 for row in data["table2"])  # at least 95% of 10
     copy = tmp_path / "again"
     shutil.copytree(out, copy)
     with sqlite3.connect(copy / "results.sqlite") as db:
         before = db.execute("SELECT study, count(*) FROM trials GROUP BY study").fetchall()
     assert dict(before).get("table2") and {"stage:robust transfer", "stage:online", "stage:planners"} <= dict(before).keys()
     started = time.perf_counter()
-    again = subprocess.run([sys.executable, "-m", "handeye.cli", "reproduce", "--out", str(copy), "--runs-scale", "0.5", "--scale-runs", "24",
-                            "--trials", "5", "--robust-programs", "2", "--online-seeds", "1"], capture_output=True, text=True, env=env)
+    again = subprocess.run([sys.executable, "-m", "handeye.cli", "reproduce", "--out", str(copy), "--runs-scale", "0.5", "--scale-runs", "24", *SMALL_OPTIONS],
+                           capture_output=True, text=True, env=env)
     seconds = time.perf_counter() - started
     assert again.returncode == 0, again.stderr
     with sqlite3.connect(copy / "results.sqlite") as db:
