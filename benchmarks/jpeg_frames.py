@@ -18,8 +18,8 @@ import json
 import cv2
 import numpy as np
 
-from handeye.lab.scene import free_poses, lattice_poses, load_scene
-from handeye.robot import RobotError
+from handeye.lab.scene import load_scene
+from handeye.study.groundtruth import in_view_poses
 from handeye.study.rig import Rig
 from handeye.vision import VisionError, locate_joints
 
@@ -38,23 +38,11 @@ def _cause(error: VisionError) -> str:
 def measure(scene_name: str, poses: int, qualities: list[int], seed: int = 0) -> dict:
     scene = load_scene(scene_name)
     robot = Rig().robot(scene, seed=seed)
-    rng = np.random.default_rng(seed)
-    lattice = lattice_poses(scene.arm)
-    candidates = np.argwhere(free_poses(scene))
-    rng.shuffle(candidates)
     read = collections.Counter()
     causes = {q: collections.Counter() for q in [0, *qualities]}
     errors: dict[int, list[float]] = {q: [] for q in qualities}
     used = 0
-    for index in candidates:
-        if used >= poses:
-            break
-        try:
-            robot.reset(tuple(lattice[tuple(index)]))
-        except RobotError:
-            continue
-        if not robot.camera.in_view(robot.true_pixels(), 6.0).all():
-            continue
+    for _ in in_view_poses(scene, robot, poses, seed):
         used += 1
         frame = robot.capture()
         try:

@@ -37,6 +37,28 @@ class EyeTest:
         }
 
 
+def in_view_poses(scene: Scene, robot: LabRobot, poses: int, seed: int = 0, margin: float = 6.0):
+    """Put ``robot`` at up to ``poses`` random collision-free lattice poses of the scene (drawn by ``seed``) whose
+    joints are all at least ``margin`` px (about a marker's radius) inside the view, one after another, yielding
+    the true joint pixels at each."""
+    rng = np.random.default_rng(seed)
+    lattice = lattice_poses(scene.arm)
+    candidates = np.argwhere(free_poses(scene))
+    rng.shuffle(candidates)
+    used = 0
+    for index in candidates:
+        if used >= poses:
+            return
+        try:
+            robot.reset(tuple(lattice[tuple(index)]))
+        except RobotError:
+            continue  # the servo error put it into contact: not a collision-free pose
+        truth = robot.true_pixels()
+        if robot.camera.in_view(truth, margin).all():
+            used += 1
+            yield truth
+
+
 def eye_test(scene: Scene, robot: LabRobot, poses: int = 2000, seed: int = 0) -> EyeTest:
     """Vision against ground truth at ``poses`` random collision-free poses of
     the scene whose joints are all in view; camera noise on.
@@ -44,22 +66,8 @@ def eye_test(scene: Scene, robot: LabRobot, poses: int = 2000, seed: int = 0) ->
     A joint is misnamed when a found point lies nearer another true joint than
     its own; a frame vision refuses is unreadable (and not an error).
     """
-    rng = np.random.default_rng(seed)
-    lattice = lattice_poses(scene.arm)
-    candidates = np.argwhere(free_poses(scene))
-    rng.shuffle(candidates)
-    margin = 6.0  # [px] about a marker's radius: all of it in view
     errors, misnamed, unreadable, used = [], 0, 0, 0
-    for index in candidates:
-        if used >= poses:
-            break
-        try:
-            robot.reset(tuple(lattice[tuple(index)]))
-        except RobotError:
-            continue  # the servo error put it into contact: not a collision-free pose
-        truth = robot.true_pixels()
-        if not robot.camera.in_view(truth, margin).all():
-            continue
+    for truth in in_view_poses(scene, robot, poses, seed):
         used += 1
         try:
             found = locate_joints(robot.capture())
