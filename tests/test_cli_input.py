@@ -425,3 +425,20 @@ def test_an_interrupted_experiment_under_json_answers_on_stdout(tmp_path, monkey
     assert json.loads(done.stdout) == {"interrupted": True, "saved": 3, "total": 10, "message": "interrupted: 3 of 10 runs saved; run the same command again to go on"}
     done = invoke("experiment", "problem1", "--runs", "10", "--out", tmp_path / "res")
     assert done.exit_code == 130 and done.stdout == ""
+
+
+@pytest.mark.parametrize("command, words", [
+    (("rig", "emulate", "problem1", "--rig-out", "{tmp}"), "is a folder"),
+    (("rig", "emulate", "problem1", "--rig-out", "/proc/x.toml"), "cannot write in /proc"),
+    (("rig", "emulate", "problem1", "--rig-out", "{tmp}/rig.txt"), "must end in .toml"),
+    (("rig", "emulate", "problem1", "--rig-out", "{tmp}/rig.toml", "--seed", "-1"), "--seed"),
+    (("calibrate", "problem1", "-o", "{tmp}/table.png"), "must end in .npz"),
+    (("calibrate", "problem1", "-o", "{tmp}/table.txt"), "must end in .npz"),
+])
+def test_rig_files_recordings_and_tables_are_checked_before_the_work(tmp_path, no_table, command, words):
+    """`rig emulate --rig-out` and `calibrate -o`: a folder, an unwritable place, another kind of file or a negative seed
+    is refused (exit 2, no traceback) before the emulator starts or the sweep begins; a PNG there is left alone."""
+    (tmp_path / "table.png").write_bytes(b"a picture")
+    done = invoke(*[c.format(tmp=tmp_path) for c in command])
+    assert done.exit_code == 2 and words in done.stderr + done.stdout and "Traceback" not in done.stderr, done.stderr
+    assert (tmp_path / "table.png").read_bytes() == b"a picture" and not (tmp_path / "rig-emulator").exists()

@@ -279,6 +279,8 @@ def calibrate_command(
     from handeye.study.groundtruth import kinematics_error, lattice_truth
     from handeye.study.rig import Rig
 
+    if output is not None:
+        output = _check_output(output, (".npz",), "the table file")  # before the sweep, not after it
     if rig_spec is not None:
         from handeye.rig.cli import calibrate_rig
 
@@ -286,8 +288,6 @@ def calibrate_command(
             calibrate_rig(real, repeats=repeats, output=output, rebuild=rebuild, as_json=as_json, table=lambda bench: _table(bench, repeats, 1, output, rebuild, as_json, rig=real))
         return
     loaded = _load_scene(scene)
-    if output is not None:
-        _check_output(output, what="the table file")  # before the sweep, not after it
     started = time.perf_counter()
     table, path, built = _table(loaded, repeats, workers, output, rebuild, quiet=as_json)
     seconds = time.perf_counter() - started

@@ -83,8 +83,17 @@ def test_record_and_replay(emulate, bench, rig_cache, tmp_path, monkeypatch, run
     recording = tmp_path / "session.npz"
     result = run_cli("rig", "record", rig, "-o", recording, "--", "show", program, "bench", "--robot", "-o", tmp_path / "live.gif", "--json")
     assert result.exit_code == 0, result.stderr
-    live = json.loads(result.stdout[: result.stdout.rindex("}") + 1])
-    assert f"to {recording}" in result.stdout
+    live = json.loads(result.stdout)  # the command's JSON alone on stdout; the recording's line on stderr
+    assert f"to {recording}" in result.stderr
+    good = recording.read_bytes()
+    # a recording is never lost to a command that opened no session, and a bad -o is refused before any session
+    for args in (["--", "nosuchcommand"], ["--", "show", program, "bench", "--robot", "-o", "/proc/x.gif"]):
+        failed = run_cli("rig", "record", rig, "-o", recording, *args)
+        assert failed.exit_code == 2 and recording.read_bytes() == good, failed.stderr
+    for bad, words in ((tmp_path, "is a folder"), (tmp_path / "r.png", "must end in .npz"), ("/proc/x.npz", "cannot write in /proc")):
+        refused = run_cli("rig", "record", rig, "-o", bad)
+        assert refused.exit_code == 2 and words in refused.stderr and "Traceback" not in refused.stderr, refused.stderr
+    assert not (tmp_path / "r.png").exists()
     emulator.stop()
 
     kept = Recording(recording)

@@ -90,17 +90,18 @@ def emulate_command(
     rig_out: Path = typer.Option(..., "--rig-out", help="Where to write the rig file that points at the emulator."),
     folder: Optional[Path] = typer.Option(None, "--dir", help="The emulator's folder (its camera's video file); default: beside the rig file."),
     clear_bench: bool = typer.Option(False, "--clear-bench", help="Take the obstacles away (the target stays), as for a calibration sweep."),
-    seed: int = typer.Option(0, "--seed", help="Seed of the emulated servos' and camera's noise."),
+    seed: int = typer.Option(0, "--seed", min=0, max=2**63 - 1, help="Seed of the emulated servos' and camera's noise."),
     time_scale: float = typer.Option(0.0, "--time-scale", min=0.0, help="Moves take T x this (0: at once, 1: as long as the commands ask)."),
     settle_ms: int = typer.Option(0, "--settle-ms", min=0, help="settle_ms written into the rig file for every joint."),
 ) -> None:
     """Emulate an SSC-32 on a pseudo-terminal driving the lab's arm in SCENE, with a camera filming it into a video file; runs until stopped."""
-    from handeye.cli import _load_scene
+    from handeye.cli import _check_folder, _check_output, _load_scene
     from handeye.lab.emulator import EmulatedSSC32
 
     loaded = _load_scene(scene)
     bench = loaded.cleared() if clear_bench else loaded
-    where = folder or rig_out.parent / f"{rig_out.stem}-emulator"
+    rig_out = _check_output(rig_out, (".toml",), "the rig file")  # before the emulator starts
+    where = _check_folder(folder or rig_out.parent / f"{rig_out.stem}-emulator")
     emulator = EmulatedSSC32(bench, where, seed=seed, time_scale=time_scale)
     stop = threading.Event()
 
@@ -241,12 +242,13 @@ def record_command(
     """Record a session: every command sent, every reply, every frame, timestamped. After `--`, the handeye command to run
     (it gets --rig RIG; default: `rig check`), e.g. `handeye rig record rig.toml -o rec.npz -- show prog.sexp bench --robot`.
     Replay it with --rig replay:rec.npz."""
-    from handeye.cli import app, fail
+    from handeye.cli import _check_output, app, err, fail
     from handeye.rig import record
 
     if rig.startswith("replay:"):
         raise fail("record needs a rig file, not a replay")
     _rigfile(rig)  # a bad rig file is reported before anything runs
+    output = _check_output(output, (".npz",), "the recording")  # and a recording that could not be written
     command = list(ctx.args) or ["rig", "check"]
     if command[0] == "rig":
         args = command[:2] + [rig] + command[2:]
@@ -255,7 +257,13 @@ def record_command(
     with record.recording(output) as recorder:
         code = app(args=args, prog_name="handeye", standalone_mode=False)
     code = int(code or 0)
-    _say(f"recorded {len(recorder.events)} events and {len(recorder.frames)} frames of `handeye {' '.join(args)}` to {output}")
+    if not recorder.rig_text:
+        raise fail(f"`handeye {' '.join(args)}` opened no rig session: nothing recorded" + (f" ({output} is left as it was)" if output.exists() else ""), code or 2)
+    message = f"recorded {len(recorder.events)} events and {len(recorder.frames)} frames of `handeye {' '.join(args)}` to {output}"
+    if "--json" in args:  # the command's JSON is stdout's alone
+        err.print(message, markup=False, highlight=False, soft_wrap=True)
+    else:
+        _say(message)
     if code:
         raise typer.Exit(code)
 

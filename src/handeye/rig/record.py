@@ -122,14 +122,16 @@ class RecordingSource:
 @contextlib.contextmanager
 def recording(path: Path):
     """While active, every rig session opened (:class:`handeye.study.rig.RealRig`) is recorded to ``path``
-    (written when the block ends, whether it ends well or not)."""
+    (written when the block ends, whether it ends well or not; when no session was opened, nothing is written
+    and a recording already at ``path`` stays)."""
     recorder = Recorder(Path(path))
     _active.append(recorder)
     try:
         yield recorder
     finally:
         _active.remove(recorder)
-        recorder.save()
+        if recorder.rig_text:  # a session was opened: its record, however it ended; else the file is left as it was
+            recorder.save()
 
 
 def active_recorder() -> Recorder | None:
