@@ -442,3 +442,50 @@ def test_rig_files_recordings_and_tables_are_checked_before_the_work(tmp_path, n
     done = invoke(*[c.format(tmp=tmp_path) for c in command])
     assert done.exit_code == 2 and words in done.stderr + done.stdout and "Traceback" not in done.stderr, done.stderr
     assert (tmp_path / "table.png").read_bytes() == b"a picture" and not (tmp_path / "rig-emulator").exists()
+
+
+def test_results_reads_without_writing_and_refuses_damaged_rows_by_name(tmp_path):
+    """`handeye results` opens the database read-only: an empty file stays empty, a listed database is unchanged to the
+    byte; a damaged row (config, semantics, solved generation), a missing table, a newer schema, or a huge id is refused
+    with exit 2 naming what is wrong, never a traceback."""
+    import hashlib
+    import shutil
+    import sqlite3
+
+    from cli_helpers import tiny_world
+
+    from handeye.gp.evolve import GPConfig
+    from handeye.study.database import Results
+    from handeye.study.experiment import run_experiment
+
+    good = tmp_path / "good"
+    good.mkdir()
+    db = Results(good / "results.sqlite")
+    run_experiment(tiny_world(), db, "tiny", "tiny", runs=2, seed=0, config=GPConfig.scaled(20, generations=2))
+    db.close()
+    digest = lambda p: hashlib.sha256(p.read_bytes()).hexdigest()  # noqa: E731
+    before = digest(good / "results.sqlite")
+    assert invoke("results", good).exit_code == 0 and invoke("results", good, "--json").exit_code == 0
+    assert digest(good / "results.sqlite") == before
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    (empty / "results.sqlite").write_bytes(b"")
+    done = invoke("results", empty)
+    assert done.exit_code == 2 and "an empty database" in done.stderr and (empty / "results.sqlite").read_bytes() == b""
+    for sql, words in (("UPDATE experiments SET config='{not json'", "experiment 1: its config"),
+                       ("UPDATE experiments SET semantics='[1, 2]'", "experiment 1: its semantics"),
+                       ("UPDATE experiments SET config='{\"population\": -5}'", "experiment 1: its settings"),
+                       ("UPDATE runs SET solved_generation='x' WHERE run=0", "experiment 1, run 0: the stored solved_generation"),
+                       ("DROP TABLE runs", "table(s) runs are missing"),
+                       ("UPDATE meta SET value='999' WHERE key='schema'", "schema 999")):
+        damaged = tmp_path / "damaged"
+        shutil.rmtree(damaged, ignore_errors=True)
+        shutil.copytree(good, damaged)
+        with sqlite3.connect(damaged / "results.sqlite") as con:
+            con.execute(sql)
+        con.close()
+        for extra in ((), ("--experiment", "1"), ("--json",)):
+            done = invoke("results", damaged, *extra)
+            assert done.exit_code == 2 and words in done.stderr and "Traceback" not in done.stderr, (sql, extra, done.stderr)
+    done = invoke("results", good, "--experiment", str(10**23))
+    assert done.exit_code == 2 and "--experiment" in done.stderr + done.stdout

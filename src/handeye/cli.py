@@ -1019,7 +1019,7 @@ def _effort_text(value) -> str:
 @app.command("results")
 def results_command(
     out_dir: Path = typer.Argument(..., help="A results folder (holding results.sqlite)."),
-    experiment: Optional[int] = typer.Option(None, "--experiment", help="One experiment's summary, as `experiment --json` gives it."),
+    experiment: Optional[int] = typer.Option(None, "--experiment", min=1, max=SEED_MAX, help="One experiment's summary, as `experiment --json` gives it."),
     as_json: bool = typer.Option(False, "--json", help="Print JSON."),
 ) -> None:
     """The experiments in a results database: scene, settings digest, seed, runs, solved, effort."""
@@ -1027,43 +1027,49 @@ def results_command(
     from handeye.study.database import DatabaseError, Results
     from handeye.study.experiment import summarise
 
+    from handeye.semantics import Semantics, SemanticsError
+
     path = out_dir / "results.sqlite" if out_dir.is_dir() else out_dir
     if not path.is_file():
-        raise fail(f"{out_dir}: no results database there (expected {path})")
+        raise fail(f"{out_dir}: no results database there (expected {path if out_dir.is_dir() else out_dir / 'results.sqlite'})")
     try:
-        db = Results(path)
+        db = Results(path, read_only=True)  # listing changes nothing in the file
     except DatabaseError as exc:
         raise fail(str(exc))
+
+    def settings(e: dict) -> tuple[GPConfig, str]:
+        """The experiment's configuration and its semantics' label; a row this version did not write is refused by name."""
+        try:
+            return GPConfig(**e["config"]), Semantics.from_json(e["semantics"]).label()
+        except (TypeError, ValueError, KeyError, SemanticsError) as exc:
+            raise DatabaseError(f"{path}: experiment {e['id']}: its settings are not what this version wrote ({exc}); the database is damaged") from None
+
     try:
         listing = db.experiments()
         if experiment is not None:
             info = db.experiment_info(experiment)
             if info is None:
                 raise fail(f"--experiment {experiment}: no such experiment in {path} (ids: {', '.join(str(e['id']) for e in listing) or 'none'})")
-            config = GPConfig(**info["config"])
+            config, _ = settings(info)
             records = db.runs(experiment)
             summary = (summarise(records, config) if records else {"runs": 0}) | {k: info[k] for k in ("id", "name", "scene", "kinematics", "method", "seed", "digest", "semantics", "perturbation", "config")}
             print(json.dumps(summary, indent=2))
             return
         rows = []
         for e in listing:
-            effort = None
-            if e["runs"]:
-                config = GPConfig(**e["config"])
-                effort = summarise(db.runs(e["id"], generations=False), config)["effort"]["koza"]["effort"]
-            rows.append({k: e[k] for k in ("id", "name", "scene", "kinematics", "method", "seed", "runs", "solved", "digest")} | {"semantics": e["semantics"], "effort": effort})
+            config, label = settings(e)
+            effort = summarise(db.runs(e["id"], generations=False), config)["effort"]["koza"]["effort"] if e["runs"] else None
+            rows.append({k: e[k] for k in ("id", "name", "scene", "kinematics", "method", "seed", "runs", "solved", "digest")} | {"semantics": e["semantics"], "effort": effort, "label": label})
     except DatabaseError as exc:
         raise fail(str(exc))
     finally:
         db.close()
     if as_json:
-        print(json.dumps({"database": str(path), "experiments": rows}, indent=2))
+        print(json.dumps({"database": str(path), "experiments": [{k: v for k, v in r.items() if k != "label"} for r in rows]}, indent=2))
         return
-    from handeye.semantics import Semantics
-
     t = Table("id", "name", "method", "semantics", "seed", "runs", "solved", "effort (Koza)", "settings")
     for r in rows:
-        t.add_row(str(r["id"]), r["name"], r["method"], Semantics.from_json(r["semantics"]).label(), str(r["seed"]), str(r["runs"]), str(r["solved"]), _effort_text(r["effort"]), r["digest"][:10])
+        t.add_row(str(r["id"]), r["name"], r["method"], r["label"], str(r["seed"]), str(r["runs"]), str(r["solved"]), _effort_text(r["effort"]), r["digest"][:10])
     out.print(t)
 
 

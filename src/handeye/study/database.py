@@ -92,12 +92,18 @@ def _digest(settings: dict) -> str:
 class Results:
     """The results database of one output folder."""
 
-    def __init__(self, path: str | Path):
+    def __init__(self, path: str | Path, read_only: bool = False):
+        """Open (or make) the database at ``path``. ``read_only``: open an existing one for reading alone
+        (``handeye results``): nothing in the file is changed, not even a missing table made or the schema
+        migrated; an empty file or one without the tables of this version is refused."""
         self.path = Path(path)
         try:
-            self.db = sqlite3.connect(self.path, timeout=30)
-            self.db.execute("PRAGMA journal_mode=WAL")
-            self.db.execute("PRAGMA synchronous=NORMAL")  # WAL: a commit survives a crash of the program, not of the machine
+            if read_only:
+                self.db = sqlite3.connect(f"{self.path.resolve().as_uri()}?mode=ro", uri=True, timeout=30)
+            else:
+                self.db = sqlite3.connect(self.path, timeout=30)
+                self.db.execute("PRAGMA journal_mode=WAL")
+                self.db.execute("PRAGMA synchronous=NORMAL")  # WAL: a commit survives a crash of the program, not of the machine
             tables = {row[0] for row in self.db.execute("SELECT name FROM sqlite_master WHERE type='table'")}
             if tables:
                 check = self.db.execute("PRAGMA quick_check").fetchall()
@@ -107,13 +113,22 @@ class Results:
             raise DatabaseError(f"{self.path}: not a readable SQLite database ({exc})") from None
         if tables and "meta" not in tables:
             raise DatabaseError(f"{self.path}: a SQLite database, but not a handeye results database (tables: {', '.join(sorted(tables))})")
+        if read_only and not tables:
+            raise DatabaseError(f"{self.path}: an empty database: no experiment has been written to it")
         if "meta" in tables:
             row = self.db.execute("SELECT value FROM meta WHERE key='schema'").fetchone()
-            version = row[0] if row else "unknown"
+            version = str(row[0]) if row else "unknown"
+            if version == "3" and read_only:
+                raise DatabaseError(f"{self.path}: a schema-3 database (release 0.1); run an experiment on its folder once to migrate it, its runs kept")
             if version == "3":
                 self._migrate_from_3()
             elif version != str(SCHEMA_VERSION):
                 raise DatabaseError(f"{self.path}: results database of schema {version}, this version reads 3 and {SCHEMA_VERSION}; use another folder")
+        if read_only:
+            missing = sorted({"meta", "experiments", "runs", "generations", "trials"} - tables)
+            if missing:
+                raise DatabaseError(f"{self.path}: a damaged results database: its table(s) {', '.join(missing)} are missing; restore it from a copy or start a new folder")
+            return
         with self.db:
             self.db.executescript(_SCHEMA)
             self.db.execute("INSERT OR IGNORE INTO meta VALUES ('schema', ?)", (str(SCHEMA_VERSION),))
@@ -185,12 +200,18 @@ class Results:
         ).fetchone()
         return None if row is None else self._experiment_row(row)
 
-    @staticmethod
-    def _experiment_row(row) -> dict:
+    def _experiment_row(self, row) -> dict:
+        decoded = {}
+        for column, text, kinds in (("config", row[5], (dict,)), ("semantics", row[6], (dict,)), ("perturbation", row[7], (dict, type(None)))):
+            try:
+                decoded[column] = json.loads(text)
+            except (TypeError, ValueError):
+                decoded[column] = ...
+            if not isinstance(decoded[column], kinds):
+                raise DatabaseError(f"{self.path}: experiment {row[0]}: its {column} is not what this version wrote ({str(text)[:60]!r}); the database is damaged")
         return {
-            "id": row[0], "name": row[1], "scene": row[2], "kinematics": row[3], "method": row[4], "config": json.loads(row[5]),
-            "semantics": json.loads(row[6]), "perturbation": json.loads(row[7]), "seed": row[8], "world": row[9], "digest": row[10],
-            "runs": int(row[11] or 0), "solved": int(row[12] or 0),
+            "id": row[0], "name": row[1], "scene": row[2], "kinematics": row[3], "method": row[4], **decoded,
+            "seed": row[8], "world": row[9], "digest": row[10], "runs": int(row[11] or 0), "solved": int(row[12] or 0),
         }
 
     # -- runs ---------------------------------------------------------------
@@ -238,11 +259,18 @@ class Results:
         out = []
         for row in rows:
             run = row[0]
+            if not (row[2] is None or (isinstance(row[2], int) and row[2] >= 0)) or not isinstance(row[4], (int, float)):
+                bad = "solved_generation" if not (row[2] is None or (isinstance(row[2], int) and row[2] >= 0)) else "best_cost"
+                raise DatabaseError(f"{self.path}: experiment {experiment}, run {run}: the stored {bad} is not a number this version wrote ({row[2] if bad == 'solved_generation' else row[4]!r}); the database is damaged")
+            try:
+                seed, elite_sizes = json.loads(row[1]), json.loads(row[7])
+            except (TypeError, ValueError):
+                raise DatabaseError(f"{self.path}: experiment {experiment}, run {run}: its seed or elite sizes are not JSON; the database is damaged") from None
             out.append({
-                "run": run, "seed": json.loads(row[1]), "solved_generation": row[2],
+                "run": run, "seed": seed, "solved_generation": row[2],
                 "best_program": self._checked(row[3], experiment, run, "best_program"), "best_cost": row[4],
                 "first_solution": self._checked(row[5], experiment, run, "first_solution"), "best_solution": self._checked(row[6], experiment, run, "best_solution"),
-                "elite_sizes": json.loads(row[7]), "seconds": row[8], "generations": per_run.get(run, []),
+                "elite_sizes": elite_sizes, "seconds": row[8], "generations": per_run.get(run, []),
             })
         return out
 
