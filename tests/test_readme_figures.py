@@ -40,3 +40,29 @@ def test_report_markdown_prints_every_block_and_refuses_other_files(tmp_path):
     assert done.returncode == 2 and "not a results.json" in done.stderr and "Traceback" not in done.stderr
     done = subprocess.run([sys.executable, "-m", "handeye.cli", "report", str(tmp_path / "missing.json"), "--markdown"], capture_output=True, text=True)
     assert done.returncode == 2 and "cannot read" in done.stderr
+
+
+def test_report_update_refuses_what_it_cannot_rewrite_and_changes_nothing(tmp_path):
+    """--update on a file with no markers, an unclosed marker, or a binary file, and a results.json missing a section:
+    exit 2 naming the file, and the file left as it was; --markdown with --update is refused."""
+    from typer.testing import CliRunner
+
+    from handeye.cli import app
+
+    run = lambda *a: CliRunner().invoke(app, [str(x) for x in a])  # noqa: E731
+    partial = tmp_path / "partial.json"
+    data = json.loads(SNAPSHOT.read_text())
+    del data["table1"]
+    partial.write_text(json.dumps(data))
+    readme = tmp_path / "README.md"
+    readme.write_text(Path("README.md").read_text())
+    done = run("report", partial, "--update", readme)
+    assert done.exit_code == 2 and "has no table1 section" in done.stderr and readme.read_text() == Path("README.md").read_text()
+    cases = {"plain.md": (b"hello\n", "holds no figure markers"), "open.md": (b"<!-- figures:vision -->\nold\n", "has no <!-- /figures:vision -->"),
+             "picture.png": (b"\x89PNG\r\n\x1a\n\xff\xfe", "is not a UTF-8 text file")}
+    for name, (content, words) in cases.items():
+        (tmp_path / name).write_bytes(content)
+        done = run("report", SNAPSHOT, "--update", tmp_path / name)
+        assert done.exit_code == 2 and words in done.stderr and (tmp_path / name).read_bytes() == content, done.stderr
+    done = run("report", SNAPSHOT, "--update", readme, "--markdown")
+    assert done.exit_code == 2 and "give one of them" in done.stderr

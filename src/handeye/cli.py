@@ -1140,23 +1140,39 @@ def report_command(
     update: Optional[Path] = typer.Option(None, "--update", help="Rewrite the marked figure blocks of this README from RESULTS instead of printing them."),
 ) -> None:
     """The README's figure tables from a results file (the figures the README shows, printed from data)."""
+    import re
+
     from handeye.study import markdown as md
 
     if not markdown and update is None:
         raise fail("say --markdown (print the tables) or --update README.md (rewrite its marked blocks)")
+    if markdown and update is not None:
+        raise fail("--markdown prints the tables, --update rewrites a README's: give one of them")
     try:
         data = json.loads(results_file.read_text(encoding="utf-8"))
+        absent = [k for k in ("problems", "table1", "table2") if not (isinstance(data, dict) and data.get(k))]
+        if absent:
+            raise fail(f"{results_file}: has no {', '.join(absent)} {'section' if len(absent) == 1 else 'sections'}: not a results.json of `handeye reproduce`, or one cut short")
         blocks = md.blocks(data)
     except OSError as exc:
         raise fail(f"{results_file}: cannot read: {exc.strerror or exc}")
-    except (ValueError, KeyError, TypeError) as exc:
+    except (ValueError, KeyError, TypeError, AttributeError) as exc:
         raise fail(f"{results_file}: not a results.json of `handeye reproduce` ({type(exc).__name__}: {exc})")
     if update is not None:
         try:
             text = update.read_text(encoding="utf-8")
         except OSError as exc:
             raise fail(f"{update}: cannot read: {exc.strerror or exc}")
-        missing = sorted(set(blocks) - set(md.readme_blocks(text)))
+        except UnicodeDecodeError as exc:
+            raise fail(f"{update}: is not a UTF-8 text file (byte {exc.start}); --update takes a README in Markdown")
+        found = md.readme_blocks(text)
+        opened = re.findall(r"<!-- figures:([a-z0-9-]+) -->", text)
+        unclosed = sorted(set(opened) - set(found))
+        if unclosed:
+            raise fail(f"{update}: the marker <!-- figures:{unclosed[0]} --> has no <!-- /figures:{unclosed[0]} --> after it; nothing was changed")
+        if not found:
+            raise fail(f"{update}: holds no figure markers (<!-- figures:NAME --> ... <!-- /figures:NAME -->); nothing was changed")
+        missing = sorted(set(blocks) - set(found))
         from handeye.files import write_atomic
 
         write_atomic(update, md.update_readme(text, data).encode())
