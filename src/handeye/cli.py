@@ -908,7 +908,7 @@ def plan_command(
     method: Method = typer.Option("bfs", "--method", help="bfs (the optimum on the 5-degree lattice), rrtconnect or prm (OMPL, continuous joint space)."),
     kinematics: Kinematics = typer.Option("table", "--kinematics", help="table or model."),
     table: Optional[Path] = typer.Option(None, "--table", help="A look-up table file."),
-    time_limit: float = typer.Option(5.0, "--time-limit", min=0.001, help="The sampling planners' budget [s]."),
+    time_limit: float = typer.Option(5.0, "--time-limit", min=0.001, max=86400.0, help="The sampling planners' budget in seconds (at most a day)."),
     seed: int = typer.Option(1, "--seed", min=1, max=SEED_MAX, help="OMPL's random seed (the sampling planners)."),
     as_json: bool = typer.Option(False, "--json", help="Print JSON."),
 ) -> None:

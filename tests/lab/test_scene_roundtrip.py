@@ -53,7 +53,8 @@ def test_cleared_round_trip(scenes):
     cy=st.floats(50.0, 70.0),
     radius=st.floats(4.0, 25.0),
     dx=st.floats(-10.0, 5.0),
-    description=st.text(st.characters(min_codepoint=32, max_codepoint=0x2FFF, exclude_characters='"\\\x7f'), max_size=40),
+    description=st.text(st.characters(min_codepoint=32, max_codepoint=0x2FFF, exclude_characters='"\\', exclude_categories=("Cc", "Cf", "Cs", "Co", "Cn", "Zl", "Zp", "Zs"),
+                                      include_characters=" "), max_size=40),  # printable text (str.isprintable), spaces
 )
 def test_round_trip_preserves_floats_exactly(scenes, cx, cy, radius, dx, description):
     """Arbitrary float coordinates and plain-text descriptions come back bit for bit."""

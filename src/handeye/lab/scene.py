@@ -178,9 +178,13 @@ def parse_scene(text: str, source: str = "<string>") -> Scene:
     name = _required(source, data, "name", "name")
     if not isinstance(name, str) or not name.strip():
         raise SceneError(source, "name", "must be a non-empty string")
+    if not name.isprintable():
+        raise SceneError(source, "name", f"must be printable text, without control characters or line breaks, got {name!r}")
     description = data.get("description", "")
     if not isinstance(description, str):
         raise SceneError(source, "description", "must be a string")
+    if not all(c.isprintable() or c in "\n\t" for c in description):
+        raise SceneError(source, "description", f"must be printable text (line breaks and tabs allowed), got {description[:60]!r}")
 
     arm = ArmParams()
     if "arm" in data:

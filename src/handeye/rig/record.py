@@ -152,8 +152,8 @@ class Recording:
                 meta = json.loads(bytes(data["meta"]).decode())
                 events = json.loads(bytes(data["events"]).decode())
                 frames = data["frames"]
-        except KeyError as exc:
-            raise RigFileError(where, "", f"not a rig recording (no {exc} array)") from None
+        except KeyError:
+            raise RigFileError(where, "", "not a rig recording (it lacks the meta, events and frames arrays a recording holds)") from None
         except (OSError, ValueError, zipfile.BadZipFile, EOFError, UnicodeDecodeError) as exc:
             raise RigFileError(where, "", f"not a readable rig recording ({exc.__class__.__name__}: {exc}); corrupt or truncated?") from None
         if not isinstance(meta, dict) or meta.get("format") != FORMAT:
