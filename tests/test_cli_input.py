@@ -489,3 +489,14 @@ def test_results_reads_without_writing_and_refuses_damaged_rows_by_name(tmp_path
             assert done.exit_code == 2 and words in done.stderr and "Traceback" not in done.stderr, (sql, extra, done.stderr)
     done = invoke("results", good, "--experiment", str(10**23))
     assert done.exit_code == 2 and "--experiment" in done.stderr + done.stdout
+
+
+@pytest.mark.parametrize("extra, words", [
+    (("--reach-margin", "2"), "--reach-margin needs --robot"),
+    (("--robot", "--table", "t.npz"), "--table is the simulator's"),
+    (("--robot", "--kinematics", "model"), "--kinematics is the simulator's"),
+])
+def test_show_refuses_options_that_would_do_nothing(tmp_path, no_table, extra, words):
+    """`show` options of the other mode were ignored without a word; now refused before any run."""
+    done = invoke("show", "s+", "problem1", "-o", tmp_path / "a.gif", *extra)
+    assert done.exit_code == 2 and words in done.stderr, done.stderr

@@ -793,10 +793,14 @@ def show_command(
     semantics = _semantics(semantics_text)
     if robot and is_image(scene):
         raise fail(f"{scene}: --robot needs a built-in scene or a TOML scene for the lab's robot, not a picture")
-    name = Path(scene).stem if (scene.endswith(".toml") or is_image(scene)) else scene
+    name = _file_stem(Path(scene).stem if (scene.endswith(".toml") or is_image(scene)) else scene)
     path = _check_output(output or Path(f"{name}-{'robot' if robot else 'sim'}.gif"), (".gif",), "the animation")  # before the run
     if rig_spec is not None and not robot:
         raise fail("--rig needs --robot (the simulator's run needs no arm)")
+    if reach_margin and not robot:
+        raise fail("--reach-margin needs --robot (the simulator's run has the paper's rule)")
+    if robot and (table is not None or kinematics != "table"):
+        raise fail(f"{'--table' if table is not None else '--kinematics'} is the simulator's: with --robot the robot's own arm and camera run the program")
     if robot:
         from handeye.study.rig import Rig
         from handeye.vision import VisionError
