@@ -275,6 +275,8 @@ def test_a_terminal_is_a_program_even_where_a_file_has_its_name(tmp_path, monkey
     assert cli._read_program("see?").tolist() == parse("see?").tolist()
     assert cli._read_program(" s+ ").tolist() == parse("s+").tolist()
     assert cli._read_program("prog").tolist() == parse("(if-and hit? see? s+ s-)").tolist()  # a file by any other name is read
+    done = invoke("run", str(tmp_path), "problem1")
+    assert done.exit_code == 2 and "is a folder" in done.stderr, done.stderr
 
 
 @pytest.mark.parametrize("command", [

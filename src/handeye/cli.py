@@ -412,9 +412,9 @@ def eye_test_command(
 def figure_distortion(
     output: Path = typer.Option(..., "-o", "--output", help="The figure to write: a .png, .pdf or .svg file."),
     scene: str = typer.Option("problem1", "--scene", help="The scene naming the arm and camera."),
-    repeats: int = typer.Option(3, "--repeats", min=1),
+    repeats: int = typer.Option(3, "--repeats", min=1, help="Sweeps of the look-up table the figure is drawn from (as calibrate's)."),
 ) -> None:
-    """The paper's Fig. 8: the finger's imaged length over the workspace against its average."""
+    """The paper's Figure 8: the finger's imaged length over the workspace against its average."""
     output = _check_output(output, (".png", ".pdf", ".svg"), "the figure")  # before the table, which may take a sweep
     from handeye.study.figures import distortion_figure
     from handeye.study.rig import Rig
@@ -469,6 +469,12 @@ def _read_program(program: str):
         except OSError:  # not a name the file system could hold
             return False
 
+    try:
+        is_folder = not program.lstrip().startswith("(") and path.is_dir()
+    except OSError:
+        is_folder = False
+    if is_folder:
+        raise fail(f"{program}: is a folder; a program is an S-expression, given inline or in a text file")
     try:
         if path.suffix in (".sexp", ".lisp", ".txt") or is_file():
             try:
@@ -777,7 +783,7 @@ def show_command(
     table: Optional[Path] = typer.Option(None, "--table", help="A look-up table file."),
     seed: int = typer.Option(0, "--seed", min=0, max=SEED_MAX, help="The robot's seed (servo errors and camera noise)."),
     fps: float = typer.Option(12.0, "--fps", min=1.0, max=50.0, help="Frames per second."),
-    scale: int = typer.Option(2, "--scale", min=1, max=4, help="Enlarge the camera image this many times (simulator only)."),
+    scale: int = typer.Option(2, "--scale", min=1, max=4, help="Enlarge the camera image this many times."),
     reach_margin: float = typer.Option(0.0, "--reach-margin", min=0.0, help="With --robot: the target counts as reached only when the fingertip is seen this far inside its rim [px] (the rule of `evolve --robust --reach-margin`)."),
     semantics_text: str = typer.Option("default", "--semantics", help=SEMANTICS_HELP),
     as_json: bool = typer.Option(False, "--json", help="Print JSON."),

@@ -109,7 +109,8 @@ def ablate(
                     "effort_ratio": ratio, "size": gp_summary["size"],
                     "_first": gp_summary["first_solved"],
                 }
-                status(f"{name}: {problem}: P(M,0) {gp_summary['p0']:.3f}, effort {gp_summary['effort']}, random search {random['effort']}")
+                effort = lambda e: "none (no run solved)" if e is None else f"{e:,}"  # noqa: E731
+                status(f"{name}: {problem}: P(M,0) {gp_summary['p0']:.3f}, effort {effort(gp_summary['effort'])}, random search {effort(random['effort'])}")
             order = [p for p in PAPER_ORDER if p in problems]
             ordering = None
             if len(order) == len(PAPER_ORDER):
