@@ -69,6 +69,12 @@ def test_jog_one_step_with_frames(emulate, tmp_path, run_cli):
     assert again["moved"] and again["commanded"] == [85.0, -45.0, -45.0] and not again["contacts"]
     bad = run_cli("rig", "jog", rig, "knee", "+")
     assert bad.exit_code == 2 and "joint must be one of shoulder, elbow, wrist" in bad.stderr
+    sent = len(emulator.received)
+    (tmp_path / "a-file").write_text("x")
+    for args, words in ((("jog", rig, "shoulder", "+", "-o", tmp_path / "a-file"), "is a file, not a folder"), (("check", rig, "--overlay", tmp_path), "is a folder")):
+        refused = run_cli("rig", *args)  # the output is refused before the port is opened: no command reaches the controller
+        assert refused.exit_code == 2 and words in refused.stderr, refused.stderr
+    assert len(emulator.received) == sent
 
 
 @pytest.mark.slow

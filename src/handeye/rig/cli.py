@@ -140,6 +140,10 @@ def check_command(
     from handeye.vision import VisionError, draw_overlay, observe
 
     rigfile, recording = _rigfile(rig)
+    if overlay is not None:
+        from handeye.cli import _check_output
+
+        _check_output(overlay, (".png", ".jpg", ".jpeg"), "the overlay")  # before the port is opened
     report: dict = {"rig": rigfile.source, "port": rigfile.servo.port, "protocol": rigfile.servo.protocol, "camera": rigfile.camera.device}
     link = camera = None
     try:
@@ -212,6 +216,9 @@ def jog_command(
     if direction not in ("+", "-"):
         raise fail(f"direction must be + or -, got {direction!r}")
     command = joint[0] + direction
+    from handeye.cli import _check_folder
+
+    _check_folder(out_dir)  # before the arm moves
     with rig_session(rig, quiet=as_json) as session:
         robot = session.robot()
         before = robot.capture()
