@@ -43,8 +43,8 @@ def test_report_markdown_prints_every_block_and_refuses_other_files(tmp_path):
 
 
 def test_report_update_refuses_what_it_cannot_rewrite_and_changes_nothing(tmp_path):
-    """--update on a file with no markers, an unclosed marker, or a binary file, and a results.json missing a section:
-    exit 2 naming the file, and the file left as it was; --markdown with --update is refused."""
+    """--update on a file with no markers, an unclosed marker, or a binary file: exit 2 naming the file, and the file
+    left as it was; a results.json without Table 1 leaves the README's Table 1 as it is; --markdown with --update is refused."""
     from typer.testing import CliRunner
 
     from handeye.cli import app
@@ -56,8 +56,8 @@ def test_report_update_refuses_what_it_cannot_rewrite_and_changes_nothing(tmp_pa
     partial.write_text(json.dumps(data))
     readme = tmp_path / "README.md"
     readme.write_text(Path("README.md").read_text())
-    done = run("report", partial, "--update", readme)
-    assert done.exit_code == 2 and "has no table1 section" in done.stderr and readme.read_text() == Path("README.md").read_text()
+    done = run("report", partial, "--update", readme)  # Table 1's block is kept as it was, not replaced by rows of None
+    assert done.exit_code == 0 and readme.read_text() == Path("README.md").read_text() and "None" not in run("report", partial, "--markdown").stdout
     cases = {"plain.md": (b"hello\n", "holds no figure markers"), "open.md": (b"<!-- figures:vision -->\nold\n", "has no <!-- /figures:vision -->"),
              "picture.png": (b"\x89PNG\r\n\x1a\n\xff\xfe", "is not a UTF-8 text file")}
     for name, (content, words) in cases.items():

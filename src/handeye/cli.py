@@ -918,7 +918,7 @@ def plan_command(
     method: Method = typer.Option("bfs", "--method", help="bfs (the optimum on the 5-degree lattice), rrtconnect or prm (OMPL, continuous joint space)."),
     kinematics: Kinematics = typer.Option("table", "--kinematics", help="table or model."),
     table: Optional[Path] = typer.Option(None, "--table", help="A look-up table file."),
-    time_limit: float = typer.Option(5.0, "--time-limit", min=0.001, max=86400.0, help="The sampling planners' budget in seconds (at most a day)."),
+    time_limit: float = typer.Option(5.0, "--time-limit", min=0.001, max=86400.0, help="The sampling planners' budget [s], at most a day."),
     seed: int = typer.Option(1, "--seed", min=1, max=SEED_MAX, help="OMPL's random seed (the sampling planners)."),
     as_json: bool = typer.Option(False, "--json", help="Print JSON."),
 ) -> None:
@@ -1160,9 +1160,6 @@ def report_command(
         raise fail("--markdown prints the tables, --update rewrites a README's: give one of them")
     try:
         data = json.loads(results_file.read_text(encoding="utf-8"))
-        absent = [k for k in ("problems", "table1", "table2") if not (isinstance(data, dict) and data.get(k))]
-        if absent:
-            raise fail(f"{results_file}: has no {', '.join(absent)} {'section' if len(absent) == 1 else 'sections'}: not a results.json of `handeye reproduce`, or one cut short")
         blocks = md.blocks(data)
     except OSError as exc:
         raise fail(f"{results_file}: cannot read: {exc.strerror or exc}")

@@ -57,7 +57,8 @@ def _table(header: list[str], rows: list[list[str]]) -> str:
 
 
 def blocks(results: dict) -> dict[str, str]:
-    """Every figure table of the README, by name."""
+    """Every figure table of the README that ``results`` holds the data of, by name (``update_readme`` keeps the
+    README's own block where a table is not here)."""
     out = {}
     problems = results["problems"]
     names = list(problems)
@@ -85,7 +86,8 @@ def blocks(results: dict) -> dict[str, str]:
         r, paper = t1.get(n, {}), PAPER_TABLE1.get(n, {})
         rows.append([n, f"{r.get('solved')} / {r.get('runs')}", f"{_n(r.get('effort_koza'))} ({_n(paper.get('effort'))})", _n(r.get("random_effort_protocol")),
                      _n(r.get("ratio_protocol")), f"{_n(None if r.get('size') is None else round(r['size']))} ({paper.get('size', '-')})"])
-    out["table1-protocol"] = _table(["the paper's protocol", "runs solved", "effort, Koza (paper's Table 1)", "random search", "GP / random", "size of the best 40 (paper)"], rows)
+    if t1:  # a results file without Table 1 (a study's alone) prints no Table 1, rather than rows of None
+        out["table1-protocol"] = _table(["the paper's protocol", "runs solved", "effort, Koza (paper's Table 1)", "random search", "GP / random", "size of the best 40 (paper)"], rows)
     rows = []
     for n in names:
         r = t1.get(n, {})
@@ -108,7 +110,8 @@ def blocks(results: dict) -> dict[str, str]:
                       f"{_pct(r.get(f'{k}_trial_rate'))} of {r.get(f'{k}_trials', '-')} ({_ci(r.get(f'{k}_trial_ci'), True)})"]
         rows.append([n, cells[0], cells[1], _pct(paper.get("paper")), cells[2], cells[3], _pct(paper.get("ref15"))])
     head = f"robot, {k_trials} trials a program (95% Wilson)" if k_trials else "robot (95% Wilson)"
-    out["table2"] = _table([head, "table: reliable programs", "table: trials that succeed", "paper", "model: reliable programs", "model: trials that succeed", "paper's [15]"], rows)
+    if t2:
+        out["table2"] = _table([head, "table: reliable programs", "table: trials that succeed", "paper", "model: reliable programs", "model: trials that succeed", "paper's [15]"], rows)
     gap = gap_table(results)
     if gap:
         out["ideal-gap"] = _table(["ideal robot against the simulator", "programs", "table: runs that part (95% Wilson)", "first cause", "model: runs that part (95% Wilson)", "first cause",
