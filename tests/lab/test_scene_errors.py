@@ -113,7 +113,7 @@ CASES = [
     ("description-with-bell", scene_text(top=top(description='"ring\\u0007"')), "description", "must be printable text"),
     # the start pose puts the fingertip (134.9, 234.9), or a link, over the target: the camera would see it hidden
     ("start-tip-over-target", scene_text(target="center = [134.85, 234.85]\nradius = 12.0", obstacles=[]), "initial", "puts the arm over the target"),
-    ("start-link-over-target", scene_text(target="center = [40.0, 190.0]\nradius = 6.0", obstacles=[]), "initial", "puts the arm over the target"),
+    ("start-link-over-target", scene_text(target="center = [40.0, 190.0]\nradius = 6.0", obstacles=[]), "initial", "puts the arm over the target (its forearm"),
     ("obstacle-on-target", scene_text(target="center = [185.0, 120.0]\nradius = 12.0"), "obstacles[0]", "overlaps the target"),
     # the centre in view, the disc not: vision would read a cut, shifted target
     ("target-disc-past-view", scene_text(target="center = [250.0, 60.0]\nradius = 200.0"), "target.radius", "200 mm takes the target disc (x 50 to 450, y -140 to 260 mm) past the camera's view"),
@@ -160,6 +160,15 @@ def test_collinear_polygon_message():
     """A polygon whose points are in a line is reported as having no area, not as crossing itself."""
     with pytest.raises(SceneError, match="has no area"):
         parse_scene(scene_text(obstacles=[COLLINEAR]), source="bad.toml")
+
+
+def test_a_target_beside_the_fingertip_triangle_is_taken():
+    """The start-pose check is the camera's drawing: a target just off the fingertip's triangle (inside the tip's
+    circle, outside the triangle) loads; one over a corner of the triangle is refused, naming the fingertip."""
+    near = scene_text(target="center = [134.85, 246.5]\nradius = 3.0", obstacles=[])  # the triangle's side passes 1.1 mm below it
+    assert parse_scene(near).target.center == (134.85, 246.5)
+    with pytest.raises(SceneError, match=r"puts the arm over the target \(its fingertip"):
+        parse_scene(scene_text(target="center = [134.85, 217.35]\nradius = 10.0", obstacles=[]))  # over the lower corner
 
 
 def test_base_scene_is_valid():

@@ -298,16 +298,29 @@ def check_scene(scene: Scene) -> None:
         if hits:
             raise SceneError(source, "initial", f"is too close to obstacles[{hits[0].obstacle}]: within the servos' error (+-{', '.join(f'{e:.1f}' for e in envelope)} deg) the {hits[0].link} touches it")
     target_disc = shapely.Point(scene.target.center).buffer(scene.target.radius)
-    drawn = shapely.union_all([*shapely.buffer(world.link_segments(joints), arm.link_width / 2, cap_style="flat"),
-                               *shapely.buffer(shapely.points(joints[:3]), arm.marker_radius), shapely.Point(joints[3]).buffer(arm.tip_radius)])
-    if drawn.intersects(target_disc):
-        raise SceneError(source, "initial", f"puts the arm over the target (the fingertip at ({joints[3][0]:.1f}, {joints[3][1]:.1f})): "
+    covering = [name for name, shape in _drawn_arm(arm, joints) if shape.intersects(target_disc)]
+    if covering:
+        raise SceneError(source, "initial", f"puts the arm over the target (its {covering[0]}; the fingertip at ({joints[3][0]:.1f}, {joints[3][1]:.1f})): "
                                             "the camera would see the target partly hidden and misread it")
     for k, geom in enumerate(geoms):
         if geom.intersects(target_disc):
             raise SceneError(source, f"obstacles[{k}]", "overlaps the target")
     if not reachable_poses(scene).any():
         raise SceneError(source, "target", "is nowhere reachable: no collision-free pose on the 5-degree lattice puts the fingertip on it")
+
+
+def _drawn_arm(arm: ArmParams, joints: np.ndarray) -> list[tuple[str, object]]:
+    """The arm as the lab's camera draws it at ``joints`` (4, 2) [mm], by part: the three links (flat-ended bands of
+    the link width), the three joint markers (discs) and the fingertip (a triangle whose corners lie on the tip's
+    circle, one pointing along the finger)."""
+    links = shapely.buffer(world.link_segments(joints), arm.link_width / 2, cap_style="flat")
+    markers = shapely.buffer(shapely.points(joints[:3]), arm.marker_radius)
+    finger = joints[3] - joints[2]
+    u = finger / np.hypot(*finger)
+    v = np.array([-u[1], u[0]])
+    r = arm.tip_radius
+    tip = shapely.Polygon([joints[3] + r * u, joints[3] - 0.5 * r * u + 0.866 * r * v, joints[3] - 0.5 * r * u - 0.866 * r * v])
+    return [*zip(("upper arm", "forearm", "finger"), links), *zip(("shoulder marker", "elbow marker", "wrist marker"), markers), ("fingertip", tip)]
 
 
 def lattice_poses(arm: ArmParams) -> np.ndarray:
