@@ -381,7 +381,7 @@ def test_see_refuses_to_overwrite_the_frame_it_reads(tmp_path):
 
 def test_one_scene_file_spelled_two_ways_is_one_experiment(tmp_path, monkeypatch):
     """`experiment ./s.toml` then `experiment s.toml --runs 3` (and by its absolute path): one experiment, extended,
-    its first runs not run again."""
+    its first runs not run again; the scene is known by its file's name and contents, from any folder."""
     import json
     from types import SimpleNamespace
 
@@ -392,7 +392,13 @@ def test_one_scene_file_spelled_two_ways_is_one_experiment(tmp_path, monkeypatch
     monkeypatch.chdir(tmp_path)
     (tmp_path / "s.toml").write_text("")
     (tmp_path / "sub").mkdir()
-    assert scene_key("./s.toml") == scene_key("s.toml") == scene_key("sub/../s.toml") == scene_key(str(tmp_path / "s.toml")) == "s.toml"
+    key = scene_key("s.toml")
+    assert scene_key("./s.toml") == key == scene_key("sub/../s.toml") == scene_key(str(tmp_path / "s.toml")) and key.startswith("s.toml#")
+    monkeypatch.chdir(tmp_path / "sub")
+    assert scene_key("../s.toml") == key  # from another folder
+    (tmp_path / "sub" / "s.toml").write_text("# another scene of the same name")
+    assert scene_key("s.toml") != key  # another file of the same name
+    monkeypatch.chdir(tmp_path)
     assert scene_key("problem1") == "problem1" and scene_key("no-such.toml") == "no-such.toml"
     monkeypatch.setattr("handeye.cli._prepare", lambda *a: SimpleNamespace(name="tiny", world=tiny_world("reachable")))
     common = ["--workers", "1", "--population", "20", "--generations", "2", "--out", "res", "--json"]
@@ -405,7 +411,7 @@ def test_one_scene_file_spelled_two_ways_is_one_experiment(tmp_path, monkeypatch
     assert invoke("experiment", str(tmp_path / "s.toml"), "--runs", "3", *common).exit_code == 0
     assert seen == [2]
     listing = json.loads(invoke("results", "res", "--json").stdout)
-    assert len(listing["experiments"]) == 1 and listing["experiments"][0]["scene"] == "s.toml", listing
+    assert len(listing["experiments"]) == 1 and listing["experiments"][0]["scene"] == key, listing
 
 
 def test_an_interrupted_experiment_under_json_answers_on_stdout(tmp_path, monkeypatch):

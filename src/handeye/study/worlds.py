@@ -52,20 +52,20 @@ def is_image(spec: str) -> bool:
 
 
 def scene_key(spec: str) -> str:
-    """How a scene names itself in an experiment's identity: a built-in scene's name as it is; a file's path made
-    one spelling (``./s.toml``, ``s.toml``, ``sub/../s.toml`` and the absolute path of the same file are one scene),
-    relative to the working folder when the file is under it, so that a copied project keeps its experiments."""
+    """How a scene names itself in an experiment's identity: a built-in scene's name as it is; a file by its name
+    and a digest of its bytes (``s.toml#1f2e3d4c5b6a7980``), so that the same file spelled any way and from any
+    folder (``./s.toml``, ``s.toml``, ``proj/s.toml``, its absolute path) is one experiment, and two files of
+    one name but other contents are two."""
+    import hashlib
+
     path = Path(spec)
     try:
         if not path.is_file():
             return spec
-        resolved = path.resolve()
-    except (OSError, RuntimeError):  # a name the file system cannot hold, a symlink loop: no file, the name as given
+        digest = hashlib.sha256(path.read_bytes()).hexdigest()[:16]
+    except OSError:  # a name the file system cannot hold, or a file that cannot be read: the name as given
         return spec
-    try:
-        return resolved.relative_to(Path.cwd().resolve()).as_posix()
-    except ValueError:
-        return resolved.as_posix()
+    return f"{path.name}#{digest}"
 
 
 def camera_size(table: LookupTable | None, rig: Rig) -> tuple[int, int]:
