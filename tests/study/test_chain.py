@@ -8,6 +8,7 @@ import sys
 import cv2
 import numpy as np
 import pytest
+from small_report_options import SMALL_OPTIONS
 
 from handeye.gp.evolve import GPConfig, evolve
 from handeye.lab.scene import load_scene
@@ -177,7 +178,7 @@ def test_reproduce_end_to_end_small(lab_table, small_report, tmp_path):
 
     copy = tmp_path / "again"
     shutil.copytree(out, copy)
-    again = subprocess.run([sys.executable, "-m", "handeye.cli", "reproduce", "--out", str(copy), "--runs-scale", "0.5", "--scale-runs", "24", "--table2-trials", "10", "--paper-only"],
+    again = subprocess.run([sys.executable, "-m", "handeye.cli", "reproduce", "--out", str(copy), "--runs-scale", "0.5", "--scale-runs", "24", *SMALL_OPTIONS[SMALL_OPTIONS.index("--table2-trials"):][:2], "--paper-only"],
                            capture_output=True, text=True, env=env)
     assert again.returncode == 0, again.stderr
     assert json.loads((copy / "results.json").read_text())["table1"] == data["table1"]

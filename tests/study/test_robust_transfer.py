@@ -103,7 +103,7 @@ def test_evolve_robust_cli_takes_a_seeded_start(lab_table, tmp_path):
     assert data[0]["pool"] == {"programs": 2, "draws": 2} and data[0]["generations"] == data[1]["generations"]
     bad_line = tmp_path / "bad.txt"
     bad_line.write_text("# a pool\n(if-not see? s-)\n")
-    for args, word in ((("--pool-draws", "2"), "--pool"), (("--pool", str(bad_line), "--pool-draws", "1"), "bad.txt:2:"),
+    for args, word in ((("--pool-draws", "2"), "--pool"), (("--pool", str(bad_line), "--pool-draws", "1"), "bad.txt:2:16: 'if-not' takes 3 arguments"),
                        (("--pool", str(pool), "--pool-draws", "40"), "pool_draws"), (("--pool", str(tmp_path / "none.txt")), "cannot read")):
         bad = cli(*args, "-o", str(tmp_path / "bad.sexp"))
         assert bad.returncode == 2 and word in bad.stderr and "Traceback" not in bad.stderr, bad.stderr
