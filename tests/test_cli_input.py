@@ -508,3 +508,17 @@ def test_show_refuses_options_that_would_do_nothing(tmp_path, no_table, extra, w
     """`show` options of the other mode were ignored without a word; now refused before any run."""
     done = invoke("show", "s+", "problem1", "-o", tmp_path / "a.gif", *extra)
     assert done.exit_code == 2 and words in done.stderr, done.stderr
+
+
+def test_ablate_refuses_a_scene_given_twice(tmp_path, no_table, monkeypatch):
+    """`ablate problem1 problem1` was taken without a word (the second overwrote the first); now refused before any
+    work; so are two scene files of one scene name."""
+    from types import SimpleNamespace
+
+    from cli_helpers import tiny_world
+
+    done = invoke("ablate", "problem1", "problem1", "--runs", "1", "--out", tmp_path / "abl")
+    assert done.exit_code == 2 and "given twice" in done.stderr and not (tmp_path / "abl").exists()
+    monkeypatch.setattr("handeye.cli._prepare", lambda *a: SimpleNamespace(name="tiny", world=tiny_world()))
+    done = invoke("ablate", "a.toml", "b.toml", "--runs", "1", "--out", tmp_path / "abl2")
+    assert done.exit_code == 2 and "named 'tiny', as another scene given is" in done.stderr, done.stderr

@@ -1106,11 +1106,16 @@ def ablate_command(
         chosen = {n: variant(n) for n in variant_names} if variant_names else dict(VARIANTS)
     except SemanticsError as exc:
         raise fail(f"--variant: {exc}")
-    results = _open_results(out_dir)
     names = scenes or ["problem1", "problem2", "problem3"]
+    repeated = sorted({n for n in names if names.count(n) > 1})
+    if repeated:
+        raise fail(f"the scene {repeated[0]} is given twice: each scene is ablated once")
+    results = _open_results(out_dir)
     worlds = {}
     for name in names:
         prepared = _prepare(name, "table", table, as_json)
+        if prepared.name in worlds:  # two files of one scene name: their results would go under one name
+            raise fail(f"{name}: its scene is named {prepared.name!r}, as another scene given is; give scenes of distinct names")
         worlds[prepared.name] = prepared.world
     factory = None
     if not as_json:
