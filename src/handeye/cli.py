@@ -460,23 +460,19 @@ def _read_program(program: str):
     from handeye.program import TERMINALS, ProgramError, parse
 
     path = Path(program)
+    # an S-expression, however long, or a program of one terminal (a file named `see?` is not meant), is inline
+    inline = program.lstrip().startswith("(") or program.strip() in TERMINALS
 
-    def is_file() -> bool:
-        if program.lstrip().startswith("(") or program.strip() in TERMINALS:
-            return False  # an S-expression, however long, or a program of one terminal (a file named `see?` is not meant)
+    def on_disk(test) -> bool:
         try:
-            return path.is_file()
+            return not inline and test()
         except OSError:  # not a name the file system could hold
             return False
 
-    try:
-        is_folder = not program.lstrip().startswith("(") and path.is_dir()
-    except OSError:
-        is_folder = False
-    if is_folder:
+    if on_disk(path.is_dir):
         raise fail(f"{program}: is a folder; a program is an S-expression, given inline or in a text file")
     try:
-        if path.suffix in (".sexp", ".lisp", ".txt") or is_file():
+        if path.suffix in (".sexp", ".lisp", ".txt") or on_disk(path.is_file):
             try:
                 text = path.read_text(encoding="utf-8-sig")  # a byte-order mark some editors write is not a symbol
             except OSError as exc:
@@ -1035,9 +1031,8 @@ def results_command(
     """The experiments in a results database: scene, settings digest, seed, runs, solved, effort."""
     from handeye.gp.evolve import GPConfig
     from handeye.study.database import DatabaseError, Results
-    from handeye.study.experiment import summarise
-
     from handeye.semantics import Semantics, SemanticsError
+    from handeye.study.experiment import summarise
 
     path = out_dir / "results.sqlite" if out_dir.is_dir() else out_dir
     if not path.is_file():
@@ -1155,8 +1150,6 @@ def report_command(
     update: Optional[Path] = typer.Option(None, "--update", help="Rewrite the marked figure blocks of this README from RESULTS instead of printing them."),
 ) -> None:
     """The README's figure tables from a results file (the figures the README shows, printed from data)."""
-    import re
-
     from handeye.study import markdown as md
 
     if not markdown and update is None:
@@ -1178,8 +1171,7 @@ def report_command(
         except UnicodeDecodeError as exc:
             raise fail(f"{update}: is not a UTF-8 text file (byte {exc.start}); --update takes a README in Markdown")
         found = md.readme_blocks(text)
-        opened = re.findall(r"<!-- figures:([a-z0-9-]+) -->", text)
-        unclosed = sorted(set(opened) - set(found))
+        unclosed = md.unclosed_blocks(text)
         if unclosed:
             raise fail(f"{update}: the marker <!-- figures:{unclosed[0]} --> has no <!-- /figures:{unclosed[0]} --> after it; nothing was changed")
         if not found:

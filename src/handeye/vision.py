@@ -512,14 +512,19 @@ def observe(image: np.ndarray, params: VisionParams = LAB_VISION) -> Observation
     return Observation(joints=joints, target_center=center, target_radius=radius, target_mask=region, obstacle_mask=obstacle_mask(image, params), arm_mask=arm, params=params)
 
 
+def _tinted(image: np.ndarray, regions, weight: float, scale: int = 2) -> np.ndarray:
+    """The frame scaled up ``scale`` times, each (mask, BGR colour) of ``regions`` painted over it at ``weight``."""
+    canvas = cv2.resize(image, None, fx=scale, fy=scale, interpolation=cv2.INTER_NEAREST)
+    tint = canvas.copy()
+    for mask, colour in regions:
+        tint[cv2.resize(mask.astype(np.uint8), None, fx=scale, fy=scale, interpolation=cv2.INTER_NEAREST).astype(bool)] = colour
+    return cv2.addWeighted(canvas, 1.0 - weight, tint, weight, 0)
+
+
 def draw_overlay(image: np.ndarray, observation: Observation) -> np.ndarray:
     """A copy of the frame with what vision found drawn on it, scaled up 2x."""
     scale = 2
-    canvas = cv2.resize(image, None, fx=scale, fy=scale, interpolation=cv2.INTER_NEAREST)
-    tint = canvas.copy()
-    big = lambda m: cv2.resize(m.astype(np.uint8), None, fx=scale, fy=scale, interpolation=cv2.INTER_NEAREST).astype(bool)
-    tint[big(observation.obstacle_mask)] = (0, 0, 255)
-    canvas = cv2.addWeighted(canvas, 0.6, tint, 0.4, 0)
+    canvas = _tinted(image, [(observation.obstacle_mask, (0, 0, 255))], 0.4, scale)
     c = observation.target_center * scale
     cv2.circle(canvas, (int(round(c[0])), int(round(c[1]))), int(round(observation.target_radius * scale)), (0, 255, 255), 1, cv2.LINE_AA)
     points = observation.joints * scale
@@ -537,12 +542,6 @@ def draw_regions(image: np.ndarray, params: VisionParams = LAB_VISION) -> np.nda
     obstacles red, the target's green yellow, the links orange and the markers' blue cyan; what the frame
     lacks (or shows where it should not) is then plain to see."""
     image = _check_frame(image)
-    scale = 2
-    canvas = cv2.resize(image, None, fx=scale, fy=scale, interpolation=cv2.INTER_NEAREST)
-    tint = canvas.copy()
-    big = lambda m: cv2.resize(m.astype(np.uint8), None, fx=scale, fy=scale, interpolation=cv2.INTER_NEAREST).astype(bool)  # noqa: E731
-    for mask, colour in ((obstacle_mask(image, params), (0, 0, 255)), (target_mask(image, params), (0, 255, 255)),
-                         (link_mask(image, params), (0, 140, 255)), (marker_binary(image, params) > 0, (255, 255, 0))):
-        tint[big(mask)] = colour
-    return cv2.addWeighted(canvas, 0.4, tint, 0.6, 0)
+    return _tinted(image, [(obstacle_mask(image, params), (0, 0, 255)), (target_mask(image, params), (0, 255, 255)),
+                           (link_mask(image, params), (0, 140, 255)), (marker_binary(image, params) > 0, (255, 255, 0))], 0.6)
 

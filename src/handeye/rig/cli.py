@@ -131,7 +131,7 @@ def check_command(
     import cv2
     import numpy as np
 
-    from handeye.cli import EXIT_FAILED, _write_png, fail
+    from handeye.cli import EXIT_FAILED, _check_output, _write_png, fail
     from handeye.rig.camera import Webcam
     from handeye.rig.errors import RigError
     from handeye.rig.record import open_io
@@ -141,8 +141,6 @@ def check_command(
 
     rigfile, recording = _rigfile(rig)
     if overlay is not None:
-        from handeye.cli import _check_output
-
         _check_output(overlay, (".png", ".jpg", ".jpeg"), "the overlay")  # before the port is opened
     report: dict = {"rig": rigfile.source, "port": rigfile.servo.port, "protocol": rigfile.servo.protocol, "camera": rigfile.camera.device}
     link = camera = None
@@ -208,7 +206,7 @@ def jog_command(
     """One step of one joint from the initial pose, with the camera's frame before and after."""
     import numpy as np
 
-    from handeye.cli import _write_png, fail
+    from handeye.cli import _check_folder, _write_png, fail
     from handeye.robot import apply_motion
 
     if joint not in JOINT_WORDS:
@@ -216,8 +214,6 @@ def jog_command(
     if direction not in ("+", "-"):
         raise fail(f"direction must be + or -, got {direction!r}")
     command = joint[0] + direction
-    from handeye.cli import _check_folder
-
     _check_folder(out_dir)  # before the arm moves
     with rig_session(rig, quiet=as_json) as session:
         robot = session.robot()

@@ -205,9 +205,10 @@ class Results:
         for column, text, kinds in (("config", row[5], (dict,)), ("semantics", row[6], (dict,)), ("perturbation", row[7], (dict, type(None)))):
             try:
                 decoded[column] = json.loads(text)
+                readable = isinstance(decoded[column], kinds)
             except (TypeError, ValueError):
-                decoded[column] = ...
-            if not isinstance(decoded[column], kinds):
+                readable = False
+            if not readable:
                 raise DatabaseError(f"{self.path}: experiment {row[0]}: its {column} is not what this version wrote ({str(text)[:60]!r}); the database is damaged")
         return {
             "id": row[0], "name": row[1], "scene": row[2], "kinematics": row[3], "method": row[4], **decoded,
@@ -259,9 +260,9 @@ class Results:
         out = []
         for row in rows:
             run = row[0]
-            if not (row[2] is None or (isinstance(row[2], int) and row[2] >= 0)) or not isinstance(row[4], (int, float)):
-                bad = "solved_generation" if not (row[2] is None or (isinstance(row[2], int) and row[2] >= 0)) else "best_cost"
-                raise DatabaseError(f"{self.path}: experiment {experiment}, run {run}: the stored {bad} is not a number this version wrote ({row[2] if bad == 'solved_generation' else row[4]!r}); the database is damaged")
+            for column, value, fits in (("solved_generation", row[2], row[2] is None or (isinstance(row[2], int) and row[2] >= 0)), ("best_cost", row[4], isinstance(row[4], (int, float)))):
+                if not fits:
+                    raise DatabaseError(f"{self.path}: experiment {experiment}, run {run}: the stored {column} is not a number this version wrote ({value!r}); the database is damaged")
             try:
                 seed, elite_sizes = json.loads(row[1]), json.loads(row[7])
             except (TypeError, ValueError):

@@ -183,11 +183,17 @@ def render(results: dict) -> str:
 
 
 MARKER = re.compile(r"<!-- figures:([a-z0-9-]+) -->\n(.*?)<!-- /figures:\1 -->", re.S)
+OPENING = re.compile(r"<!-- figures:([a-z0-9-]+) -->")
 
 
 def readme_blocks(text: str) -> dict[str, str]:
     """The figure blocks a README holds between its markers."""
     return {m.group(1): m.group(2).rstrip("\n") for m in MARKER.finditer(text)}
+
+
+def unclosed_blocks(text: str) -> list[str]:
+    """The names of the blocks a README opens but does not close after (their markers unclosed or reversed)."""
+    return sorted(set(OPENING.findall(text)) - set(readme_blocks(text)))
 
 
 def update_readme(text: str, results: dict) -> str:
