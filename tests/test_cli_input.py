@@ -522,3 +522,72 @@ def test_ablate_refuses_a_scene_given_twice(tmp_path, no_table, monkeypatch):
     monkeypatch.setattr("handeye.cli._prepare", lambda *a: SimpleNamespace(name="tiny", world=tiny_world()))
     done = invoke("ablate", "a.toml", "b.toml", "--runs", "1", "--out", tmp_path / "abl2")
     assert done.exit_code == 2 and "named 'tiny', as another scene given is" in done.stderr, done.stderr
+
+
+@pytest.mark.parametrize("args, where", [
+    (("experiment", "problem1", "--out", ""), "--out"),
+    (("experiment", "problem1", "--out="), "--out"),
+    (("reproduce", "--out", ""), "--out"),
+    (("scene", "render", "problem1", "-o", ""), "-o"),
+    (("see", ""), "argument 2 (after see)"),
+    (("evolve", "problem1", "--table", ""), "--table"),
+])
+def test_an_empty_value_is_refused_before_any_work(tmp_path, monkeypatch, no_table, args, where):
+    """An empty string (``--out ""``, ``--out=``) is refused naming its option or position, exit 2, nothing written:
+    ``Path("")`` is the working folder, where the results, a report or a picture would have gone."""
+    monkeypatch.chdir(tmp_path)
+    done = invoke(*args)
+    assert done.exit_code == 2, done.output
+    assert done.stderr == f"error: {where}: an empty value (an empty path would mean the working folder); give one\n", done.stderr
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_an_interrupted_ablation_counts_the_runs_of_the_whole_ablation(tmp_path, monkeypatch):
+    """Ctrl-C in the third experiment of `ablate --json`: saved counts the two finished experiments' runs and the
+    third's, total every experiment's (each variant's GP runs, and random search once a distinct reading)."""
+    import json
+    from types import SimpleNamespace
+
+    from cli_helpers import tiny_world
+
+    from handeye.semantics import VARIANTS
+    from handeye.study import ablation
+    from handeye.study.experiment import Interrupted
+
+    calls = []
+
+    def experiment(world, results, name, problem, *, runs, **kwargs):
+        calls.append(name)
+        if len(calls) == 3:
+            raise Interrupted(2, runs)
+        return [{"solved_generation": 0, "elite_sizes": [40]} for _ in range(runs)]
+
+    monkeypatch.setattr("handeye.cli._prepare", lambda *a: SimpleNamespace(name="tiny", world=tiny_world()))
+    monkeypatch.setattr(ablation, "run_experiment", experiment)
+    done = invoke("ablate", "problem1", "--runs", "5", "--workers", "1", "--out", tmp_path / "abl", "--json")
+    randoms = len({ablation.random_semantics(s) for s in VARIANTS.values()})
+    total = 5 * (len(VARIANTS) + randoms)
+    assert done.exit_code == 130, done.output
+    assert json.loads(done.stdout) == {"interrupted": True, "saved": 12, "total": total,
+                                       "message": f"interrupted: 12 of {total} runs saved; run the same command again to go on"}
+
+
+def test_see_tells_the_vision_error_when_its_overlay_cannot_be_written(tmp_path, monkeypatch):
+    """A frame vision cannot read, and its regions overlay failing to write (a full disk): exit 1 with vision's error,
+    the overlay's failure told beside it; the write error does not take the vision error's place."""
+    import errno
+
+    import cv2
+    import numpy as np
+
+    frame = tmp_path / "blank.png"
+    cv2.imwrite(str(frame), np.full((240, 320, 3), (190, 200, 210), np.uint8))  # a bench with nothing on it
+
+    def full(path, data):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr("handeye.files.write_atomic", full)
+    done = invoke("see", frame, "--overlay", tmp_path / "why.png")
+    assert done.exit_code == 1, done.output
+    assert "cannot read the frame" in done.stderr and "target" in done.stderr
+    assert "(--overlay " in done.stderr and "cannot write: No space left on device)" in done.stderr

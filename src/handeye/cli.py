@@ -14,11 +14,25 @@ from pathlib import Path
 from typing import Literal, Optional
 
 import typer
+import typer.core
 from rich.console import Console
 from rich.table import Table
 
+
+class _Commands(typer.core.TyperGroup):
+    """The root command: an empty argument (``--out ""``, ``--out=``) is refused before any command runs. Every value
+    the commands take is a name, a number or a path, and an empty path would be taken for the working folder."""
+
+    def parse_args(self, ctx, args):
+        for i, arg in enumerate(args):
+            if arg == "" or (arg.startswith("--") and arg.endswith("=")):
+                where = arg[:-1] if arg else (args[i - 1] if i and args[i - 1].startswith("-") else f"argument {i + 1} (after {args[i - 1]})" if i else "argument 1")
+                raise fail(f"{where}: an empty value (an empty path would mean the working folder); give one")
+        return super().parse_args(ctx, args)
+
+
 # rich_markup_mode=None: help texts are plain text, so that units in brackets ("[px]", "[s]") are shown, not taken for markup
-app = typer.Typer(add_completion=False, no_args_is_help=True, rich_markup_mode=None, help="Hand-eye learning by genetic programming (Chongstitvatana and Polvichai).")
+app = typer.Typer(cls=_Commands, add_completion=False, no_args_is_help=True, rich_markup_mode=None, help="Hand-eye learning by genetic programming (Chongstitvatana and Polvichai).")
 scene_app = typer.Typer(no_args_is_help=True, rich_markup_mode=None, help="List, inspect and render scenes.")
 app.add_typer(scene_app, name="scene")
 from handeye.rig.cli import rig_app, rig_session  # noqa: E402  (the bench's commands; --rig for the others)
@@ -360,11 +374,17 @@ def see_command(
     except VisionError as exc:
         note = ""
         if overlay is not None:  # what the colour thresholds found, to see why
+            import cv2
+
+            from handeye.files import write_atomic
+
             try:
-                _write_png(overlay, draw_regions(frame))
+                write_atomic(overlay, cv2.imencode(overlay.suffix.lower(), draw_regions(frame))[1].tobytes())
                 note = f" (--overlay {overlay}: the colour regions vision found)"
             except VisionError:  # not a colour frame at all: nothing to draw
                 pass
+            except OSError as write_error:  # the vision error is the answer; the overlay's failure is told beside it
+                note = f" (--overlay {overlay}: cannot write: {write_error.strerror})"
         raise fail(f"{image}: cannot read the frame: {exc}{note}", EXIT_FAILED)
     except ValueError as exc:
         raise fail(str(exc))
@@ -918,7 +938,7 @@ def plan_command(
     seed: int = typer.Option(1, "--seed", min=1, max=SEED_MAX, help="OMPL's random seed (the sampling planners)."),
     as_json: bool = typer.Option(False, "--json", help="Print JSON."),
 ) -> None:
-    """A planning baseline in the simulator: the shortest lattice path, or RRT-Connect / PRM."""
+    """A planning baseline in the simulator: the shortest lattice path, or RRT-Connect / PRM. Exits 1 when no path is found (the JSON says "found": false)."""
     from handeye.planning import METHODS
     from handeye.planning.scenes import plan_scene
 
@@ -933,10 +953,12 @@ def plan_command(
         raise fail(str(exc))
     if as_json:
         print(json.dumps({"scene": prepared.name, "kinematics": kinematics} | result.to_json(), indent=2))
+        if not result.found:
+            raise typer.Exit(EXIT_FAILED)
         return
     if not result.found:
         out.print(f"{prepared.name}, {method}: no path found in {result.seconds:.2f} s ({result.detail.get('status', 'no lattice path to the target')})")
-        return
+        raise typer.Exit(EXIT_FAILED)
     unit = "moves" if method == "bfs" else "5-degree steps of joint travel"
     check = "the simulator's move rules" if method == "bfs" else "the dense re-check"
     out.print(f"{prepared.name}, {method}: a path of {result.path_steps:.4g} {unit}, fingertip {result.path_px:.1f} px, in {result.seconds:.2f} s; {check}: {'valid' if result.valid else 'INVALID'}")

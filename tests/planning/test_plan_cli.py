@@ -92,3 +92,18 @@ def test_bad_seed_and_kinematics_are_bad_input(truth_table):
         assert result.exit_code == 2, result.output
         assert value in result.output and "Traceback" not in result.output
         assert result.exception is None or isinstance(result.exception, SystemExit)
+
+
+def test_no_path_exits_1(truth_table, monkeypatch):
+    """A planner that finds no path: exit 1 (the work failed), with --json still the whole answer ("found": false) on
+    stdout, and without it the one line saying so."""
+    import handeye.planning.scenes as scenes
+    from handeye.planning.result import Plan
+
+    monkeypatch.setattr(scenes, "plan_scene", lambda method, prepared, **kw: Plan(method, False, (), None, 0.01, detail={"status": "Timeout"}))
+    result = run("plan", "problem1", "--method", "rrtconnect", "--json", "--table", str(truth_table))
+    assert result.exit_code == 1, result.output
+    data = json.loads(result.stdout)
+    assert data["found"] is False and data["path"] == [] and data["scene"] == "problem1"
+    human = run("plan", "problem1", "--method", "rrtconnect", "--table", str(truth_table))
+    assert human.exit_code == 1 and "problem1, rrtconnect: no path found in 0.01 s (Timeout)" in human.stdout

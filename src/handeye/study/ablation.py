@@ -28,7 +28,7 @@ import numpy as np
 from handeye.gp.evolve import GPConfig
 from handeye.semantics import DEFAULT, VARIANTS, Semantics
 from handeye.study.database import Results
-from handeye.study.experiment import RunPool, run_experiment
+from handeye.study.experiment import Interrupted, RunPool, run_experiment
 from handeye.study.statistics import bootstrap_effort_interval, effort_ordering, effort_report
 
 PAPER_ORDER = ("problem2", "problem1", "problem3")  # the paper: "The problem 2 is easiest ... The problem 3 is hardest"
@@ -83,10 +83,15 @@ def ablate(
     progress_factory: Callable[[str], Callable[[int, int], None]] | None = None,
     status: Callable[[str], None] = lambda m: None,
 ) -> dict:
-    """The ablation over ``worlds`` (problem name -> SimWorld); the JSON of ``handeye ablate``."""
+    """The ablation over ``worlds`` (problem name -> SimWorld); the JSON of ``handeye ablate``.
+
+    Ctrl-C: :class:`Interrupted` counting the runs of the whole ablation (GP and random search, every variant and
+    problem), the experiments finished before the one interrupted in full."""
     started = time.perf_counter()
     out_variants = []
     random_cache: dict[tuple, dict] = {}
+    experiments = len(variants) * len(worlds) + len({(problem, random_semantics(s)) for s in variants.values() for problem in worlds})
+    finished = 0  # experiments of this ablation run to their end
     pool = RunPool(list(worlds.values()), workers) if workers > 1 else None
     try:
         for name, semantics in variants.items():
@@ -94,10 +99,12 @@ def ablate(
             for problem, world in worlds.items():
                 bar = progress_factory(f"{name}: {problem} GP") if progress_factory else None
                 gp = run_experiment(world, results, f"{problem}/ablate", problem, runs=runs, seed=seed, config=config, workers=workers, progress=bar, semantics=semantics, pool=pool)
+                finished += 1
                 key = (problem, random_semantics(semantics))
                 if key not in random_cache:
                     bar = progress_factory(f"{name}: {problem} random search") if progress_factory else None
                     rs = run_experiment(world, results, f"{problem}/random", problem, runs=runs, seed=seed, config=config, workers=workers, progress=bar, semantics=random_semantics(semantics), method="random", pool=pool)
+                    finished += 1
                     random_cache[key] = effort_summary(rs, config, seed)
                 gp_summary = effort_summary(gp, config, seed)
                 random = random_cache[key]
@@ -121,9 +128,11 @@ def ablate(
                 "name": name, "semantics": semantics.to_json(), "problems": problems,
                 "p_order": None if ordering is None else ordering["p_order"], "order": ordering,
             })
-    except BaseException:
+    except BaseException as exc:
         if pool is not None:
             pool.stop()
+        if isinstance(exc, Interrupted):
+            raise Interrupted(finished * runs + exc.saved, experiments * runs) from None
         raise
     if pool is not None:
         pool.close()
