@@ -147,3 +147,48 @@ def test_vignette_darkens_corners(problem1):
     centre = frame[120, 160]
     corner = frame[2, 317]
     np.testing.assert_allclose(corner / centre, 1 - 0.12, atol=0.02)
+
+
+def _shoelace(polygon: np.ndarray) -> float:
+    x, y = polygon[:, 0], polygon[:, 1]
+    return 0.5 * abs(float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))))
+
+
+def test_clipping_a_polygon_to_a_box_by_hand():
+    """A square half over the box's right side keeps its left half; a concave U across the bottom keeps its two
+    arms' stubs and the part of its base inside; a polygon inside is returned as it is; one outside is empty."""
+    from handeye.lab.camera import _clip_to_box
+
+    square = np.array([[5.0, 0.0], [15.0, 0.0], [15.0, 10.0], [5.0, 10.0]])
+    cut = _clip_to_box(square, 0.0, 0.0, 10.0, 10.0)
+    assert _shoelace(cut) == pytest.approx(50.0) and cut[:, 0].max() == 10.0
+    u = np.array([[1.0, -5.0], [9.0, -5.0], [9.0, 8.0], [7.0, 8.0], [7.0, 2.0], [3.0, 2.0], [3.0, 8.0], [1.0, 8.0]])
+    assert _shoelace(_clip_to_box(u, 0.0, 0.0, 10.0, 10.0)) == pytest.approx(_shoelace(u) - 8.0 * 5.0)
+    inside = np.array([[1.0, 1.0], [4.0, 1.5], [2.0, 3.0]])
+    assert _clip_to_box(inside, 0.0, 0.0, 10.0, 10.0) is inside
+    assert len(_clip_to_box(inside + 100.0, 0.0, 0.0, 10.0, 10.0)) == 0
+
+
+def test_an_obstacle_reaching_metres_off_the_bench_is_drawn_as_its_part_in_view():
+    """A triangle with corners 9 m away (the scene allows 10 m) is drawn as the same triangle cut at 1 m: the
+    projected corners used to overflow OpenCV's fixed-point coordinates (a warning, and obstacle pixels where there
+    were none: 22,873 of them against 8,857). The two differ only along the long edge's pixels (4 mm chords of one
+    curve, from other starting points)."""
+    import warnings
+
+    from handeye.lab.camera import _DISC, TARGET, _clip_to_box, _densify
+    from handeye.lab.scene import Scene, Target
+
+    triangle = ((200.0, 100.0), (9000.0, 100.0), (9000.0, 9000.0))
+    scene = Scene(name="far", description="", initial=(90.0, -45.0, -45.0), target=Target(center=(280.0, 55.0), radius=12.0), obstacles=(triangle,))
+    camera = Camera(CameraParams().noiseless())
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        far = camera.render_background(scene)
+    near = np.empty_like(far)
+    near[:] = BENCH
+    camera._fill(near, _densify(_clip_to_box(np.array(triangle), -1000.0, -1000.0, 1000.0, 1000.0), 4.0), OBSTACLE)
+    camera._fill(near, np.asarray(scene.target.center) + scene.target.radius * _DISC, TARGET)
+    obstacle = lambda image: int((image == OBSTACLE).all(axis=2).sum())  # noqa: E731
+    assert abs(obstacle(far) - obstacle(near)) <= 0.002 * obstacle(near)
+    assert int((far != near).any(axis=2).sum()) <= 0.02 * obstacle(near)

@@ -419,6 +419,31 @@ def _level(rng: np.random.Generator) -> int:
 _SUPERSAMPLE = 4  # sub-pixels per pixel side for the bench's shapes
 
 
+_CLIP = 10_000.0  # [px] how far outside the image a drawn polygon is cut (OpenCV's fixed-point coordinates are int32)
+
+
+def _clip_to_box(polygon: np.ndarray, x0: float, y0: float, x1: float, y1: float) -> np.ndarray:
+    """The part of a closed polygon (N, 2) inside the box (Sutherland and Hodgman, one side of the box at a time;
+    the polygon may be concave: the cut runs along the box's sides, outside the region kept). A polygon inside the
+    box is returned as it is."""
+    for axis, bound, below in ((0, x0, False), (0, x1, True), (1, y0, False), (1, y1, True)):
+        if not len(polygon):
+            break
+        v = polygon[:, axis] - bound
+        inside = v <= 0 if below else v >= 0
+        if inside.all():
+            continue
+        following = np.roll(polygon, -1, axis=0)
+        v_next = np.roll(v, -1)
+        crosses = inside != np.roll(inside, -1)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            t = np.where(crosses, v / (v - v_next), 0.0)
+        cut = polygon + t[:, None] * (following - polygon)
+        # each vertex if kept, then where its edge to the next vertex crosses the side
+        polygon = np.stack([polygon, cut], axis=1)[np.stack([inside, crosses], axis=1)]
+    return polygon
+
+
 def _fill_coverage(image: np.ndarray, polygon: np.ndarray, colour) -> None:
     """Fill a polygon [px] blending each pixel by the share of it the polygon
     covers (4 x 4 sub-pixels), so that the imaged shape has the polygon's own
@@ -427,6 +452,9 @@ def _fill_coverage(image: np.ndarray, polygon: np.ndarray, colour) -> None:
     imaged radius came out 6% too large.) Pixel centres are at integer
     coordinates, as in OpenCV."""
     h, w = image.shape[:2]
+    polygon = _clip_to_box(polygon, -_CLIP, -_CLIP, w + _CLIP, h + _CLIP)  # a point metres off the bench lies far out
+    if len(polygon) < 3:
+        return
     x0, y0 = (max(int(np.floor(v)) - 1, 0) for v in polygon.min(axis=0))
     x1, y1 = (min(int(np.ceil(v)) + 2, n) for v, n in zip(polygon.max(axis=0), (w, h)))
     if x1 <= x0 or y1 <= y0:
