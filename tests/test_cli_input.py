@@ -591,3 +591,44 @@ def test_see_tells_the_vision_error_when_its_overlay_cannot_be_written(tmp_path,
     assert done.exit_code == 1, done.output
     assert "cannot read the frame" in done.stderr and "target" in done.stderr
     assert "(--overlay " in done.stderr and "cannot write: No space left on device)" in done.stderr
+
+
+@pytest.mark.parametrize("args, words", [
+    (("evolve", "problem1", "--population", "1000000000"), "'--population'"),
+    (("experiment", "problem1", "--population", "1000000000"), "'--population'"),
+    (("evolve", "problem1", "--robust", "--episodes", "100000"), "'--episodes'"),
+    (("reproduce", "--episodes", "100000"), "'--episodes'"),
+    (("evolve", "problem1", "--semantics", "initial_sizes=300-400"), "--semantics: initial sizes 300 to 400: only 7.4e-16 of the trees grown to depth 5"),
+    (("evolve", "problem1", "--semantics", "initial_sizes=1000000000-1000000000"), "have that many symbols, and a population needs at least 0.001"),
+    (("experiment", "problem1", "--semantics", "initial_sizes=250-300"), "--semantics: initial sizes 250 to 300"),
+])
+def test_sizes_that_would_exhaust_memory_or_never_be_grown_are_refused(tmp_path, monkeypatch, no_table, args, words):
+    """A population of a billion (a MemoryError traceback), 100,000 episodes (the out-of-memory killer), and initial
+    sizes no grown tree has (an endless loop Ctrl-C could not stop): exit 2 naming the option, before any work."""
+    monkeypatch.chdir(tmp_path)
+    done = invoke(*args)
+    assert done.exit_code == 2, done.output
+    assert words in done.stderr, done.stderr
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_evolve_never_saves_its_program_over_a_file_it_reads(tmp_path, monkeypatch, no_table):
+    """`evolve SCENE -o SCENE` wrote the program over the scene file; so over the pool. Refused before any work, as
+    is a program named like a picture, scene, table or results file."""
+    monkeypatch.chdir(tmp_path)
+    pool = tmp_path / "pool.txt"
+    pool.write_text("(if-not see? s+ e-)\n")
+    done = invoke("evolve", "problem1", "--robust", "--pool", pool, "-o", "./pool.txt")
+    assert done.exit_code == 2 and done.stderr == "error: -o pool.txt: is the file --pool reads; the program would overwrite it: give another name\n", done.stderr
+    assert pool.read_text() == "(if-not see? s+ e-)\n"
+    for name in ("scene.toml", "prog.png", "table.npz"):
+        done = invoke("evolve", "problem1", "-o", name)
+        assert done.exit_code == 2 and "is not a program file's; give a name like best.sexp" in done.stderr, done.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["pool.txt"]
+
+
+def test_a_program_given_as_a_missing_path_is_named_as_a_missing_file(no_table):
+    """`run evolved/best SCENE` said "unknown symbol 'evolved/best'": a text with a / or a leading ~ is a path."""
+    for text in ("evolved/best", "~/nothere"):
+        done = invoke("run", text, "problem1")
+        assert done.exit_code == 2 and done.stderr == f"error: {text}: no such file; a program is an S-expression, given inline or in a text file\n", done.stderr

@@ -500,6 +500,8 @@ def _read_program(program: str):
             except UnicodeDecodeError as exc:
                 raise fail(f"{program}: is not a UTF-8 text file (byte {exc.start}); a program is an S-expression in a text file, or inline")
             return parse(text, source=str(path))
+        if not inline and ("/" in program or program.startswith("~")):  # a path, not a symbol: no file there
+            raise fail(f"{program}: no such file; a program is an S-expression, given inline or in a text file")
         return parse(program, source="<PROGRAM>")
     except ProgramError as exc:
         raise fail(str(exc))
@@ -511,12 +513,14 @@ SEMANTICS_HELP = "The paper's ambiguous readings: a variant (default, v0.1, term
 def _semantics(text: str, fitness: str | None = None):
     from dataclasses import replace as _replace
 
+    from handeye.gp.operators import check_initial_sizes
     from handeye.semantics import SemanticsError, parse_semantics
 
     try:
         semantics = parse_semantics(text)
+        check_initial_sizes(*semantics.initial_sizes)
         return _replace(semantics, fitness=fitness) if fitness is not None else semantics
-    except SemanticsError as exc:
+    except (SemanticsError, ValueError) as exc:
         raise fail(f"--semantics: {exc}")
 
 
@@ -615,6 +619,26 @@ def _file_stem(name: str) -> str:
     return stem or "scene"
 
 
+#: what a program file is never called: the suffixes of the files the commands read (pictures, scenes, tables, results)
+NOT_PROGRAM_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp", ".gif", ".toml", ".npz", ".sqlite", ".json", ".html")
+
+
+def _check_program_output(output: Path, inputs: dict) -> None:
+    """``-o``: not a file this command reads (it would be overwritten by the program), nor named as a picture,
+    scene, table or results file (``-o prog.png`` saved an S-expression there)."""
+    if output.suffix.lower() in NOT_PROGRAM_SUFFIXES:
+        raise fail(f"-o {output}: a {output.suffix} name is not a program file's; give a name like best.sexp")
+    for option, path in inputs.items():
+        if path is None:
+            continue
+        try:
+            same = output.exists() and path.exists() and output.samefile(path)
+        except OSError:
+            same = False
+        if same:
+            raise fail(f"-o {output}: is the file {option} reads; the program would overwrite it: give another name")
+
+
 def _save_program(path: Path, text: str) -> None:
     from handeye.files import write_atomic
 
@@ -653,14 +677,14 @@ def evolve_command(
     ctx: typer.Context,
     scene: str = typer.Argument(..., help="A built-in scene, a TOML file, or a picture (PNG/JPEG) of the arm among obstacles and target."),
     seed: int = typer.Option(0, "--seed", min=0, max=SEED_MAX, help="The run's seed: the same seed gives the same run."),
-    population: int = typer.Option(400, "--population", min=10, help="Programs per generation (the paper's proportions are kept)."),
+    population: int = typer.Option(400, "--population", min=10, max=100_000, help="Programs per generation (the paper's proportions are kept), at most 100,000."),
     generations: int = typer.Option(10, "--generations", min=1),
     kinematics: Kinematics = typer.Option("table", "--kinematics", help="table (learned look-up table) or model (fitted mathematical model)."),
     table: Optional[Path] = typer.Option(None, "--table", help="A look-up table file (default: the cached table of the lab's arm and camera)."),
     fitness: Fitness = typer.Option("text", "--fitness", help="text (the cost as the paper's text reads it) or printed (as the paper prints it)."),
     output: Optional[Path] = typer.Option(None, "-o", "--output", help="Where to save the best program (default: evolved/SCENE-seedN-DIGEST.sexp, DIGEST a short hash of every setting of the run: the scene's image, the table and every option but -o and --json; a run with other settings never overwrites it). Checked before the run; on Ctrl-C the best program so far is saved there."),
     robust: bool = typer.Option(False, "--robust", help="Robust evolution: every program run on perturbed episodes (start, collision margin, slips, vision noise); solved only if it reaches in all."),
-    episodes: int = typer.Option(16, "--episodes", help="With --robust: episodes per program and generation."),
+    episodes: int = typer.Option(16, "--episodes", min=1, max=1000, help="With --robust: episodes per program and generation, at most 1,000 (each holds its own world's flags)."),
     slip: float = typer.Option(0.05, "--slip", help="With --robust: probability that an accepted step does not happen."),
     margin: float = typer.Option(2.0, "--margin", help="With --robust: largest collision margin [px], drawn per episode."),
     noise: float = typer.Option(0.3, "--noise", help="With --robust: sd of the distance reading's noise [px]."),
@@ -697,6 +721,7 @@ def evolve_command(
             raise fail(f"--pool-draws: {exc}")
     if output is not None:
         _check_output(output, what="the program file")  # before the run, not after it
+        _check_program_output(output, {"SCENE": Path(scene), "--table": table, "--pool": pool_file})
     if rig_spec is not None:
         with rig_session(rig_spec, quiet=as_json) as real:
             prepared = _prepare(scene, kinematics, table, as_json, rig=real)
@@ -842,13 +867,13 @@ def show_command(
             cv2.putText(big, f"robot  {i}/{film.image_count - 1}", (8, 18), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (20, 20, 20), 1, cv2.LINE_AA)
             frames.append(big)
         run_frames = film.image_count
-        summary = {"reached": run.reached, "moves": run.moves, "contacts": run.contacts, "evaluations": run.evaluations}
+        summary = {"reached": run.reached, "dead": run.dead, "moves": run.moves, "contacts": run.contacts, "evaluations": run.evaluations}
     else:
         prepared = _prepare(scene, kinematics, table, as_json)
         outcome, film = playback.sim_film(prepared.world, playback.kinematics_grid(prepared), code, semantics)
         frames = playback.render_frames(prepared.image, film, playback.SIM_COLOUR, scale=scale, label="simulator")
         run_frames = len(film.frames)
-        summary = {"reached": outcome.reached, "moves": outcome.moves, "dead": outcome.dead, "evaluations": outcome.evaluations}
+        summary = {"reached": outcome.reached, "dead": outcome.dead, "moves": outcome.moves, "contacts": outcome.contacts, "evaluations": outcome.evaluations}  # the robot's keys
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         playback.write_gif(frames, path, fps=fps)
@@ -879,7 +904,7 @@ def experiment_command(
     seed: int = typer.Option(0, "--seed", min=0, max=SEED_MAX, help="Run k is seeded by (seed, k)."),
     workers: int = typer.Option(2, "--workers", min=1, help="Worker processes (the results do not depend on it)."),
     out_dir: Path = typer.Option(Path("results"), "--out", help="Folder of the results database; an interrupted experiment started again on it goes on where it stopped."),
-    population: int = typer.Option(400, "--population", min=10),
+    population: int = typer.Option(400, "--population", min=10, max=100_000, help="Programs per generation, at most 100,000."),
     generations: int = typer.Option(10, "--generations", min=1),
     kinematics: Kinematics = typer.Option("table", "--kinematics", help="table or model."),
     table: Optional[Path] = typer.Option(None, "--table", help="A look-up table file."),
@@ -974,7 +999,7 @@ def reproduce_command(
     seed: int = typer.Option(0, "--seed", min=0, max=SEED_MAX, help="The base seed of the GP runs, robot trials and studies."),
     dask: Optional[str] = typer.Option(None, "--dask", help="Send the GP runs to an existing Dask cluster (scheduler address)."),
     paper_only: bool = typer.Option(False, "--paper-only", help="Only the paper: skip robust evolution, online learning and the planners."),
-    episodes: int = typer.Option(16, "--episodes", min=1, help="Robust evolution: episodes per program and generation."),
+    episodes: int = typer.Option(16, "--episodes", min=1, max=1000, help="Robust evolution: episodes per program and generation, at most 1,000."),
     trials: int = typer.Option(50, "--trials", min=1, help="Robot trials from perturbed starts per program."),
     robust_trials: Optional[int] = typer.Option(None, "--robust-trials", min=1, help="Robot trials from perturbed starts per robust program (default: twice --trials; the first --trials of them paired with the control's)."),
     table2_trials: int = typer.Option(20, "--table2-trials", min=1, help="Table 2: robot trials per program, each on a fresh robot from the scene's start."),

@@ -204,3 +204,30 @@ def test_an_error_names_the_line_of_the_file_the_text_came_from():
         parse("(if-and s+)", source="pool.txt", first_line=7)
     with pytest.raises(ProgramError, match=r"^f:8:5: unknown symbol 'foo'"):
         parse("(if-not\n s+ foo)", source="f", first_line=7)
+
+
+def test_the_grown_size_distribution_is_what_the_grow_method_grows():
+    """operators.grown_sizes, convolved by depth, against 100,000 trees grown by _grow_into: every size's share
+    within 4 standard errors, the whole sums to 1, and the largest is the full 4-ary tree of depth 5 (341)."""
+    import numpy as np
+
+    from handeye.gp.operators import GROW_DEPTH, GROW_FUNCTIONS, _grown, grown_size_share, grown_sizes
+
+    sizes = grown_sizes()
+    assert len(sizes) - 1 == 1 + 4 + 16 + 64 + 256 and sizes.sum() == pytest.approx(1.0)
+    _, lengths = _grown(np.random.default_rng(3), 100_000, 1, 400, GROW_DEPTH, GROW_FUNCTIONS)
+    seen = np.bincount(lengths, minlength=len(sizes)) / len(lengths)
+    error = np.sqrt(sizes * (1 - sizes) / len(lengths))
+    assert (np.abs(seen - sizes) <= 4 * error + 1e-5).all()
+    assert grown_size_share(40, 100) == pytest.approx(((lengths >= 40) & (lengths <= 100)).mean(), abs=0.01)
+
+
+def test_initial_sizes_no_grown_tree_has_are_refused_by_the_library_too():
+    import numpy as np
+
+    from handeye.gp.operators import initial_flat
+
+    with pytest.raises(ValueError, match="initial sizes 300 to 400: only"):
+        initial_flat(np.random.default_rng(0), 10, 300, 400)
+    codes, offsets = initial_flat(np.random.default_rng(0), 10, 40, 10**9)  # buffers as large as the largest grown tree, not 10**9
+    assert len(offsets) == 11 and np.diff(offsets).max() <= 341

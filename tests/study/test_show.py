@@ -61,6 +61,8 @@ def test_show_writes_a_gif_of_the_simulated_run(lab_table, tmp_path):
     assert done.returncode == 0, done.stderr
     data = json.loads(done.stdout)
     assert data["on"] == "simulator" and data["reached"] is True
+    assert {"reached", "dead", "moves", "contacts", "evaluations"} <= set(data)  # the robot's keys too
+    assert data["dead"] is False and data["contacts"] == 0
     with Image.open(target) as gif:
         assert gif.n_frames == data["frames"] == data["moves"] + 1
         assert gif.size == (640, 480)  # the camera image, twice as large
@@ -77,6 +79,7 @@ def test_show_on_the_robot_films_its_camera(lab_table, tmp_path):
     assert done.returncode == 0, done.stderr
     data = json.loads(done.stdout)
     assert data["on"] == "robot"
+    assert {"reached", "dead", "moves", "contacts", "evaluations"} <= set(data)  # the simulator's keys too
     with Image.open(target) as gif:
         assert gif.n_frames == data["frames"] >= data["moves"] + 1
 

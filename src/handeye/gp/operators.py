@@ -12,6 +12,8 @@ that are longer than the originals."
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 from numba import njit
 
@@ -154,12 +156,60 @@ def _accept_distinct(trees, lengths, codes, offsets, count, table, hashes):
     return count
 
 
+GROW_DEPTH = 5  # the initial population's depth limit
+GROW_FUNCTIONS = 0.6  # and the chance of a function below the root and above that limit
+LEAST_GROWN_SHARE = 1e-3  # initial sizes that fewer of the grown trees have are refused (the population could not be grown)
+
+
+@functools.lru_cache(maxsize=8)
+def grown_sizes(max_depth: int = GROW_DEPTH, function_probability: float = GROW_FUNCTIONS) -> np.ndarray:
+    """P(size = n), n = 0 .. the largest, of the trees :func:`_grow_into` grows (its size limits aside): a node
+    at ``max_depth`` a terminal, the root a function, any other a function with ``function_probability``, each
+    function alike; the size distribution by depth, convolved exactly (read-only)."""
+    largest = 1
+    for _ in range(max_depth - 1):
+        largest = 1 + int(ARITY.max()) * largest
+    below = np.zeros(largest + 1)
+    below[1] = 1.0  # a node at the depth limit: one terminal
+    for depth in range(max_depth - 1, 0, -1):
+        here = np.zeros(largest + 1)
+        if depth > 1:
+            here[1] = 1.0 - function_probability
+        share = 1.0 if depth == 1 else function_probability
+        for code in range(FIRST_FUNCTION, FIRST_FUNCTION + N_FUNCTIONS):
+            children = np.zeros(largest + 1)
+            children[0] = 1.0
+            for _ in range(int(ARITY[code])):
+                children = np.convolve(children, below)[: largest + 1]
+            here[1:] += share / N_FUNCTIONS * children[:-1]
+        below = here
+    below.flags.writeable = False
+    return below
+
+
+def grown_size_share(min_size: int, max_size: int) -> float:
+    """The share of grown trees (:func:`grown_sizes`) with ``min_size`` to ``max_size`` symbols."""
+    sizes = grown_sizes()
+    return float(sizes[max(min_size, 0) : min(max_size, len(sizes) - 1) + 1].sum())
+
+
+def check_initial_sizes(min_size: int, max_size: int) -> None:
+    """Refuse initial sizes the grow method would take too long to meet (a ValueError saying why)."""
+    if min_size > max_size:
+        raise ValueError("min_size must not exceed max_size")
+    share = grown_size_share(min_size, max_size)
+    if share < LEAST_GROWN_SHARE:
+        median = int(np.searchsorted(np.cumsum(grown_sizes()), 0.5))
+        raise ValueError(f"initial sizes {min_size} to {max_size}: only {share:.2g} of the trees grown to depth {GROW_DEPTH} have that many symbols, "
+                         f"and a population needs at least {LEAST_GROWN_SHARE:g} (their median is {median} symbols, the most {len(grown_sizes()) - 1})")
+
+
 def initial_flat(rng: np.random.Generator, size: int, min_size: int = 40, max_size: int = 100) -> tuple[np.ndarray, np.ndarray]:
     """:func:`initial_population` as one flat batch (codes, offsets): trees grown as
     :func:`grow_many` grows them, duplicates dropped in order, then grown again for
-    what they left short."""
-    if min_size > max_size:
-        raise ValueError("min_size must not exceed max_size")
+    what they left short. Sizes that too few grown trees have are refused (:func:`check_initial_sizes`)."""
+    check_initial_sizes(min_size, max_size)
+    max_size = min(max_size, len(grown_sizes()) - 1)  # no grown tree is larger: the buffers need no more
     codes = np.empty(size * max_size, np.int8)
     offsets = np.zeros(size + 1, np.int64)
     slots = 1
@@ -169,7 +219,7 @@ def initial_flat(rng: np.random.Generator, size: int, min_size: int = 40, max_si
     hashes = np.zeros(size, np.uint64)
     count = 0
     while count < size:
-        trees, lengths = _grown(rng, size - count, min_size, max_size, 5, 0.6)
+        trees, lengths = _grown(rng, size - count, min_size, max_size, GROW_DEPTH, GROW_FUNCTIONS)
         count = _accept_distinct(trees, lengths, codes, offsets, count, table, hashes)
     return codes[: offsets[size]], offsets
 
