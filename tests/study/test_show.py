@@ -55,14 +55,18 @@ def test_filming_does_not_change_the_robots_run(lab_table):
     assert sum(film.contacts) == plain.contacts
 
 
-def test_show_writes_a_gif_of_the_simulated_run(lab_table, tmp_path):
+def test_show_writes_a_gif_of_the_simulated_run(lab_table, tmp_path, monkeypatch):
+    from handeye.semantics import variant
+
     target = tmp_path / "anim.gif"
     done = show(lab_table, WALK, "problem1-v1", "--semantics", "v0.1", "-o", target, "--json")
     assert done.returncode == 0, done.stderr
     data = json.loads(done.stdout)
     assert data["on"] == "simulator" and data["reached"] is True
     assert {"reached", "dead", "moves", "contacts", "evaluations"} <= set(data)  # the robot's keys too
-    assert data["dead"] is False and data["contacts"] == 0
+    monkeypatch.setenv("HANDEYE_CACHE", str(lab_table[1].parent.parent))
+    outcome = Simulator(prepare("problem1-v1").world, semantics=variant("v0.1")).run(parse(WALK))
+    assert (data["dead"], data["contacts"], data["moves"], data["evaluations"]) == (outcome.dead, outcome.contacts, outcome.moves, outcome.evaluations)
     with Image.open(target) as gif:
         assert gif.n_frames == data["frames"] == data["moves"] + 1
         assert gif.size == (640, 480)  # the camera image, twice as large
