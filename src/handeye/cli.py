@@ -370,7 +370,7 @@ def see_command(
     except ValueError as exc:
         raise fail(str(exc))
     try:
-        seen = observe(frame)
+        seen = observe(frame, whole_target=True)
     except VisionError as exc:
         note = ""
         if overlay is not None:  # what the colour thresholds found, to see why

@@ -497,18 +497,34 @@ def _target_disc(image: np.ndarray, region: np.ndarray, params: VisionParams = L
     return center, float(np.sqrt(area / np.pi))
 
 
-def observe(image: np.ndarray, params: VisionParams = LAB_VISION) -> Observation:
-    """Everything the frame shows; :class:`VisionError` if it cannot be read."""
+SECOND_TARGET_SHARE = 0.25  # a second green region this large against the largest makes the target ambiguous (whole_target)
+
+
+def observe(image: np.ndarray, params: VisionParams = LAB_VISION, whole_target: bool = False) -> Observation:
+    """Everything the frame shows; :class:`VisionError` if it cannot be read.
+
+    The target is the largest green region. ``whole_target`` (a frame a world is made from, or one a user asks
+    about): also refuse a frame with a second green region at least :data:`SECOND_TARGET_SHARE` of the largest
+    (which one is the target?), or with the arm touching the target (it hides part of the disc, and the centre
+    and radius read would be the visible part's)."""
     image = _check_frame(image)
     targets = target_mask(image, params).astype(np.uint8)
     count, labels, stats, _ = cv2.connectedComponentsWithStats(targets, connectivity=8)
     if count < 2 or stats[1:, cv2.CC_STAT_AREA].max() < params.min_target_area:
         raise VisionError("target", "no green target region in the frame")
-    biggest = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+    areas = stats[1:, cv2.CC_STAT_AREA]
+    biggest = 1 + int(np.argmax(areas))
     region = labels == biggest
+    arm = link_mask(image, params) | (marker_binary(image, params) > 0)
+    if whole_target:
+        if (cv2.dilate(region.astype(np.uint8), np.ones((5, 5), np.uint8)).astype(bool) & arm).any():
+            raise VisionError("target", "the arm touches the target, hiding part of it: take the frame with the arm clear of the target")
+        if count > 2:
+            largest, second = np.sort(areas)[::-1][:2]
+            if second >= max(params.min_target_area, SECOND_TARGET_SHARE * largest):
+                raise VisionError("target", f"two green regions large enough to be the target ({largest} px and {second} px): the frame must show one target disc, whole")
     center, radius = _target_disc(image, region, params)
     joints = locate_joints(image, params)
-    arm = link_mask(image, params) | (marker_binary(image, params) > 0)
     return Observation(joints=joints, target_center=center, target_radius=radius, target_mask=region, obstacle_mask=obstacle_mask(image, params), arm_mask=arm, params=params)
 
 

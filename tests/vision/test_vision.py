@@ -322,3 +322,31 @@ def test_an_unreadable_frame_exits_alike_from_see_and_evolve(tmp_path):
             code, _, stderr, _ = invoke(*command)
             assert code == expected, (command, code, stderr)
             assert path.name in stderr and len(stderr.strip().splitlines()) == 1
+
+
+def test_a_world_is_not_made_of_a_frame_with_a_second_target_or_the_arm_on_the_target():
+    """``whole_target`` (`see`, worlds made from a frame, `rig check`): a second green disc a quarter of the target's
+    size or more, or the arm touching the target, is refused by name (the larger disc was taken, or the visible part
+    of the covered one). A green speck is not a second target, and without ``whole_target`` (the robot controller's
+    reading) the frame is read as before."""
+    frame, _ = rendered()
+    whole = observe(frame, whole_target=True)
+    h, w = frame.shape[:2]
+    for radius, refused in ((9, True), (3, False)):
+        doctored = frame.copy()
+        cv2.circle(doctored, (30, h - 30), radius, TARGET, -1)
+        if refused:
+            with pytest.raises(VisionError, match=r"two green regions large enough to be the target \(\d+ px and \d+ px\)"):
+                observe(doctored, whole_target=True)
+        else:
+            np.testing.assert_allclose(observe(doctored, whole_target=True).target_center, whole.target_center)
+    scene = load_scene("problem1").cleared()
+    robot = LabRobot(scene, seed=3)
+    centre, r = np.asarray(scene.target.center), scene.target.radius
+    on = next(pose for pose in ((s, e, 0.0) for s in range(0, 95, 5) for e in range(-150, 5, 5))
+              if np.hypot(*(scene.arm.joints(pose)[3] - centre)) <= r - 3)
+    robot.reset(on)
+    covered = robot.capture()
+    with pytest.raises(VisionError, match="the arm touches the target, hiding part of it"):
+        observe(covered, whole_target=True)
+    observe(covered)  # the controller reads such frames (the fingertip on the target) as it did

@@ -163,7 +163,7 @@ def check_command(
     if not as_json:
         _say(f"camera {rigfile.camera.device!r}: a {frame.shape[1]}x{frame.shape[0]} frame (median of {rigfile.camera.frames_per_capture})")
     try:
-        seen = observe(frame, rigfile.vision)
+        seen = observe(frame, rigfile.vision, whole_target=True)
     except VisionError as exc:
         if overlay is not None:
             picture = cv2.resize(frame, None, fx=2, fy=2, interpolation=cv2.INTER_NEAREST)

@@ -80,7 +80,7 @@ def camera_size(table: LookupTable | None, rig: Rig) -> tuple[int, int]:
 
 def _observe(spec: str, image: np.ndarray, params):
     try:
-        return observe(image, params)
+        return observe(image, params, whole_target=True)  # a world is made of this frame: one target, whole
     except VisionError as exc:
         raise SceneUnreadableError(f"{spec}: the vision system cannot read the scene: {exc}") from None
 
