@@ -972,6 +972,9 @@ def plan_command(
     prepared = _prepare(scene, kinematics, table, as_json)
     try:
         result = plan_scene(method, prepared, time_limit=time_limit, seed=seed)
+    except KeyboardInterrupt:
+        err.print("interrupted: the planner was stopped; nothing to save", highlight=False)
+        raise typer.Exit(130)
     except ImportError as exc:
         raise fail(f"--method {method} needs OMPL (pip install ompl): {exc}", EXIT_FAILED)
     except ValueError as exc:

@@ -173,3 +173,24 @@ def test_bad_arguments(open_scene):
         plan("prm", world, joints, observation, seed=0)
     with pytest.raises(ValueError, match="time limit"):
         plan("rrtconnect", world, joints, observation, time_limit=0.0)
+
+
+@pytest.mark.parametrize("method, longest", [("rrtconnect", 1.5), ("prm", 3.5)])
+def test_ctrl_c_while_ompl_plans_is_a_keyboard_interrupt_after_it_stops(closed_scene, method, longest):
+    """A SIGINT 0.5 s into a 3 s plan that cannot succeed: KeyboardInterrupt once OMPL has stopped (RRT-Connect at
+    once, PRM at its time limit), not a Ctrl-C inside OMPL's callbacks, which aborted the process from PRM's roadmap
+    thread ("terminate called without an active exception"). SIGINT's handler is Python's own again after."""
+    import os
+    import signal
+    import threading
+
+    world, joints, observation, _ = closed_scene
+    before = signal.getsignal(signal.SIGINT)
+    timer = threading.Timer(0.5, os.kill, (os.getpid(), signal.SIGINT))
+    started = time.perf_counter()
+    timer.start()
+    with pytest.raises(KeyboardInterrupt):
+        plan(method, world, joints, observation, time_limit=3.0, seed=3)
+    elapsed = time.perf_counter() - started
+    assert 0.5 <= elapsed < longest
+    assert signal.getsignal(signal.SIGINT) is before

@@ -81,6 +81,8 @@ What the planners see, each choice made here:
 
 from __future__ import annotations
 
+import signal
+import threading
 import time
 
 import numpy as np
@@ -289,6 +291,30 @@ def _seed_ompl(seed: int) -> bool:
     return True
 
 
+def _solve(ob, og, planner, time_limit: float):
+    """``planner.solve`` for ``time_limit`` seconds; a Ctrl-C meanwhile raises KeyboardInterrupt once OMPL has stopped.
+
+    A Ctrl-C raised inside a Python callback OMPL calls (the validity checkers) would cross its C++ threads and
+    abort the process (PRM builds its roadmap on a thread of its own). So while OMPL plans, SIGINT only takes
+    note, and the interrupt is raised here after. RRT-Connect is asked to stop at once, through its termination
+    condition; PRM plans to its time limit (a termination condition of Python's, read from PRM's roadmap
+    thread, deadlocked it)."""
+    if threading.current_thread() is not threading.main_thread():
+        return planner.solve(time_limit)
+    asked = []
+    previous = signal.signal(signal.SIGINT, lambda signum, frame: asked.append(signum))
+    try:
+        if isinstance(planner, og.PRM):
+            status = planner.solve(time_limit)
+        else:
+            status = planner.solve(ob.plannerOrTerminationCondition(ob.timedPlannerTerminationCondition(time_limit), ob.PlannerTerminationCondition(lambda: bool(asked))))
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    if asked:
+        raise KeyboardInterrupt
+    return status
+
+
 def joint_travel_steps(path, step: float) -> float:
     """Total joint travel (L1, degrees) over the lattice step."""
     array = np.asarray(path, dtype=np.float64).reshape(-1, 3)
@@ -384,7 +410,7 @@ def plan_sampling(
     planner.setProblemDefinition(pdef)
     planner.setup()
     started = time.perf_counter()
-    status = planner.solve(float(time_limit))
+    status = _solve(ob, og, planner, float(time_limit))
     plan_seconds = time.perf_counter() - started
     data = ob.PlannerData(si)
     planner.getPlannerData(data)
