@@ -109,6 +109,8 @@ CASES = [
     # problem3 with its left opening closed: the target is on the lattice only for poses through the wall
     ("target-only-through-obstacle", scene_text(top=top(initial="[0.0, 70.0, -45.0]"), target="center = [120.0, 240.0]\nradius = 12.0", obstacles=[f"polygon = [[{a}, 165.0], [{b}, 165.0], [{b}, 180.0], [{a}, 180.0]]" for a, b in ((-60.0, 10.0), (10.0, 70.0), (70.0, 190.0), (250.0, 380.0))]), "target", "is nowhere reachable"),
     ("target-out-of-view", scene_text(target="center = [400.0, 0.0]\nradius = 12.0"), "target.center", "outside the camera's view"),
+    # in view, and reached by 81 collision-free poses, each with the wrist below the view (a new user's scene)
+    ("target-reached-only-out-of-view", scene_text(target="center = [-50.0, -30.0]\nradius = 9.0", obstacles=[]), "target", "is reachable only with a joint outside the camera's view"),
     ("name-with-escape", scene_text(top=top(name='"ctl\\u001b[31mred"')), "name", "must be printable text"),
     ("description-with-bell", scene_text(top=top(description='"ring\\u0007"')), "description", "must be printable text"),
     # the start pose puts the fingertip (134.9, 234.9), or a link, over the target: the camera would see it hidden

@@ -305,8 +305,14 @@ def check_scene(scene: Scene) -> None:
     for k, geom in enumerate(geoms):
         if geom.intersects(target_disc):
             raise SceneError(source, f"obstacles[{k}]", "overlaps the target")
-    if not reachable_poses(scene).any():
+    reach = reachable_poses(scene)
+    if not reach.any():
         raise SceneError(source, "target", "is nowhere reachable: no collision-free pose on the 5-degree lattice puts the fingertip on it")
+    points = arm.joints(lattice_poses(arm)[reach])  # (N, 4, 2)
+    seen = ((points[..., 0] >= VIEW_X[0]) & (points[..., 0] <= VIEW_X[1]) & (points[..., 1] >= VIEW_Y[0]) & (points[..., 1] <= VIEW_Y[1])).all(axis=1)
+    if not seen.any():
+        raise SceneError(source, "target", f"is reachable only with a joint outside the camera's view x {VIEW_X}, y {VIEW_Y} (by all {len(points)} collision-free "
+                                           "lattice poses that put the fingertip on it): the camera could not see the arm reach it")
 
 
 def _drawn_arm(arm: ArmParams, joints: np.ndarray) -> list[tuple[str, object]]:
