@@ -109,6 +109,9 @@ CASES = [
     # problem3 with its left opening closed: the target is on the lattice only for poses through the wall
     ("target-only-through-obstacle", scene_text(top=top(initial="[0.0, 70.0, -45.0]"), target="center = [120.0, 240.0]\nradius = 12.0", obstacles=[f"polygon = [[{a}, 165.0], [{b}, 165.0], [{b}, 180.0], [{a}, 180.0]]" for a, b in ((-60.0, 10.0), (10.0, 70.0), (70.0, 190.0), (250.0, 380.0))]), "target", "is nowhere reachable"),
     ("target-out-of-view", scene_text(target="center = [400.0, 0.0]\nradius = 12.0"), "target.center", "outside the camera's view"),
+    # a wall 1 mm thick: the camera drew no pixel of it, so the simulator let the arm through where the robot hit it
+    ("obstacle-too-thin", scene_text(target="center = [280.0, 150.0]\nradius = 12.0", obstacles=["polygon = [[220.0, 100.0], [221.0, 100.0], [221.0, 250.0], [220.0, 250.0]]"]),
+     "obstacles[0].polygon", "is thinner than 4 mm over 150 mm\u00b2 of its part in view"),
     # in view, and reached by 81 collision-free poses, each with the wrist below the view (a new user's scene)
     ("target-reached-only-out-of-view", scene_text(target="center = [-50.0, -30.0]\nradius = 9.0", obstacles=[]), "target", "is reachable only with a joint outside the camera's view"),
     ("name-with-escape", scene_text(top=top(name='"ctl\\u001b[31mred"')), "name", "must be printable text"),
@@ -351,3 +354,13 @@ def test_a_far_obstacle_within_the_surround_is_taken(tmp_path):
     """An obstacle reaching 9 m past the view (inside the 10 m surround) is a scene like any other."""
     scene = parse_scene(scene_text(obstacles=[f"polygon = {BLOCK}", "polygon = [[300.0, 250.0], [9000.0, 250.0], [300.0, 9000.0]]"]))
     assert len(scene.obstacles) == 2
+
+
+def test_a_wall_4_mm_or_more_thick_is_a_wall_and_a_thin_part_out_of_view_does_not_count():
+    """The thickness rule's other side: a 5 mm wall (its four corners' rounding is all the opening takes), and a
+    1 mm sliver that lies wholly outside the camera's view beside a thick block, are accepted."""
+    from handeye.lab.scene import _thin_area
+
+    assert _thin_area(((220.0, 100.0), (225.0, 100.0), (225.0, 250.0), (220.0, 250.0))) < 4.0
+    assert _thin_area(((400.0, 100.0), (401.0, 100.0), (401.0, 250.0), (400.0, 250.0))) == 0.0
+    parse_scene(scene_text(target="center = [280.0, 150.0]\nradius = 12.0", obstacles=["polygon = [[220.0, 100.0], [225.0, 100.0], [225.0, 250.0], [220.0, 250.0]]"]), "ok.toml")

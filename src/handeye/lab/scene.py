@@ -249,6 +249,10 @@ def parse_scene(text: str, source: str = "<string>") -> Scene:
             raise SceneError(source, f"{key}.polygon", "has no area (its points are in a line)")
         if not shapely.LinearRing(polygon).is_simple:
             raise SceneError(source, f"{key}.polygon", "crosses itself")
+        thin = _thin_area(polygon)
+        if thin > THIN_AREA:
+            raise SceneError(source, f"{key}.polygon", f"is thinner than {MIN_THICKNESS:g} mm over {thin:.0f} mm\u00b2 of its part in view: the camera "
+                                                       f"(about 1.4 mm a pixel) would not see it whole, and the simulator made from its picture would let the arm through; make it at least {MIN_THICKNESS:g} mm wide")
         obstacles.append(polygon)
 
     scene = Scene(
@@ -313,6 +317,20 @@ def check_scene(scene: Scene) -> None:
     if not seen.any():
         raise SceneError(source, "target", f"is reachable only with a joint outside the camera's view x {VIEW_X}, y {VIEW_Y} (by all {len(points)} collision-free "
                                            "lattice poses that put the fingertip on it): the camera could not see the arm reach it")
+
+
+MIN_THICKNESS = 4.0  # [mm] an obstacle's least width (about 3 px in the lab's camera)
+THIN_AREA = 25.0  # [mm^2] how much of an obstacle in view may be thinner (its corners' rounding, a sharp tip)
+
+
+def _thin_area(polygon) -> float:
+    """[mm^2] the part of an obstacle in the camera's view that is thinner than :data:`MIN_THICKNESS`: what an
+    opening by a disc of that diameter takes away (a square's corners lose 0.9 mm^2 each)."""
+    shape = shapely.Polygon(polygon).intersection(shapely.box(VIEW_X[0], VIEW_Y[0], VIEW_X[1], VIEW_Y[1]))
+    if shape.is_empty:
+        return 0.0
+    opened = shape.buffer(-MIN_THICKNESS / 2).buffer(MIN_THICKNESS / 2)
+    return float(shape.difference(opened).area)
 
 
 def _drawn_arm(arm: ArmParams, joints: np.ndarray) -> list[tuple[str, object]]:
