@@ -324,18 +324,19 @@ def test_eye_test_json_of_a_scene_with_no_readable_frame_is_valid_json():
     assert EyeTest(5, 0.123456, 1.0, 2.0, 0, 0).to_json()["median_error_px"] == 0.1235
 
 
-def test_calibrate_a_tiny_arm_that_knows_too_few_poses_for_a_model(tmp_path):
-    """An arm of 8 mm links the camera barely sees: the table is swept and reported (exit 0), and the fitted model,
-    which cannot be fitted to it, is reported as such (null in JSON) instead of a traceback."""
+def test_calibrate_an_arm_that_knows_too_few_poses_for_a_model(tmp_path):
+    """An arm of two steps a joint (8 poses): the table is swept and reported (exit 0), and the fitted model, which
+    cannot be fitted to it, is reported as such (null in JSON) instead of a traceback. (The arm of 8 mm links this
+    test used is refused now: vision's naming rules misname its joints, its markers one on another.)"""
     import json
 
     scene = tmp_path / "tiny.toml"
-    scene.write_text('name = "tiny8"\ninitial = [90.0, -45.0, -45.0]\n[target]\ncenter = [13.66, -13.66]\nradius = 3.0\n'  # the fingertip's at shoulder 0
-                     '[arm]\nlinks = [8.0, 8.0, 8.0]\nranges = [[0, 90], [-65, -25], [-65, -25]]\n')
+    scene.write_text('name = "tinyrange"\ninitial = [90.0, -45.0, -45.0]\n[target]\ncenter = [104.05, 260.67]\nradius = 3.0\n'  # the fingertip at (95, -40, -40)
+                     '[arm]\nranges = [[90, 95], [-45, -40], [-45, -40]]\n')
     done = invoke("calibrate", scene, "--json", "--workers", "1")
     assert done.exit_code == 0, done.stderr
     data = json.loads(done.stdout)
-    assert data["poses"] == 19 * 9 * 9 and data["model_error"] is None and "too few poses" in data["model"]["error"]
+    assert data["poses"] == 2 * 2 * 2 and data["model_error"] is None and "too few poses" in data["model"]["error"]
     assert data["known"] == data["table_error"]["poses"]
     text = invoke("calibrate", scene, "--workers", "1")
     assert text.exit_code == 0 and "fitted model" in text.stdout and "none: the table" in text.stdout and "few poses to fit a model" in text.stdout, text.stdout

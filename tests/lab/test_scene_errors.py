@@ -109,6 +109,11 @@ CASES = [
     # problem3 with its left opening closed: the target is on the lattice only for poses through the wall
     ("target-only-through-obstacle", scene_text(top=top(initial="[0.0, 70.0, -45.0]"), target="center = [120.0, 240.0]\nradius = 12.0", obstacles=[f"polygon = [[{a}, 165.0], [{b}, 165.0], [{b}, 180.0], [{a}, 180.0]]" for a, b in ((-60.0, 10.0), (10.0, 70.0), (70.0, 190.0), (250.0, 380.0))]), "target", "is nowhere reachable"),
     ("target-out-of-view", scene_text(target="center = [400.0, 0.0]\nradius = 12.0"), "target.center", "outside the camera's view"),
+    # arms whose joints vision's naming rules misname (a new user's: eye-test misnamed 35 and 26 of 300 poses)
+    ("arm-long-finger", scene_text(target="center = [200.0, 100.0]\nradius = 12.0", obstacles=[], arm="links = [150.0, 60.0, 90.0]"), "arm",
+     "would make vision misname its joints at 18.0% of the poses the camera sees (the elbow comes as near the fingertip as the wrist"),
+    ("arm-short", scene_text(target="center = [80.0, 60.0]\nradius = 10.0", obstacles=[], arm="links = [70.0, 60.0, 40.0]"), "arm",
+     "(another joint comes as near the view's bottom-left corner as the shoulder"),
     # a wall 1 mm thick: the camera drew no pixel of it, so the simulator let the arm through where the robot hit it
     ("obstacle-too-thin", scene_text(target="center = [280.0, 150.0]\nradius = 12.0", obstacles=["polygon = [[220.0, 100.0], [221.0, 100.0], [221.0, 250.0], [220.0, 250.0]]"]),
      "obstacles[0].polygon", "is thinner than 4 mm over 150 mm\u00b2 of its part in view"),

@@ -8,6 +8,7 @@ relative to the previous link.
 
 from __future__ import annotations
 
+import functools
 import math
 import tomllib
 from dataclasses import dataclass, field, replace
@@ -284,6 +285,12 @@ def check_scene(scene: Scene) -> None:
     if not (VIEW_X[0] <= cx - r and cx + r <= VIEW_X[1] and VIEW_Y[0] <= cy - r and cy + r <= VIEW_Y[1]):
         raise SceneError(source, "target.radius", f"{r:g} mm takes the target disc (x {cx - r:g} to {cx + r:g}, y {cy - r:g} to {cy + r:g} mm) "
                                                   f"past the camera's view x {VIEW_X}, y {VIEW_Y}: the camera would see it cut")
+    share, shoulder_share = misnamed_share(arm)
+    if share > MISNAMED_SHARE:
+        why = "another joint comes as near the view's bottom-left corner as the shoulder" if shoulder_share >= share / 2 else "the elbow comes as near the fingertip as the wrist"
+        raise SceneError(source, "arm", f"its links {', '.join(f'{v:g}' for v in arm.links)} mm and ranges would make vision misname its joints at {share:.1%} of the poses "
+                                        f"the camera sees ({why}, within {NAMING_MARGIN:g} mm; the paper's rules name the shoulder the joint nearest the bottom-left "
+                                        f"corner and the wrist the one nearest the fingertip): at most {MISNAMED_SHARE:.1%} may be")
     joints = arm.joints(scene.initial)
     for name, (x, y) in zip(("shoulder", "elbow", "wrist", "fingertip"), joints):
         if not (VIEW_X[0] <= x <= VIEW_X[1] and VIEW_Y[0] <= y <= VIEW_Y[1]):
@@ -317,6 +324,29 @@ def check_scene(scene: Scene) -> None:
     if not seen.any():
         raise SceneError(source, "target", f"is reachable only with a joint outside the camera's view x {VIEW_X}, y {VIEW_Y} (by all {len(points)} collision-free "
                                            "lattice poses that put the fingertip on it): the camera could not see the arm reach it")
+
+
+NAMING_MARGIN = 5.0  # [mm] how clearly the naming rules must hold at a pose (about 3.5 px)
+MISNAMED_SHARE = 0.001  # an arm whose joints the rules would misname at more of the poses in view is refused
+
+
+@functools.lru_cache(maxsize=16)
+def misnamed_share(arm: ArmParams) -> tuple[float, float]:
+    """(share of the lattice poses with every joint in the camera's view at which vision's naming rules would not
+    hold by :data:`NAMING_MARGIN`, of them the share where another joint is as near the view's bottom-left corner
+    as the shoulder): the shoulder is the disc nearest the image's bottom-left corner, the wrist the disc nearest
+    the fingertip (docs/semantics.md, "Vision"). On the bench's plane, in mm, as the table's sweep meets them
+    (every pose in view, obstacles cleared)."""
+    joints = arm.joints(lattice_poses(arm))
+    x, y = joints[..., 0], joints[..., 1]
+    joints = joints[((x >= VIEW_X[0]) & (x <= VIEW_X[1]) & (y >= VIEW_Y[0]) & (y <= VIEW_Y[1])).all(axis=-1)]
+    if not len(joints):
+        return 0.0, 0.0
+    corner = np.hypot(joints[:, :3, 0] - VIEW_X[0], joints[:, :3, 1] - VIEW_Y[0])
+    shoulder_wrong = corner[:, 0] + NAMING_MARGIN > corner[:, 1:].min(axis=1)
+    tip = np.hypot(*(joints[:, 1:3] - joints[:, 3:4]).transpose(2, 0, 1))  # the elbow's and the wrist's distance to the fingertip
+    wrist_wrong = tip[:, 1] + NAMING_MARGIN > tip[:, 0]
+    return float((shoulder_wrong | wrist_wrong).mean()), float(shoulder_wrong.mean())
 
 
 MIN_THICKNESS = 4.0  # [mm] an obstacle's least width (about 3 px in the lab's camera)
