@@ -369,3 +369,19 @@ def test_a_wall_4_mm_or_more_thick_is_a_wall_and_a_thin_part_out_of_view_does_no
     assert _thin_area(((220.0, 100.0), (225.0, 100.0), (225.0, 250.0), (220.0, 250.0))) < 4.0
     assert _thin_area(((400.0, 100.0), (401.0, 100.0), (401.0, 250.0), (400.0, 250.0))) == 0.0
     parse_scene(scene_text(target="center = [280.0, 150.0]\nradius = 12.0", obstacles=["polygon = [[220.0, 100.0], [225.0, 100.0], [225.0, 250.0], [220.0, 250.0]]"]), "ok.toml")
+
+
+def test_a_picture_under_another_name_is_named_as_a_picture(tmp_path):
+    """A PNG saved as fake.txt, given where a scene goes, said "'utf-8' codec can't decode"; now it names the
+    picture's kind and the suffix to give it. Text that is not UTF-8 is still "cannot be read"."""
+    import cv2
+    import numpy as np
+
+    fake = tmp_path / "fake.txt"
+    fake.write_bytes(cv2.imencode(".png", np.zeros((4, 4, 3), np.uint8))[1].tobytes())
+    with pytest.raises(SceneError, match=r"holds a PNG picture under a \.txt name: name it \.png to give it as a frame"):
+        load_scene(fake)
+    latin = tmp_path / "latin.toml"
+    latin.write_bytes("name = \"caf\xe9\"".encode("latin-1"))
+    with pytest.raises(SceneError, match="cannot be read: 'utf-8' codec"):
+        load_scene(latin)

@@ -134,9 +134,29 @@ def load_scene(name_or_path: str | Path) -> Scene:
             raise SceneError(str(path), "", f"is {size:,} bytes; a scene file may be at most {MAX_SCENE_BYTES:,} bytes (1 MB)")
     try:
         text = path.read_text(encoding="utf-8-sig")  # a byte-order mark some editors write is not TOML's
-    except (OSError, UnicodeDecodeError) as exc:
+    except UnicodeDecodeError as exc:
+        kind = _picture_kind(path)
+        if kind:
+            raise SceneError(str(path), "", f"holds a {kind} picture under a {path.suffix or 'suffix-less'} name: name it .{kind.lower()} to give it as a frame, or give a TOML scene file") from None
+        raise SceneError(str(path), "", f"cannot be read: {exc}") from None
+    except OSError as exc:
         raise SceneError(str(path), "", f"cannot be read: {exc}") from None
     return parse_scene(text, source=text_name if named else str(path))
+
+
+_PICTURE_MAGIC = ((b"\x89PNG\r\n\x1a\n", "PNG"), (b"\xff\xd8\xff", "JPEG"), (b"BM", "BMP"), (b"II*\x00", "TIFF"), (b"MM\x00*", "TIFF"), (b"GIF8", "GIF"))
+
+
+def _picture_kind(path: Path) -> str | None:
+    """The kind of picture a file's first bytes say it is (PNG, JPEG, BMP, TIFF, WebP, GIF), or None."""
+    try:
+        with open(path, "rb") as f:
+            head = f.read(12)
+    except OSError:
+        return None
+    if head[:4] == b"RIFF" and head[8:12] == b"WEBP":
+        return "WebP"
+    return next((kind for magic, kind in _PICTURE_MAGIC if head.startswith(magic)), None)
 
 
 def _number(source: str, key: str, value: Any) -> float:
