@@ -258,16 +258,18 @@ def test_directory_instead_of_file(tmp_path, run_cli):
 
 
 def test_binary_file(tmp_path, run_cli):
-    """A file that is not UTF-8 text is a SceneError saying it cannot be read, exit 2 via the CLI."""
+    """A file that is not UTF-8 text is a SceneError, exit 2 via the CLI: a picture's bytes (PNG's signature here)
+    named as a picture, other bytes as a file that cannot be read."""
     path = tmp_path / "image.toml"
-    path.write_bytes(b"\x89PNG\r\n\x1a\n\xff\xfe\x00\x00")
-    with pytest.raises(SceneError, match="cannot be read") as info:
-        load_scene(path)
-    assert info.value.source == str(path)
-    result = run_cli("scene", "show", path)
-    assert result.exit_code == 2
-    assert_no_traceback(result)
-    assert result.stderr.startswith(f"error: {path}: cannot be read")
+    for data, words in ((b"\x89PNG\r\n\x1a\n\xff\xfe\x00\x00", "holds a PNG picture under a .toml name"), (b"\x00\xff\xfe\x00\x00", "cannot be read")):
+        path.write_bytes(data)
+        with pytest.raises(SceneError, match=words) as info:
+            load_scene(path)
+        assert info.value.source == str(path)
+        result = run_cli("scene", "show", path)
+        assert result.exit_code == 2
+        assert_no_traceback(result)
+        assert result.stderr.startswith(f"error: {path}: {words}")
 
 
 def test_cli_message_keeps_bracketed_path(tmp_path, run_cli):
