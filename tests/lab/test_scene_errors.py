@@ -387,3 +387,11 @@ def test_a_picture_under_another_name_is_named_as_a_picture(tmp_path):
     latin.write_bytes("name = \"caf\xe9\"".encode("latin-1"))
     with pytest.raises(SceneError, match="cannot be read: 'utf-8' codec"):
         load_scene(latin)
+
+
+def test_the_default_arm_is_named_right_at_every_pose_in_view():
+    """Scene loading skips the naming check for the default arm: its share of misnamed poses is 0."""
+    from handeye.lab.arm import ArmParams
+    from handeye.lab.scene import misnamed_share
+
+    assert misnamed_share(ArmParams()) == (0.0, 0.0)
