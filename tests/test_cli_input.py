@@ -526,12 +526,14 @@ def test_ablate_refuses_a_scene_given_twice(tmp_path, no_table, monkeypatch):
 
 
 @pytest.mark.parametrize("args, where", [
-    (("experiment", "problem1", "--out", ""), "--out"),
+    (("experiment", "problem1", "--out", ""), "argument 4 (after --out)"),
     (("experiment", "problem1", "--out="), "--out"),
-    (("reproduce", "--out", ""), "--out"),
-    (("scene", "render", "problem1", "-o", ""), "-o"),
+    (("reproduce", "--out", ""), "argument 3 (after --out)"),
+    (("scene", "render", "problem1", "-o", ""), "argument 5 (after -o)"),
     (("see", ""), "argument 2 (after see)"),
-    (("evolve", "problem1", "--table", ""), "--table"),
+    (("run", "--json", "", "problem1"), "argument 3 (after --json)"),
+    (("evolve", "problem1", "--table", ""), "argument 4 (after --table)"),
+    (("evolve", "problem1", "--semantics="), "--semantics"),
 ])
 def test_an_empty_value_is_refused_before_any_work(tmp_path, monkeypatch, no_table, args, where):
     """An empty string (``--out ""``, ``--out=``) is refused naming its option or position, exit 2, nothing written:
@@ -539,7 +541,7 @@ def test_an_empty_value_is_refused_before_any_work(tmp_path, monkeypatch, no_tab
     monkeypatch.chdir(tmp_path)
     done = invoke(*args)
     assert done.exit_code == 2, done.output
-    assert done.stderr == f"error: {where}: an empty value (an empty path would mean the working folder); give one\n", done.stderr
+    assert done.stderr == f"error: {where}: is empty; give a value (no option or argument takes an empty one, and an empty path would be the working folder)\n", done.stderr
     assert list(tmp_path.iterdir()) == []
 
 
@@ -600,8 +602,10 @@ def test_see_tells_the_vision_error_when_its_overlay_cannot_be_written(tmp_path,
     (("evolve", "problem1", "--robust", "--episodes", "100000"), "'--episodes'"),
     (("reproduce", "--episodes", "100000"), "'--episodes'"),
     (("evolve", "problem1", "--semantics", "initial_sizes=300-400"), "--semantics: initial sizes 300 to 400: only 7.4e-16 of the trees grown to depth 5"),
-    (("evolve", "problem1", "--semantics", "initial_sizes=1000000000-1000000000"), "have that many symbols, and a population needs at least 0.001"),
+    (("evolve", "problem1", "--semantics", "initial_sizes=1000000000-1000000000"), "initial sizes 1000000000 to 1000000000: only 0 distinct programs have that many symbols"),
     (("experiment", "problem1", "--semantics", "initial_sizes=250-300"), "--semantics: initial sizes 250 to 300"),
+    (("evolve", "problem1", "--population", "2000", "--semantics", "initial_sizes=4-4"), "only 1,331 distinct programs have that many symbols"),
+    (("experiment", "problem1", "--population", "2000", "--semantics", "initial_sizes=4-4"), "fewer than the population of 2,000 distinct programs needs"),
 ])
 def test_sizes_that_would_exhaust_memory_or_never_be_grown_are_refused(tmp_path, monkeypatch, no_table, args, words):
     """A population of a billion (a MemoryError traceback), 100,000 episodes (the out-of-memory killer), and initial
@@ -622,9 +626,9 @@ def test_evolve_never_saves_its_program_over_a_file_it_reads(tmp_path, monkeypat
     done = invoke("evolve", "problem1", "--robust", "--pool", pool, "-o", "./pool.txt")
     assert done.exit_code == 2 and done.stderr == "error: -o pool.txt: is the file --pool reads; the program would overwrite it: give another name\n", done.stderr
     assert pool.read_text() == "(if-not see? s+ e-)\n"
-    for name in ("scene.toml", "prog.png", "table.npz"):
+    for name in ("scene.toml", "prog.png", "table.npz", "newdir/prog.png"):
         done = invoke("evolve", "problem1", "-o", name)
-        assert done.exit_code == 2 and "is not a program file's; give a name like best.sexp" in done.stderr, done.stderr
+        assert done.exit_code == 2 and "is not a program file's; give a name like best.sexp" in done.stderr, done.stderr  # and no folder made
     assert sorted(p.name for p in tmp_path.iterdir()) == ["pool.txt"]
 
 

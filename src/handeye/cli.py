@@ -26,8 +26,8 @@ class _Commands(typer.core.TyperGroup):
     def parse_args(self, ctx, args):
         for i, arg in enumerate(args):
             if arg == "" or (arg.startswith("--") and arg.endswith("=")):
-                where = arg[:-1] if arg else (args[i - 1] if i and args[i - 1].startswith("-") else f"argument {i + 1} (after {args[i - 1]})" if i else "argument 1")
-                raise fail(f"{where}: an empty value (an empty path would mean the working folder); give one")
+                where = arg[:-1] if arg else f"argument {i + 1} (after {args[i - 1]})" if i else "argument 1"
+                raise fail(f"{where}: is empty; give a value (no option or argument takes an empty one, and an empty path would be the working folder)")
         return super().parse_args(ctx, args)
 
 
@@ -116,15 +116,19 @@ def _check_folder(path: Path) -> Path:
         raise fail(str(exc))
 
 
-def _write_png(path: Path, image) -> None:
+def _write_image(path: Path, image) -> None:
+    """Encode ``image`` by ``path``'s suffix and write it atomically; OSError as it comes."""
     import cv2
 
     from handeye.files import write_atomic
 
+    write_atomic(path, cv2.imencode(path.suffix.lower(), image)[1].tobytes())
+
+
+def _write_png(path: Path, image) -> None:
     path = _check_output(Path(path), (".png", ".jpg", ".jpeg"))
-    ok, data = cv2.imencode(path.suffix.lower(), image)
     try:
-        write_atomic(path, data.tobytes())
+        _write_image(path, image)
     except OSError as exc:
         raise fail(f"{path}: cannot write: {exc.strerror}")
 
@@ -374,12 +378,8 @@ def see_command(
     except VisionError as exc:
         note = ""
         if overlay is not None:  # what the colour thresholds found, to see why
-            import cv2
-
-            from handeye.files import write_atomic
-
             try:
-                write_atomic(overlay, cv2.imencode(overlay.suffix.lower(), draw_regions(frame))[1].tobytes())
+                _write_image(overlay, draw_regions(frame))
                 note = f" (--overlay {overlay}: the colour regions vision found)"
             except VisionError:  # not a colour frame at all: nothing to draw
                 pass
@@ -510,7 +510,7 @@ def _read_program(program: str):
 SEMANTICS_HELP = "The paper's ambiguous readings: a variant (default, v0.1, termination=move, ...) or readings KEY=VALUE joined by commas (docs/semantics.md, 'Readings')."
 
 
-def _semantics(text: str, fitness: str | None = None):
+def _semantics(text: str, fitness: str | None = None, population: int = 0):
     from dataclasses import replace as _replace
 
     from handeye.gp.operators import check_initial_sizes
@@ -518,7 +518,7 @@ def _semantics(text: str, fitness: str | None = None):
 
     try:
         semantics = parse_semantics(text)
-        check_initial_sizes(*semantics.initial_sizes)
+        check_initial_sizes(*semantics.initial_sizes, population)
         return _replace(semantics, fitness=fitness) if fitness is not None else semantics
     except (SemanticsError, ValueError) as exc:
         raise fail(f"--semantics: {exc}")
@@ -706,7 +706,7 @@ def evolve_command(
     if fitness not in FORMULAS:
         raise fail(f"--fitness must be one of {', '.join(FORMULAS)}, got {fitness!r}")
     config = _gp_config(population, generations)
-    semantics = _semantics(semantics_text, fitness)
+    semantics = _semantics(semantics_text, fitness, config.population)
     _robust_options_need_robust(ctx, robust)
     perturbation = _perturbation(robust, episodes, slip, margin, noise, reach_margin, ranking, exact_generations)
     if perturbation is not None and perturbation.exact_generations >= generations:
@@ -720,8 +720,8 @@ def evolve_command(
         except ValueError as exc:
             raise fail(f"--pool-draws: {exc}")
     if output is not None:
+        _check_program_output(output, {"SCENE": Path(scene), "--table": table, "--pool": pool_file})  # before its folder is made
         _check_output(output, what="the program file")  # before the run, not after it
-        _check_program_output(output, {"SCENE": Path(scene), "--table": table, "--pool": pool_file})
     if rig_spec is not None:
         with rig_session(rig_spec, quiet=as_json) as real:
             prepared = _prepare(scene, kinematics, table, as_json, rig=real)
@@ -918,7 +918,7 @@ def experiment_command(
     from handeye.study.worlds import scene_key
 
     config = _gp_config(population, generations)
-    semantics = _semantics(semantics_text)
+    semantics = _semantics(semantics_text, population=config.population)
     _check_dask(dask)
     method = "random" if random_search else "gp"
     results = _open_results(out_dir)
@@ -973,7 +973,10 @@ def plan_command(
     try:
         result = plan_scene(method, prepared, time_limit=time_limit, seed=seed)
     except KeyboardInterrupt:
-        err.print("interrupted: the planner was stopped; nothing to save", highlight=False)
+        message = "interrupted: the planner was stopped; nothing to save"
+        err.print(message, highlight=False)
+        if as_json:
+            print(json.dumps({"interrupted": True, "message": message}, indent=2))
         raise typer.Exit(130)
     except ImportError as exc:
         raise fail(f"--method {method} needs OMPL (pip install ompl): {exc}", EXIT_FAILED)

@@ -231,3 +231,19 @@ def test_initial_sizes_no_grown_tree_has_are_refused_by_the_library_too():
         initial_flat(np.random.default_rng(0), 10, 300, 400)
     codes, offsets = initial_flat(np.random.default_rng(0), 10, 40, 10**9)  # buffers as large as the largest grown tree, not 10**9
     assert len(offsets) == 11 and np.diff(offsets).max() <= 341
+
+
+def test_sizes_with_fewer_distinct_programs_than_the_population_are_refused():
+    """initial_sizes=4-4: 1,331 distinct programs (an if-not and three of the 11 terminals) are 2.1% of the grown
+    trees, so the share passes, but a population of 2,000 distinct programs was never filled (a review found it
+    looping). The counts by hand: 11^3 of size 4, 2 x 11^4 of size 5 (if-and or if-or over four terminals), none of 6."""
+    import numpy as np
+
+    from handeye.gp.operators import distinct_trees, initial_flat
+
+    counts = distinct_trees()
+    assert (counts[4], counts[5], counts[6]) == (11**3, 2 * 11**4, 0)
+    with pytest.raises(ValueError, match="only 1,331 distinct programs have that many symbols, fewer than the population of 2,000"):
+        initial_flat(np.random.default_rng(0), 2000, 4, 4)
+    codes, offsets = initial_flat(np.random.default_rng(0), 1000, 4, 4)
+    assert len({codes[offsets[k]:offsets[k + 1]].tobytes() for k in range(1000)}) == 1000

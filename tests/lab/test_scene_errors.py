@@ -114,6 +114,8 @@ CASES = [
      "would make vision misname its joints at 18.0% of the poses the camera sees (the elbow comes as near the fingertip as the wrist"),
     ("arm-short", scene_text(target="center = [80.0, 60.0]\nradius = 10.0", obstacles=[], arm="links = [70.0, 60.0, 40.0]"), "arm",
      "(another joint comes as near the view's bottom-left corner as the shoulder"),
+    # the start's fingertip 1 mm from the target's rim: vision refuses the frame (the arm touches the target)
+    ("initial-beside-target", scene_text(target="center = [161.0, 234.85]\nradius = 12.0", obstacles=[]), "initial", "puts the arm within 3 mm of the target (its fingertip"),
     # a wall 1 mm thick: the camera drew no pixel of it, so the simulator let the arm through where the robot hit it
     ("obstacle-too-thin", scene_text(target="center = [280.0, 150.0]\nradius = 12.0", obstacles=["polygon = [[220.0, 100.0], [221.0, 100.0], [221.0, 250.0], [220.0, 250.0]]"]),
      "obstacles[0].polygon", "is thinner than 4 mm over 150 mm\u00b2 of its part in view"),
@@ -173,10 +175,11 @@ def test_collinear_polygon_message():
 
 
 def test_a_target_beside_the_fingertip_triangle_is_taken():
-    """The start-pose check is the camera's drawing: a target just off the fingertip's triangle (inside the tip's
-    circle, outside the triangle) loads; one over a corner of the triangle is refused, naming the fingertip."""
-    near = scene_text(target="center = [134.85, 246.5]\nradius = 3.0", obstacles=[])  # the triangle's side passes 1.1 mm below it
-    assert parse_scene(near).target.center == (134.85, 246.5)
+    """The start-pose check is the camera's drawing: a target off the fingertip's triangle by 3.8 mm (partly inside
+    the tip's circle, outside the triangle) loads; one over a corner of the triangle is refused, naming the
+    fingertip. (1.1 mm off, as this test had it, is refused now: vision takes the arm within 2 px for touching.)"""
+    near = scene_text(target="center = [134.85, 250.0]\nradius = 3.0", obstacles=[])  # the triangle passes 3.8 mm below it
+    assert parse_scene(near).target.center == (134.85, 250.0)
     with pytest.raises(SceneError, match=r"puts the arm over the target \(its fingertip"):
         parse_scene(scene_text(target="center = [134.85, 217.35]\nradius = 10.0", obstacles=[]))  # over the lower corner
 
@@ -371,6 +374,8 @@ def test_a_wall_4_mm_or_more_thick_is_a_wall_and_a_thin_part_out_of_view_does_no
     assert _thin_area(((220.0, 100.0), (225.0, 100.0), (225.0, 250.0), (220.0, 250.0))) < 4.0
     assert _thin_area(((400.0, 100.0), (401.0, 100.0), (401.0, 250.0), (400.0, 250.0))) == 0.0
     parse_scene(scene_text(target="center = [280.0, 150.0]\nradius = 12.0", obstacles=["polygon = [[220.0, 100.0], [225.0, 100.0], [225.0, 250.0], [220.0, 250.0]]"]), "ok.toml")
+    # a block 162 mm thick whose top edge lies 2 mm inside the view: the view cuts a sliver of it, not a thin wall (a review's case)
+    assert _thin_area(((-300.0, -200.0), (600.0, -200.0), (600.0, -38.0), (-300.0, -38.0))) < 4.0
 
 
 def test_a_picture_under_another_name_is_named_as_a_picture(tmp_path):
@@ -383,6 +388,10 @@ def test_a_picture_under_another_name_is_named_as_a_picture(tmp_path):
     fake.write_bytes(cv2.imencode(".png", np.zeros((4, 4, 3), np.uint8))[1].tobytes())
     with pytest.raises(SceneError, match=r"holds a PNG picture under a \.txt name: name it \.png to give it as a frame"):
         load_scene(fake)
+    gif = tmp_path / "anim.toml"  # a GIF is no camera frame: "name it .gif" would send it back here
+    gif.write_bytes(b"GIF89a" + bytes(20) + b"\xff")
+    with pytest.raises(SceneError, match="cannot be read"):
+        load_scene(gif)
     latin = tmp_path / "latin.toml"
     latin.write_bytes("name = \"caf\xe9\"".encode("latin-1"))
     with pytest.raises(SceneError, match="cannot be read: 'utf-8' codec"):

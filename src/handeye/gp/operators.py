@@ -187,16 +187,48 @@ def grown_sizes(max_depth: int = GROW_DEPTH, function_probability: float = GROW_
     return below
 
 
+@functools.lru_cache(maxsize=8)
+def distinct_trees(max_depth: int = GROW_DEPTH) -> np.ndarray:
+    """How many distinct trees of each size (n = 0 .. the largest) the grow method can make: the same convolution
+    as :func:`grown_sizes` with counts for chances (each terminal and each function one way; float, so that the
+    astronomical counts of large sizes are inf rather than wrong; read-only)."""
+    largest = 1
+    for _ in range(max_depth - 1):
+        largest = 1 + int(ARITY.max()) * largest
+    below = np.zeros(largest + 1)
+    below[1] = float(N_TERMINALS)
+    with np.errstate(over="ignore", invalid="ignore"):
+        for depth in range(max_depth - 1, 0, -1):
+            here = np.zeros(largest + 1)
+            if depth > 1:
+                here[1] = float(N_TERMINALS)
+            for code in range(FIRST_FUNCTION, FIRST_FUNCTION + N_FUNCTIONS):
+                children = np.zeros(largest + 1)
+                children[0] = 1.0
+                for _ in range(int(ARITY[code])):
+                    children = np.convolve(children, below)[: largest + 1]
+                here[1:] += children[:-1]
+            below = np.nan_to_num(here, nan=np.inf)
+    below.flags.writeable = False
+    return below
+
+
 def grown_size_share(min_size: int, max_size: int) -> float:
     """The share of grown trees (:func:`grown_sizes`) with ``min_size`` to ``max_size`` symbols."""
     sizes = grown_sizes()
     return float(sizes[max(min_size, 0) : min(max_size, len(sizes) - 1) + 1].sum())
 
 
-def check_initial_sizes(min_size: int, max_size: int) -> None:
-    """Refuse initial sizes the grow method would take too long to meet (a ValueError saying why)."""
+def check_initial_sizes(min_size: int, max_size: int, population: int = 0) -> None:
+    """Refuse initial sizes the grow method would take too long to meet, or that have fewer distinct trees than a
+    ``population`` of distinct programs needs (a ValueError saying why)."""
     if min_size > max_size:
         raise ValueError("min_size must not exceed max_size")
+    counts = distinct_trees()
+    distinct = float(counts[max(min_size, 0) : min(max_size, len(counts) - 1) + 1].sum())
+    if population and distinct < population:
+        raise ValueError(f"initial sizes {min_size} to {max_size}: only {distinct:,.0f} distinct programs have that many symbols, "
+                         f"fewer than the population of {population:,} distinct programs needs")
     share = grown_size_share(min_size, max_size)
     if share < LEAST_GROWN_SHARE:
         median = int(np.searchsorted(np.cumsum(grown_sizes()), 0.5))
@@ -208,7 +240,7 @@ def initial_flat(rng: np.random.Generator, size: int, min_size: int = 40, max_si
     """:func:`initial_population` as one flat batch (codes, offsets): trees grown as
     :func:`grow_many` grows them, duplicates dropped in order, then grown again for
     what they left short. Sizes that too few grown trees have are refused (:func:`check_initial_sizes`)."""
-    check_initial_sizes(min_size, max_size)
+    check_initial_sizes(min_size, max_size, size)
     max_size = min(max_size, len(grown_sizes()) - 1)  # no grown tree is larger: the buffers need no more
     codes = np.empty(size * max_size, np.int8)
     offsets = np.zeros(size + 1, np.int64)

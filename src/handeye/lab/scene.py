@@ -144,11 +144,12 @@ def load_scene(name_or_path: str | Path) -> Scene:
     return parse_scene(text, source=text_name if named else str(path))
 
 
-_PICTURE_MAGIC = ((b"\x89PNG\r\n\x1a\n", "PNG"), (b"\xff\xd8\xff", "JPEG"), (b"BM", "BMP"), (b"II*\x00", "TIFF"), (b"MM\x00*", "TIFF"), (b"GIF8", "GIF"))
+_PICTURE_MAGIC = ((b"\x89PNG\r\n\x1a\n", "PNG"), (b"\xff\xd8\xff", "JPEG"), (b"BM", "BMP"), (b"II*\x00", "TIFF"), (b"MM\x00*", "TIFF"))
 
 
 def _picture_kind(path: Path) -> str | None:
-    """The kind of picture a file's first bytes say it is (PNG, JPEG, BMP, TIFF, WebP, GIF), or None."""
+    """The kind of camera frame (:data:`PICTURE_SUFFIXES`'s: PNG, JPEG, BMP, TIFF, WebP) a file's first bytes say
+    it is, or None."""
     try:
         with open(path, "rb") as f:
             head = f.read(12)
@@ -329,10 +330,13 @@ def check_scene(scene: Scene) -> None:
         if hits:
             raise SceneError(source, "initial", f"is too close to obstacles[{hits[0].obstacle}]: within the servos' error (+-{', '.join(f'{e:.1f}' for e in envelope)} deg) the {hits[0].link} touches it")
     target_disc = shapely.Point(scene.target.center).buffer(scene.target.radius)
-    covering = [name for name, shape in _drawn_arm(arm, joints) if shape.intersects(target_disc)]
+    near_target = target_disc.buffer(TARGET_CLEARANCE)
+    drawn = _drawn_arm(arm, joints)
+    covering = [name for name, shape in drawn if shape.intersects(near_target)]
     if covering:
-        raise SceneError(source, "initial", f"puts the arm over the target (its {covering[0]}; the fingertip at ({joints[3][0]:.1f}, {joints[3][1]:.1f})): "
-                                            "the camera would see the target partly hidden and misread it")
+        over = [name for name, shape in drawn if shape.intersects(target_disc)]
+        raise SceneError(source, "initial", f"puts the arm {'over the target' if over else f'within {TARGET_CLEARANCE:g} mm of the target'} (its {(over or covering)[0]}; the fingertip at "
+                                            f"({joints[3][0]:.1f}, {joints[3][1]:.1f})): the camera would see the target partly hidden, or touched by the arm, and vision refuses that frame")
     for k, geom in enumerate(geoms):
         if geom.intersects(target_disc):
             raise SceneError(source, f"obstacles[{k}]", "overlaps the target")
@@ -346,6 +350,7 @@ def check_scene(scene: Scene) -> None:
                                            "lattice poses that put the fingertip on it): the camera could not see the arm reach it")
 
 
+TARGET_CLEARANCE = 3.0  # [mm] the start's arm clear of the target by this much: vision's "the arm touches the target" is within 2 px (about 2.8 mm)
 DEFAULT_ARM = ArmParams()
 NAMING_MARGIN = 5.0  # [mm] how clearly the naming rules must hold at a pose (about 3.5 px)
 MISNAMED_SHARE = 0.001  # an arm whose joints the rules would misname at more of the poses in view is refused
@@ -377,11 +382,13 @@ THIN_AREA = 25.0  # [mm^2] how much of an obstacle in view may be thinner (its c
 def _thin_area(polygon) -> float:
     """[mm^2] the part of an obstacle in the camera's view that is thinner than :data:`MIN_THICKNESS`: what an
     opening by a disc of that diameter takes away (a square's corners lose 0.9 mm^2 each)."""
-    shape = shapely.Polygon(polygon).intersection(shapely.box(VIEW_X[0], VIEW_Y[0], VIEW_X[1], VIEW_Y[1]))
+    view = shapely.box(VIEW_X[0], VIEW_Y[0], VIEW_X[1], VIEW_Y[1])
+    # opened within the view grown by the thickness, so that a thick block the view's edge cuts to a sliver is not thin
+    shape = shapely.Polygon(polygon).intersection(view.buffer(MIN_THICKNESS, join_style="mitre"))
     if shape.is_empty:
         return 0.0
     opened = shape.buffer(-MIN_THICKNESS / 2).buffer(MIN_THICKNESS / 2)
-    return float(shape.difference(opened).area)
+    return float(shape.difference(opened).intersection(view).area)
 
 
 def _drawn_arm(arm: ArmParams, joints: np.ndarray) -> list[tuple[str, object]]:

@@ -82,6 +82,7 @@ What the planners see, each choice made here:
 from __future__ import annotations
 
 import signal
+import sys
 import threading
 import time
 
@@ -299,12 +300,19 @@ def _solve(ob, og, planner, time_limit: float):
     note, and the interrupt is raised here after. RRT-Connect is asked to stop at once, through its termination
     condition; PRM plans to its time limit (a termination condition of Python's, read from PRM's roadmap
     thread, deadlocked it)."""
-    if threading.current_thread() is not threading.main_thread():
-        return planner.solve(time_limit)
+    if threading.current_thread() is not threading.main_thread() or signal.getsignal(signal.SIGINT) is not signal.default_int_handler:
+        return planner.solve(time_limit)  # not ours to take (a worker, or Ctrl-C ignored or handled by the caller)
     asked = []
-    previous = signal.signal(signal.SIGINT, lambda signum, frame: asked.append(signum))
+    prm = isinstance(planner, og.PRM)
+
+    def note(signum, frame):
+        if prm and not asked:
+            sys.stderr.write(f"stopping: PRM plans to its time limit ({time_limit:g} s) before it can stop\n")
+        asked.append(signum)
+
+    previous = signal.signal(signal.SIGINT, note)
     try:
-        if isinstance(planner, og.PRM):
+        if prm:
             status = planner.solve(time_limit)
         else:
             status = planner.solve(ob.plannerOrTerminationCondition(ob.timedPlannerTerminationCondition(time_limit), ob.PlannerTerminationCondition(lambda: bool(asked))))
