@@ -517,7 +517,7 @@ def observe(image: np.ndarray, params: VisionParams = LAB_VISION, whole_target: 
     region = labels == biggest
     arm = link_mask(image, params) | (marker_binary(image, params) > 0)
     if whole_target:
-        if (cv2.dilate(region.astype(np.uint8), np.ones((5, 5), np.uint8)).astype(bool) & arm).any():
+        if (cv2.dilate(region.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool) & arm).any():
             raise VisionError("target", "the arm touches the target, hiding part of it: take the frame with the arm clear of the target")
         if count > 2:
             largest, second = np.sort(areas)[::-1][:2]

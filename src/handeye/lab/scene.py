@@ -350,7 +350,7 @@ def check_scene(scene: Scene) -> None:
                                            "lattice poses that put the fingertip on it): the camera could not see the arm reach it")
 
 
-TARGET_CLEARANCE = 3.0  # [mm] the start's arm clear of the target by this much: vision's "the arm touches the target" is within 2 px (about 2.8 mm)
+TARGET_CLEARANCE = 3.0  # [mm] the start's arm clear of the target by this much: vision's "the arm touches the target" is within 1 px (1.4 mm, 2 mm diagonally), and drawn edges blend
 DEFAULT_ARM = ArmParams()
 NAMING_MARGIN = 5.0  # [mm] how clearly the naming rules must hold at a pose (about 3.5 px)
 MISNAMED_SHARE = 0.001  # an arm whose joints the rules would misname at more of the poses in view is refused
