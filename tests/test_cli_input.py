@@ -637,3 +637,26 @@ def test_a_program_given_as_a_missing_path_is_named_as_a_missing_file(no_table):
     for text in ("evolved/best", "~/nothere"):
         done = invoke("run", text, "problem1")
         assert done.exit_code == 2 and done.stderr == f"error: {text}: no such file; a program is an S-expression, given inline or in a text file\n", done.stderr
+
+
+def test_results_of_one_experiment_are_for_people_without_json(tmp_path):
+    """`results DIR --experiment ID` printed JSON without --json; now the experiment's line and its efforts' table,
+    and with --json the summary as before (the same runs and solved counts)."""
+    import json
+
+    from cli_helpers import tiny_world
+
+    from handeye.gp.evolve import GPConfig
+    from handeye.study.database import Results
+    from handeye.study.experiment import run_experiment
+
+    db = Results(tmp_path / "results.sqlite")
+    run_experiment(tiny_world(), db, "tiny", "tiny", runs=3, seed=0, config=GPConfig.scaled(20, generations=2))
+    db.close()
+    data = json.loads(invoke("results", tmp_path, "--experiment", "1", "--json").stdout)
+    human = invoke("results", tmp_path, "--experiment", "1")
+    assert human.exit_code == 0 and human.stdout.startswith("experiment 1: tiny, gp, seed 0, settings ")
+    import re
+
+    assert "P(M,i): " in human.stdout and re.search(rf"│ tiny\s+│ {data['runs']}\s+│ {data['solved']}\s+│", human.stdout), human.stdout
+    assert not human.stdout.lstrip().startswith("{")

@@ -941,16 +941,24 @@ def experiment_command(
     if as_json:
         print(json.dumps(summary, indent=2))
         return
+    _print_summary(prepared.name, summary)
+    out.print(f"results in {out_dir / 'results.sqlite'}", markup=False, soft_wrap=True)
+
+
+def _print_summary(scene: str, summary: dict) -> None:
+    """An experiment's summary (:func:`handeye.study.experiment.summarise`) for people: its efforts and P(M, i)."""
+    if not summary.get("runs"):
+        out.print(f"{scene}: no runs yet", markup=False)
+        return
     e = summary["effort"]
     t = Table("scene", "runs", "solved", "effort (paper: R*M*i)", "effort (Koza: R*M*(i+1))", "95% interval (Wilson, Koza)")
     koza = e["koza"]
     wilson = koza.get("wilson") or {}
     effort = lambda v: "none (no run solved)" if v is None else str(v)  # noqa: E731  (the JSON keeps null)
     interval = "-" if wilson.get("effort_lower") is None else f"{wilson['effort_lower']} to {'unbounded' if wilson.get('effort_upper') is None else wilson['effort_upper']}"
-    t.add_row(prepared.name, str(summary["runs"]), str(summary["solved"]), effort(e["paper"]["effort"]), effort(koza["effort"]), interval)
+    t.add_row(scene, str(summary["runs"]), str(summary["solved"]), effort(e["paper"]["effort"]), effort(koza["effort"]), interval)
     out.print(t)
     out.print("P(M,i): " + " ".join(f"{p:.2f}" for p in summary["p_success"]))
-    out.print(f"results in {out_dir / 'results.sqlite'}", markup=False, soft_wrap=True)
 
 
 @app.command("plan")
@@ -1111,7 +1119,11 @@ def results_command(
             config, _ = settings(info)
             records = db.runs(experiment)
             summary = (summarise(records, config) if records else {"runs": 0}) | {k: info[k] for k in ("id", "name", "scene", "kinematics", "method", "seed", "digest", "semantics", "perturbation", "config")}
-            print(json.dumps(summary, indent=2))
+            if as_json:
+                print(json.dumps(summary, indent=2))
+            else:
+                out.print(f"experiment {info['id']}: {info['name']}, {info['method']}, seed {info['seed']}, settings {info['digest'][:10]}", markup=False, soft_wrap=True)
+                _print_summary(str(info["scene"]), summary)
             return
         rows = []
         for e in listing:
