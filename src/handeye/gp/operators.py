@@ -161,62 +161,55 @@ GROW_FUNCTIONS = 0.6  # and the chance of a function below the root and above th
 LEAST_GROWN_SHARE = 1e-3  # initial sizes that fewer of the grown trees have are refused (the population could not be grown)
 
 
-@functools.lru_cache(maxsize=8)
-def grown_sizes(max_depth: int = GROW_DEPTH, function_probability: float = GROW_FUNCTIONS) -> np.ndarray:
-    """P(size = n), n = 0 .. the largest, of the trees :func:`_grow_into` grows (its size limits aside): a node
-    at ``max_depth`` a terminal, the root a function, any other a function with ``function_probability``, each
-    function alike; the size distribution by depth, convolved exactly (read-only)."""
+def _by_size(max_depth: int, leaf: float, inner_leaf: float, root_function: float, inner_function: float) -> np.ndarray:
+    """A weight of each tree size (n = 0 .. the largest) as :func:`_grow_into` grows trees, convolved by depth: a
+    node at ``max_depth`` is a terminal of weight ``leaf``; the root a function, each of weight ``root_function``;
+    any other node a terminal of weight ``inner_leaf`` or a function of weight ``inner_function`` each
+    (chances give the size distribution, numbers of choices the count of distinct trees; read-only)."""
     largest = 1
     for _ in range(max_depth - 1):
         largest = 1 + int(ARITY.max()) * largest
     below = np.zeros(largest + 1)
-    below[1] = 1.0  # a node at the depth limit: one terminal
-    for depth in range(max_depth - 1, 0, -1):
-        here = np.zeros(largest + 1)
-        if depth > 1:
-            here[1] = 1.0 - function_probability
-        share = 1.0 if depth == 1 else function_probability
-        for code in range(FIRST_FUNCTION, FIRST_FUNCTION + N_FUNCTIONS):
-            children = np.zeros(largest + 1)
-            children[0] = 1.0
-            for _ in range(int(ARITY[code])):
-                children = np.convolve(children, below)[: largest + 1]
-            here[1:] += share / N_FUNCTIONS * children[:-1]
-        below = here
-    below.flags.writeable = False
-    return below
-
-
-@functools.lru_cache(maxsize=8)
-def distinct_trees(max_depth: int = GROW_DEPTH) -> np.ndarray:
-    """How many distinct trees of each size (n = 0 .. the largest) the grow method can make: the same convolution
-    as :func:`grown_sizes` with counts for chances (each terminal and each function one way; float, so that the
-    astronomical counts of large sizes are inf rather than wrong; read-only)."""
-    largest = 1
-    for _ in range(max_depth - 1):
-        largest = 1 + int(ARITY.max()) * largest
-    below = np.zeros(largest + 1)
-    below[1] = float(N_TERMINALS)
+    below[1] = leaf
     with np.errstate(over="ignore", invalid="ignore"):
         for depth in range(max_depth - 1, 0, -1):
             here = np.zeros(largest + 1)
             if depth > 1:
-                here[1] = float(N_TERMINALS)
+                here[1] = inner_leaf
+            weight = root_function if depth == 1 else inner_function
             for code in range(FIRST_FUNCTION, FIRST_FUNCTION + N_FUNCTIONS):
                 children = np.zeros(largest + 1)
                 children[0] = 1.0
                 for _ in range(int(ARITY[code])):
                     children = np.convolve(children, below)[: largest + 1]
-                here[1:] += children[:-1]
-            below = np.nan_to_num(here, nan=np.inf)
+                here[1:] += weight * children[:-1]
+            below = np.nan_to_num(here, nan=np.inf)  # counts too large for a float are inf, not wrong
     below.flags.writeable = False
     return below
 
 
+@functools.lru_cache(maxsize=8)
+def grown_sizes(max_depth: int = GROW_DEPTH, function_probability: float = GROW_FUNCTIONS) -> np.ndarray:
+    """P(size = n), n = 0 .. the largest, of the trees :func:`_grow_into` grows (its size limits aside): a node
+    at ``max_depth`` a terminal, the root a function, any other a function with ``function_probability``, each
+    function alike (read-only)."""
+    return _by_size(max_depth, 1.0, 1.0 - function_probability, 1.0 / N_FUNCTIONS, function_probability / N_FUNCTIONS)
+
+
+@functools.lru_cache(maxsize=8)
+def distinct_trees(max_depth: int = GROW_DEPTH) -> np.ndarray:
+    """How many distinct trees of each size (n = 0 .. the largest) the grow method can make (float: the
+    astronomical counts of large sizes are inf; read-only)."""
+    return _by_size(max_depth, float(N_TERMINALS), float(N_TERMINALS), 1.0, 1.0)
+
+
+def _in_range(by_size: np.ndarray, min_size: int, max_size: int) -> float:
+    return float(by_size[max(min_size, 0) : min(max_size, len(by_size) - 1) + 1].sum())
+
+
 def grown_size_share(min_size: int, max_size: int) -> float:
     """The share of grown trees (:func:`grown_sizes`) with ``min_size`` to ``max_size`` symbols."""
-    sizes = grown_sizes()
-    return float(sizes[max(min_size, 0) : min(max_size, len(sizes) - 1) + 1].sum())
+    return _in_range(grown_sizes(), min_size, max_size)
 
 
 def check_initial_sizes(min_size: int, max_size: int, population: int = 0) -> None:
@@ -224,8 +217,7 @@ def check_initial_sizes(min_size: int, max_size: int, population: int = 0) -> No
     ``population`` of distinct programs needs (a ValueError saying why)."""
     if min_size > max_size:
         raise ValueError("min_size must not exceed max_size")
-    counts = distinct_trees()
-    distinct = float(counts[max(min_size, 0) : min(max_size, len(counts) - 1) + 1].sum())
+    distinct = _in_range(distinct_trees(), min_size, max_size)
     if population and distinct < population:
         raise ValueError(f"initial sizes {min_size} to {max_size}: only {distinct:,.0f} distinct programs have that many symbols, "
                          f"fewer than the population of {population:,} distinct programs needs")

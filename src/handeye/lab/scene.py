@@ -344,10 +344,15 @@ def check_scene(scene: Scene) -> None:
     if not reach.any():
         raise SceneError(source, "target", "is nowhere reachable: no collision-free pose on the 5-degree lattice puts the fingertip on it")
     points = arm.joints(lattice_poses(arm)[reach])  # (N, 4, 2)
-    seen = ((points[..., 0] >= VIEW_X[0]) & (points[..., 0] <= VIEW_X[1]) & (points[..., 1] >= VIEW_Y[0]) & (points[..., 1] <= VIEW_Y[1])).all(axis=1)
-    if not seen.any():
+    if not _in_view(points).all(axis=1).any():
         raise SceneError(source, "target", f"is reachable only with a joint outside the camera's view x {VIEW_X}, y {VIEW_Y} (by all {len(points)} collision-free "
                                            "lattice poses that put the fingertip on it): the camera could not see the arm reach it")
+
+
+def _in_view(points: np.ndarray) -> np.ndarray:
+    """(...,) bool: bench points (..., 2) [mm] inside the camera's view (VIEW_X, VIEW_Y)."""
+    x, y = points[..., 0], points[..., 1]
+    return (x >= VIEW_X[0]) & (x <= VIEW_X[1]) & (y >= VIEW_Y[0]) & (y <= VIEW_Y[1])
 
 
 TARGET_CLEARANCE = 3.0  # [mm] the start's arm clear of the target by this much: vision's "the arm touches the target" is within 1 px (1.4 mm, 2 mm diagonally), and drawn edges blend
@@ -364,8 +369,7 @@ def misnamed_share(arm: ArmParams) -> tuple[float, float]:
     the fingertip (docs/semantics.md, "Vision"). On the bench's plane, in mm, as the table's sweep meets them
     (every pose in view, obstacles cleared)."""
     joints = arm.joints(lattice_poses(arm))
-    x, y = joints[..., 0], joints[..., 1]
-    joints = joints[((x >= VIEW_X[0]) & (x <= VIEW_X[1]) & (y >= VIEW_Y[0]) & (y <= VIEW_Y[1])).all(axis=-1)]
+    joints = joints[_in_view(joints).all(axis=-1)]
     if not len(joints):
         return 0.0, 0.0
     corner = np.hypot(joints[:, :3, 0] - VIEW_X[0], joints[:, :3, 1] - VIEW_Y[0])
