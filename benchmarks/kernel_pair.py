@@ -16,6 +16,7 @@ when missing: the table sweep takes about a minute).
 from __future__ import annotations
 
 import argparse
+import inspect
 import json
 import sys
 import tempfile
@@ -40,6 +41,7 @@ def main() -> None:
     parser.add_argument("commit", help="the commit whose kernel to compare with (e.g. the previous release)")
     parser.add_argument("--pairs", type=int, default=40)
     parser.add_argument("--problems", default="problem1,problem3")
+    parser.add_argument("--cover", action="store_true", help="also time this kernel recording coverage against it without")
     args = parser.parse_args()
     rows = []
     with tempfile.TemporaryDirectory() as folder:
@@ -57,11 +59,28 @@ def main() -> None:
             flags = np.stack([sim.flags_for_margin(float(m), episodes.reach_margin) for m in episodes.margins])
             robust = (bred, bred_offsets, flags, sim._arrays[1], episodes.starts, sim._limits, episodes.slips, episodes.noise)
             for kind, fn, arguments in (("exact", "_run_many", exact), ("episodes", "_run_episodes", robust)):
-                new_fn, old_fn = getattr(execute, fn), getattr(old, fn)
+                new_fn, old_fn = _without_cover(getattr(execute, fn)), _without_cover(getattr(old, fn))
                 assert np.array_equal(new_fn(*arguments), old_fn(*arguments)), f"{name} {kind}: outcomes differ from {args.commit}'s"
                 rows.append({"problem": name, "runs": kind, **paired({"new": lambda: new_fn(*arguments), "old": lambda: old_fn(*arguments)}, args.pairs)})
                 print(json.dumps(rows[-1]), flush=True)
+                if args.cover and _takes_cover(getattr(execute, fn)):  # the same kernel recording each program's coverage, against it without
+                    covering = getattr(execute, fn)
+                    cover = np.zeros(arguments[0].shape[0], np.uint8)
+                    assert np.array_equal(covering(*arguments, cover, None, None), new_fn(*arguments))
+                    rows.append({"problem": name, "runs": kind + "+cover", **paired({"new": lambda: covering(*arguments, cover, None, None), "old": lambda: new_fn(*arguments)}, args.pairs)})
+                    print(json.dumps(rows[-1]), flush=True)
     print(json.dumps({"commit": args.commit, "pairs": args.pairs, "rows": rows}))
+
+
+def _takes_cover(fn) -> bool:
+    return "cover" in inspect.signature(fn.py_func).parameters
+
+
+def _without_cover(fn):
+    """A kernel called as before coverage came (kernels since then take ``cover, source, known`` last: None, none)."""
+    if _takes_cover(fn):
+        return lambda *a: fn(*a, None, None, None)
+    return fn
 
 
 if __name__ == "__main__":

@@ -86,7 +86,7 @@ def test_a_paper_run_is_seeded_at_generation_0():
     sim = Simulator(open_world())
     seen = []
     real = sim.run_flat
-    sim.run_flat = lambda codes, offsets: seen.append([to_sexpr(codes[offsets[k] : offsets[k + 1]]) for k in range(len(offsets) - 1)]) or real(codes, offsets)
+    sim.run_flat = lambda codes, offsets, *rest: seen.append([to_sexpr(codes[offsets[k] : offsets[k + 1]]) for k in range(len(offsets) - 1)]) or real(codes, offsets, *rest)
     evolve(sim, GPConfig.scaled(40, generations=1), seed=3, pool=POOL, pool_draws=3)
     assert seen[0][-3:] == [to_sexpr(p) for p in pool_draw(POOL, 3, 3)] and len(seen[0]) == 40
 

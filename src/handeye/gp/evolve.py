@@ -172,10 +172,24 @@ def evaluate_robust(simulator: Simulator, population: list[np.ndarray], perturba
     return evaluate_robust_flat(simulator, *flatten(population), perturbation, rng, formula)
 
 
-def evaluate_robust_flat(simulator: Simulator, codes: np.ndarray, offsets: np.ndarray, perturbation: Perturbation, rng: np.random.Generator, formula: str = "text"):
-    """:func:`evaluate_robust` of the programs ``codes[offsets[k]:offsets[k + 1]]``."""
+def evaluate_robust_flat(simulator: Simulator, codes: np.ndarray, offsets: np.ndarray, perturbation: Perturbation, rng: np.random.Generator, formula: str = "text",
+                         lineage: operators.Bred | None = None, parents: int = 0):
+    """:func:`evaluate_robust` of the programs ``codes[offsets[k]:offsets[k + 1]]``.
+
+    ``lineage``: the population was bred (:func:`operators.breed_lineage`) from
+    its first ``parents`` programs. They are run first; a child that
+    :meth:`~operators.Bred.inherits` its parent's runs on these episodes has its
+    parent's outcomes, unrun (the same numbers a run would give)."""
     episodes = sample_episodes(simulator.world, perturbation, rng, commands=motion_commands_bound_flat(codes, offsets, simulator.limits))
-    return (*evaluate_episodes_flat(simulator, codes, offsets, episodes, formula), episodes)
+    if lineage is None:
+        return (*evaluate_episodes_flat(simulator, codes, offsets, episodes, formula), episodes)
+    cover = np.zeros(offsets[parents], np.uint8)
+    known = simulator.run_episodes_flat(codes[: offsets[parents]], offsets[: parents + 1], episodes, cover)
+    source = np.where(lineage.inherits(cover, offsets[: parents + 1]), lineage.parent, -1)
+    source[:parents] = np.arange(parents)  # the parents themselves: just run
+    outcomes = simulator.run_episodes_flat(codes, offsets, episodes, None, source, known)
+    starts = simulator.world.distance[tuple(episodes.starts.T)]
+    return episode_costs(outcomes, starts, formula), simulator.solved(outcomes).all(axis=1), outcomes, episodes
 
 
 def ranking(costs: np.ndarray, sizes: np.ndarray, semantics: Semantics) -> np.ndarray:
@@ -308,39 +322,47 @@ def evolve(
     result = RunResult(seed=int(sequence.entropy) if isinstance(sequence.entropy, int) else 0, config=config, perturbation=perturbation, semantics=semantics)
     least, most = semantics.initial_sizes
     codes, offsets = operators.initial_flat(rng, config.population, least, most)
-    known_costs: np.ndarray | None = None  # the elite's costs carry over: runs are deterministic
+    # Runs are deterministic, so outcomes carry over: the elite's from generation to generation, and a parent's to
+    # each child that differs from it only inside a subtree its run never entered (operators.Bred.inherits), as
+    # long as both run on the same world (every generation without a perturbation) or episodes (robust
+    # evolution runs the elite again on each generation's episodes first). The numbers are those of a run.
+    bred: operators.Bred | None = None  # this population's lineage (None: the initial or a seeded one, all run)
+    cover = elite_cover = None  # each program's coverage in its run on the exact world (parallel to codes)
+    known = None  # the elite's outcomes on the exact world
     seeded_at = perturbation.exact_generations if perturbation is not None else 0
     for generation in range(config.generations):
         if generation == seeded_at and pool and pool_draws:
             codes, offsets = seeded_population(codes, offsets, pool_draw(pool, pool_draws, sequence))  # every program evaluated anew here
+            bred = None
         sizes = np.diff(offsets)
         robust_now = perturbation is not None and generation >= perturbation.exact_generations
         order = None
         if robust_now:
-            costs, reached, outcomes, _ = evaluate_robust_flat(simulator, codes, offsets, perturbation, rng, formula)
+            costs, reached, outcomes, _ = evaluate_robust_flat(simulator, codes, offsets, perturbation, rng, formula, bred, config.elite)
             order = robust_ranking(costs, sizes, simulator.solved(outcomes).sum(axis=1), perturbation.ranking, semantics)
-        elif known_costs is None:
-            outcomes = simulator.run_flat(codes, offsets)
+        else:
+            if bred is None or known is None:
+                cover = np.zeros(len(codes), np.uint8)
+                outcomes = simulator.run_flat(codes, offsets, cover)
+            else:
+                cover = bred.cover  # a child that inherits its parent's run inherits its coverage
+                outcomes = simulator.run_flat(codes, offsets, cover, np.where(bred.inherits(elite_cover, elite_offsets), bred.parent, -1), known)
             costs = cost(outcomes, initial_distance, formula)
             reached = simulator.solved(outcomes)
-        else:
-            fresh_offsets = offsets[config.elite :] - offsets[config.elite]
-            fresh = simulator.run_flat(codes[offsets[config.elite] :], fresh_offsets)
-            costs = np.concatenate([known_costs, cost(fresh, initial_distance, formula)])
-            reached = np.concatenate([known_reached, simulator.solved(fresh)])
         if order is None:
             order = ranking(costs, sizes, semantics)
         top = order[: config.elite]
         if perturbation is not None and not robust_now:
             reached = np.zeros_like(reached)  # a paper-style start: reaching from the exact start is no robust solution
         record_generation(result, generation, codes, offsets, costs, reached, order, config.elite, on_generation)
-        elite_codes, elite_offsets = operators.gather(codes, offsets, top)
-        known_costs = costs[top]
-        known_reached = reached[top]
+        where, elite_offsets = operators.positions(offsets, top)
+        elite_codes = codes[where]
+        known, elite_cover = (None, None) if robust_now else (outcomes[top], cover[where])
         if generation == config.generations - 1:
             result.best_program = elite_codes[: elite_offsets[1]].copy()
-            result.best_cost = float(known_costs[0])
+            result.best_cost = float(costs[top[0]])
             result.elite_sizes = np.diff(elite_offsets).tolist()
             break
-        codes, offsets = operators.breed_flat(rng, elite_codes, elite_offsets, config.crossover, config.addition, config.extension, config.max_size)
+        bred = operators.breed_lineage(rng, elite_codes, elite_offsets, config.crossover, config.addition, config.extension, config.max_size, elite_cover)
+        codes, offsets = bred.codes, bred.offsets
     return result

@@ -13,6 +13,7 @@ that are longer than the originals."
 from __future__ import annotations
 
 import functools
+from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
@@ -22,6 +23,7 @@ from handeye.program import ARITY, FIRST_FUNCTION, FUNCTIONS, TERMINALS, _ends_i
 N_TERMINALS = len(TERMINALS)
 N_FUNCTIONS = len(FUNCTIONS)
 INTERNAL_CROSSOVER = 0.9  # Koza (1992): crossover points are functions 90% of the time
+SAME, AT_ROOT = -2, -1  # a child's lineage point (_breed_kernel): a copy of its parent; made at its parent's root
 
 
 @njit(cache=True)
@@ -313,9 +315,30 @@ def _pick_point(codes, start, stop, u_kind, u_where):
 
 
 @njit(cache=True)
-def _breed_kernel(codes, offsets, n_cross, n_add, n_ext, max_size, uniform, out, out_offsets):
+def _copy_cover(cover, start, stop, out_cover, position):
+    """The parents' coverage of ``codes[start:stop]`` to ``out_cover[position:]`` (nothing when there is none)."""
+    if cover.shape[0] > 0:
+        out_cover[position : position + stop - start] = cover[start:stop]
+
+
+@njit(cache=True)
+def _zero_cover(out_cover, position, count):
+    """New symbols: no run entered them."""
+    if out_cover.shape[0] > 0:
+        out_cover[position : position + count] = 0
+
+
+@njit(cache=True)
+def _breed_kernel(codes, offsets, n_cross, n_add, n_ext, max_size, uniform, out, out_offsets, cover, out_cover, parent, point):
     """Children of stage 5 (the elite copied, then crossover, addition and
-    extension), drawing every random choice from ``uniform`` in order."""
+    extension), drawing every random choice from ``uniform`` in order.
+
+    Each child's lineage: ``parent[c]`` the elite program it was made from (the
+    receiver of a crossover), ``point[c]`` where it differs from it (the index,
+    within the parent, of the one subtree replaced or extended), ``SAME`` when it
+    is a copy, ``AT_ROOT`` when it differs at the root (addition). ``cover``
+    (parallel to ``codes``, or empty: none): the parents' coverage, carried to
+    ``out_cover`` for every symbol kept, 0 for every new one."""
     n = offsets.shape[0] - 1
     ends = np.empty(codes.shape[0], np.int64)
     for k in range(n):
@@ -326,6 +349,8 @@ def _breed_kernel(codes, offsets, n_cross, n_add, n_ext, max_size, uniform, out,
     for k in range(n):  # reproduction
         size = offsets[k + 1] - offsets[k]
         out[position : position + size] = codes[offsets[k] : offsets[k + 1]]
+        _copy_cover(cover, offsets[k], offsets[k + 1], out_cover, position)
+        parent[child], point[child] = k, SAME
         position += size
         child += 1
         out_offsets[child] = position
@@ -345,15 +370,21 @@ def _breed_kernel(codes, offsets, n_cross, n_add, n_ext, max_size, uniform, out,
             size = (pa - sa) + (ends[pb] - pb) + (ea - ends[pa])
             if size <= max_size:
                 out[position : position + pa - sa] = codes[sa:pa]
+                _copy_cover(cover, sa, pa, out_cover, position)
                 position += pa - sa
                 out[position : position + ends[pb] - pb] = codes[pb : ends[pb]]
+                _zero_cover(out_cover, position, ends[pb] - pb)
                 position += ends[pb] - pb
                 out[position : position + ea - ends[pa]] = codes[ends[pa] : ea]
+                _copy_cover(cover, ends[pa], ea, out_cover, position)
                 position += ea - ends[pa]
                 made = True
+                parent[child], point[child] = a, pa - sa
                 break
         if not made:
             out[position : position + ea - sa] = codes[sa:ea]
+            _copy_cover(cover, sa, ea, out_cover, position)
+            parent[child], point[child] = a, SAME
             position += ea - sa
         child += 1
         out_offsets[child] = position
@@ -366,8 +397,11 @@ def _breed_kernel(codes, offsets, n_cross, n_add, n_ext, max_size, uniform, out,
             arity = ARITY[code]
             slot = int(uniform[cursor + 1] * arity)
             cursor += 2
+            parent[child] = p
             if ep - sp + arity > max_size:  # growing would pass the cap: the parent is copied
                 out[position : position + ep - sp] = codes[sp:ep]
+                _copy_cover(cover, sp, ep, out_cover, position)
+                point[child] = SAME
                 position += ep - sp
             else:
                 if kind == 0:
@@ -387,8 +421,11 @@ def _breed_kernel(codes, offsets, n_cross, n_add, n_ext, max_size, uniform, out,
                                 break
                             t -= 1
                     stop = at + 1
+                point[child] = AT_ROOT if kind == 0 else at - sp
                 out[position : position + at - sp] = codes[sp:at]
+                _copy_cover(cover, sp, at, out_cover, position)
                 position += at - sp
+                _zero_cover(out_cover, position, 1 + arity + stop - at - 1)  # the new node, its new terminals and the kept argument
                 out[position] = code
                 position += 1
                 for j in range(arity):
@@ -400,6 +437,7 @@ def _breed_kernel(codes, offsets, n_cross, n_add, n_ext, max_size, uniform, out,
                         cursor += 1
                         position += 1
                 out[position : position + ep - stop] = codes[stop:ep]
+                _copy_cover(cover, stop, ep, out_cover, position)
                 position += ep - stop
             child += 1
             out_offsets[child] = position
@@ -420,22 +458,63 @@ def breed_population(rng: np.random.Generator, elite: list[np.ndarray], crossove
     uniform = rng.random(2 * len(elite) + 34 * crossovers + 8 * (additions + extensions) + 8)
     out = np.empty(count * (max_size + 8), np.int8)
     out_offsets = np.zeros(count + 1, np.int64)
-    _breed_kernel(codes, offsets, crossovers, additions, extensions, max_size, uniform, out, out_offsets)
+    lineage = np.empty(count, np.int64), np.empty(count, np.int64)
+    _breed_kernel(codes, offsets, crossovers, additions, extensions, max_size, uniform, out, out_offsets, _NO_COVER, _NO_COVER, *lineage)
     return [out[out_offsets[k] : out_offsets[k + 1]].copy() for k in range(count)]
+
+
+def positions(offsets: np.ndarray, indices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Where the programs ``indices`` of a flat population lie in its codes, in that order (one index a symbol),
+    and the offsets of those programs gathered into a flat population of their own."""
+    indices = np.asarray(indices, np.int64)
+    starts = offsets[indices]
+    out_offsets = np.zeros(len(indices) + 1, np.int64)
+    np.cumsum(offsets[indices + 1] - starts, out=out_offsets[1:])
+    where = np.arange(out_offsets[-1], dtype=np.int64) + np.repeat(starts - out_offsets[:-1], np.diff(out_offsets))
+    return where, out_offsets
 
 
 def gather(codes: np.ndarray, offsets: np.ndarray, indices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The programs ``indices`` of a flat population, in that order, as a new flat population."""
-    starts, stops = offsets[indices], offsets[np.asarray(indices) + 1]
-    out_offsets = np.zeros(len(indices) + 1, np.int64)
-    np.cumsum(stops - starts, out=out_offsets[1:])
-    out = np.concatenate([codes[a:b] for a, b in zip(starts.tolist(), stops.tolist())]) if len(indices) else np.zeros(0, np.int8)
-    return out, out_offsets
+    where, out_offsets = positions(offsets, indices)
+    return codes[where], out_offsets
+
+
+_NO_COVER = np.zeros(0, np.uint8)
+
+
+@dataclass(frozen=True)
+class Bred:
+    """A bred population (flat) and each child's lineage (:func:`breed_lineage`)."""
+
+    codes: np.ndarray
+    offsets: np.ndarray
+    parent: np.ndarray  # (N,) int64: the elite program each child was made from
+    point: np.ndarray  # (N,) int64: where, within its parent, it differs (SAME: nowhere; AT_ROOT: at the root)
+    cover: np.ndarray  # parallel to codes: the parents' coverage of each kept symbol, 0 for new ones (empty: none given)
+
+    def inherits(self, parent_cover: np.ndarray, parent_offsets: np.ndarray) -> np.ndarray:
+        """(N,) bool: the children that run exactly as their parent, since they differ from it only inside a
+        subtree its run never entered (``parent_cover``, parallel to the parents' codes, from the parents' runs
+        on the world, or the episodes, the children will run on)."""
+        point = self.point
+        entered = np.ones(len(point), bool)
+        inside = point >= 0
+        entered[inside] = parent_cover[parent_offsets[self.parent[inside]] + point[inside]] != 0
+        return (point == SAME) | (inside & ~entered)
 
 
 def breed_flat(rng: np.random.Generator, codes: np.ndarray, offsets: np.ndarray, crossovers: int, additions: int, extensions: int, max_size: int) -> tuple[np.ndarray, np.ndarray]:
     """:func:`breed_population` on a flat population (codes, offsets), returning
     one: the same children from the same draws, without a list of arrays."""
+    bred = breed_lineage(rng, codes, offsets, crossovers, additions, extensions, max_size)
+    return bred.codes, bred.offsets
+
+
+def breed_lineage(rng: np.random.Generator, codes: np.ndarray, offsets: np.ndarray, crossovers: int, additions: int, extensions: int, max_size: int,
+                  cover: np.ndarray | None = None) -> Bred:
+    """:func:`breed_flat` with each child's lineage, and (given the parents' ``cover``) the coverage a child
+    that :meth:`Bred.inherits` its parent's run has: the same children from the same draws."""
     n = len(offsets) - 1
     if min(crossovers, additions, extensions) < 0 or (crossovers and n < 2):
         raise ValueError("breeding needs non-negative counts and, for crossover, two elite programs")
@@ -445,5 +524,12 @@ def breed_flat(rng: np.random.Generator, codes: np.ndarray, offsets: np.ndarray,
     uniform = rng.random(2 * n + 34 * crossovers + 8 * (additions + extensions) + 8)
     out = np.empty(count * (max_size + 8), np.int8)
     out_offsets = np.zeros(count + 1, np.int64)
-    _breed_kernel(np.ascontiguousarray(codes, dtype=np.int8), np.asarray(offsets, np.int64), crossovers, additions, extensions, max_size, uniform, out, out_offsets)
-    return out[: out_offsets[-1]].copy(), out_offsets
+    parent, point = np.empty(count, np.int64), np.empty(count, np.int64)
+    codes = np.ascontiguousarray(codes, dtype=np.int8)
+    if cover is not None and (cover.dtype != np.uint8 or cover.shape != codes.shape):
+        raise ValueError(f"cover must be a uint8 array of the codes' shape {codes.shape}, got {cover.dtype} {cover.shape}")
+    cover = _NO_COVER if cover is None else np.ascontiguousarray(cover)
+    out_cover = np.empty(out.shape[0], np.uint8) if cover.shape[0] else _NO_COVER
+    _breed_kernel(codes, np.asarray(offsets, np.int64), crossovers, additions, extensions, max_size, uniform, out, out_offsets, cover, out_cover, parent, point)
+    end = out_offsets[-1]
+    return Bred(out[:end].copy(), out_offsets, parent, point, out_cover[:end].copy() if cover.shape[0] else _NO_COVER)

@@ -161,8 +161,10 @@ def _control(code_op, length, terminal, post):
 
 
 @njit(cache=True)
-def _compile(prog, eager, code_op, code_arg, node, phase, patch1, patch2):
+def _compile(prog, eager, code_op, code_arg, node, phase, patch1, patch2, first):
     """The prefix tree ``prog`` as linear code with jumps; returns its length.
+    ``first[i]``: where the code of the subtree at prefix symbol ``i`` starts (its
+    leftmost terminal's instruction; the only place a run can enter that subtree).
 
     ``(if-not a b c)``: a, JT L, b, JMP E, L: c, E. Short-circuit
     ``(if-and a b c d)``: a, JF L, b, JF L, c, JMP E, L: d, E; ``(if-or a b
@@ -186,6 +188,7 @@ def _compile(prog, eager, code_op, code_arg, node, phase, patch1, patch2):
     sp = 0
     node[0] = prog[0]
     phase[0] = 0
+    first[0] = 0
     unread = 1
     terminal = False  # the argument just compiled was a terminal (its instruction at length - 1)
     while sp >= 0:
@@ -246,6 +249,7 @@ def _compile(prog, eager, code_op, code_arg, node, phase, patch1, patch2):
             phase[sp] = ph + 1
             sp += 1
             node[sp] = prog[unread]
+            first[unread] = length  # nothing is emitted between an argument's start and its leftmost terminal
             unread += 1
             phase[sp] = 0
     return length
@@ -271,6 +275,7 @@ def _workspace(size, max_evals):
         np.empty(max_evals + 1), np.empty(max_evals + 1, np.int64), np.empty(max_evals + 1, np.int64),
         np.empty(4 * size + 4, np.int8), np.empty(4 * size + 4, np.int32), np.empty(size + 1, np.bool_),
         np.empty(_SEEN_SLOTS, np.int64), np.zeros(_SEEN_SLOTS, np.int64), np.zeros(1, np.int64),
+        np.zeros(4 * size + 4, np.int8), np.empty(size + 1, np.int32),
     )
 
 
@@ -287,13 +292,19 @@ def _largest(offsets):
 def _run(prog, flags, geo, start, limits, trace, slips, noise):
     """One run with a workspace of its own; see :func:`_run_into`."""
     result = np.empty(OUTCOME_SIZE)
-    _run_into(prog, flags, geo, start, limits, trace, slips, noise, _workspace(prog.shape[0], limits[0]), result, -1)
+    _run_into(prog, flags, geo, start, limits, trace, slips, noise, _workspace(prog.shape[0], limits[0]), result, -1, None)
     return result
 
 
 @njit(cache=True)
-def _run_into(prog, flags, geo, start, limits, trace, slips, noise, ws, result, compiled):
+def _run_into(prog, flags, geo, start, limits, trace, slips, noise, ws, result, compiled, cover):
     """Run one program from lattice pose ``start``; returns the outcome vector.
+
+    ``cover`` (n,) uint8, or None: ``cover[i]`` is set to 1 when the run
+    entered the subtree at prefix symbol ``i`` (never cleared here: over several
+    runs it is their union). A program that differs from this one only inside a
+    subtree the run never entered runs exactly as this one (the same
+    instructions, the same states): the GP's breeding uses it (handeye.gp.evolve).
 
     ``compiled``: -1, the program is compiled here into the workspace
     (:func:`_compile`); else the length of its code, compiled there before
@@ -341,7 +352,7 @@ def _run_into(prog, flags, geo, start, limits, trace, slips, noise, ws, result, 
     if recording:
         trace[0, 0], trace[0, 1], trace[0, 2] = s, e, w
     n = prog.shape[0]
-    node, phase, patch1, patch2, history, packed, step_moved, step_distance, step_moves, step_contacts, code_op, code_arg, value_stack, seen, marks, runs = ws
+    node, phase, patch1, patch2, history, packed, step_moved, step_distance, step_moves, step_contacts, code_op, code_arg, value_stack, seen, marks, runs, executed, first = ws
     # a state is looked up only in exact, untraced runs; by hash, unless the table could fill (then the linear scan)
     hashing = max_evals < _SEEN_SLOTS // 2 and not (recording or stochastic)
     # history: the state after each evaluation (row 0: the start)
@@ -360,7 +371,9 @@ def _run_into(prog, flags, geo, start, limits, trace, slips, noise, ws, result, 
     distance_before = 0.0
     moves_before = 0
     contacts_before = 0
-    length = _compile(prog, eager, code_op, code_arg, node, phase, patch1, patch2) if compiled < 0 else compiled  # value_stack: eager conditions' first values
+    length = _compile(prog, eager, code_op, code_arg, node, phase, patch1, patch2, first) if compiled < 0 else compiled  # value_stack: eager conditions' first values
+    if cover is not None:  # (numba compiles a run without coverage apart, and prunes these branches from it)
+        executed[:length] = 0
     while not done and not dead and evaluations < max_evals:
         evaluations += 1
         before_s, before_e, before_w = s, e, w
@@ -369,6 +382,8 @@ def _run_into(prog, flags, geo, start, limits, trace, slips, noise, ws, result, 
         value = False
         while pc < length:
             op = code_op[pc]
+            if cover is not None:
+                executed[pc] = 1
             post = op >> 4
             op = op & 15
             if op == _NOP:
@@ -553,6 +568,10 @@ def _run_into(prog, flags, geo, start, limits, trace, slips, noise, ws, result, 
         k = evaluations
         history[k, 0], history[k, 1], history[k, 2], history[k, 3] = s, e, w, pain
         history[k, 4], history[k, 5], history[k, 6] = inc, dec, last_out
+    if cover is not None:
+        for i in range(n):
+            if executed[first[i]]:
+                cover[i] = 1
     result[REACHED] = 1.0 if done else 0.0
     result[DEAD] = 1.0 if dead else 0.0
     result[EVALUATIONS] = evaluations
@@ -565,8 +584,12 @@ def _run_into(prog, flags, geo, start, limits, trace, slips, noise, ws, result, 
 
 
 @njit(cache=True)
-def _run_many(codes, offsets, flags, geo, start, limits):
-    """(N, OUTCOME_SIZE): the N programs ``codes[offsets[k]:offsets[k + 1]]``, one after another."""
+def _run_many(codes, offsets, flags, geo, start, limits, cover, source, known):
+    """(N, OUTCOME_SIZE): the N programs ``codes[offsets[k]:offsets[k + 1]]``, one after another.
+
+    ``cover``: None, or parallel to ``codes``: each program's coverage (:func:`_run_into`).
+    ``source``: None, or (N,): where ``source[k] >= 0``, program k is not run: its
+    outcome is ``known[source[k]]`` (a parent's, whose run it repeats exactly)."""
     count = offsets.shape[0] - 1
     results = np.empty((count, OUTCOME_SIZE))
     no_trace = np.zeros((1, 3), np.int32)
@@ -574,13 +597,20 @@ def _run_many(codes, offsets, flags, geo, start, limits):
     no_noise = np.zeros(0)
     ws = _workspace(_largest(offsets), limits[0])
     for k in range(count):
-        _run_into(codes[offsets[k] : offsets[k + 1]], flags, geo, start, limits, no_trace, no_slips, no_noise, ws, results[k], -1)
+        if source is not None and source[k] >= 0:
+            results[k] = known[source[k]]
+        elif cover is None:
+            _run_into(codes[offsets[k] : offsets[k + 1]], flags, geo, start, limits, no_trace, no_slips, no_noise, ws, results[k], -1, None)
+        else:
+            _run_into(codes[offsets[k] : offsets[k + 1]], flags, geo, start, limits, no_trace, no_slips, no_noise, ws, results[k], -1, cover[offsets[k] : offsets[k + 1]])
     return results
 
 
 @njit(cache=True)
-def _run_episodes(codes, offsets, flags, geo, starts, limits, slips, noise):
-    """(N, K, OUTCOME_SIZE): every program on every episode; ``flags`` (K, S, E, W)."""
+def _run_episodes(codes, offsets, flags, geo, starts, limits, slips, noise, cover, source, known):
+    """(N, K, OUTCOME_SIZE): every program on every episode; ``flags`` (K, S, E, W);
+    ``cover``: None, or parallel to ``codes``: each program's coverage over its K episodes
+    (their union); ``source`` and ``known`` (P, K, OUTCOME_SIZE) as :func:`_run_many`'s."""
     count = offsets.shape[0] - 1
     episodes = starts.shape[0]
     results = np.empty((count, episodes, OUTCOME_SIZE))
@@ -588,10 +618,16 @@ def _run_episodes(codes, offsets, flags, geo, starts, limits, slips, noise):
     ws = _workspace(_largest(offsets), limits[0])
     eager = limits[6] != 0
     for k in range(count):  # each program compiled once for its K episodes
+        if source is not None and source[k] >= 0:
+            results[k] = known[source[k]]
+            continue
         a, b = offsets[k], offsets[k + 1]
-        length = _compile(codes[a:b], eager, ws[10], ws[11], ws[0], ws[1], ws[2], ws[3])
+        length = _compile(codes[a:b], eager, ws[10], ws[11], ws[0], ws[1], ws[2], ws[3], ws[17])
         for j in range(episodes):
-            _run_into(codes[a:b], flags[j], geo, starts[j], limits, no_trace, slips[j], noise[j], ws, results[k, j], length)
+            if cover is None:
+                _run_into(codes[a:b], flags[j], geo, starts[j], limits, no_trace, slips[j], noise[j], ws, results[k, j], length, None)
+            else:
+                _run_into(codes[a:b], flags[j], geo, starts[j], limits, no_trace, slips[j], noise[j], ws, results[k, j], length, cover[a:b])
     return results
 
 
@@ -678,7 +714,7 @@ class Simulator:
         start_index = self._start if start is None else np.array(start, dtype=np.int64)
         ws = _workspace(program.shape[0], self._limits[0])
         vector = np.empty(OUTCOME_SIZE)
-        _run_into(program, *self._arrays, start_index, self._limits, buffer, _NO_SLIPS, _NO_NOISE, ws, vector, -1)
+        _run_into(program, *self._arrays, start_index, self._limits, buffer, _NO_SLIPS, _NO_NOISE, ws, vector, -1, None)
         moves = int(vector[MOVES])
         trajectory = tuple(self.world.pose(row) for row in buffer[: moves + 1])
         return Outcome.from_vector(vector, trajectory, self.semantics), ws[4][: int(vector[EVALUATIONS]) + 1].copy()
@@ -688,9 +724,16 @@ class Simulator:
         codes, offsets = flatten(programs)
         return self.run_flat(codes, offsets)
 
-    def run_flat(self, codes: np.ndarray, offsets: np.ndarray) -> np.ndarray:
-        """(N, OUTCOME_SIZE) outcome vectors of the programs ``codes[offsets[k]:offsets[k + 1]]``."""
-        return _run_many(codes, offsets, *self._arrays, self._start, self._limits)
+    def run_flat(self, codes: np.ndarray, offsets: np.ndarray, cover: np.ndarray | None = None, source: np.ndarray | None = None,
+                 known: np.ndarray | None = None) -> np.ndarray:
+        """(N, OUTCOME_SIZE) outcome vectors of the programs ``codes[offsets[k]:offsets[k + 1]]``.
+
+        ``cover``: a uint8 array parallel to ``codes`` that receives their coverage (1 where a run
+        entered the subtree at that symbol; OR'd into what it holds). ``source`` (N,) and ``known``
+        (P, OUTCOME_SIZE): program k with ``source[k] >= 0`` is not run, its outcome is
+        ``known[source[k]]`` (and its coverage left as ``cover`` holds it)."""
+        cover, source, known = _checked(codes, offsets, cover, source, known, (OUTCOME_SIZE,))
+        return _run_many(codes, offsets, *self._arrays, self._start, self._limits, cover, source, known)
 
     def solved(self, outcomes: np.ndarray) -> np.ndarray:
         """(...,) bool: the outcomes that are solutions under the semantics (the
@@ -724,11 +767,30 @@ class Simulator:
         """(N, K, OUTCOME_SIZE) outcome vectors of N programs on K episodes, in one compiled loop."""
         return self.run_episodes_flat(*flatten(programs), episodes)
 
-    def run_episodes_flat(self, codes: np.ndarray, offsets: np.ndarray, episodes: Episodes) -> np.ndarray:
-        """:meth:`run_episodes` of the programs ``codes[offsets[k]:offsets[k + 1]]``."""
+    def run_episodes_flat(self, codes: np.ndarray, offsets: np.ndarray, episodes: Episodes, cover: np.ndarray | None = None, source: np.ndarray | None = None,
+                          known: np.ndarray | None = None) -> np.ndarray:
+        """:meth:`run_episodes` of the programs ``codes[offsets[k]:offsets[k + 1]]``; ``cover``, ``source`` and
+        ``known`` (P, K, OUTCOME_SIZE) as :meth:`run_flat`'s, the coverage the union over the episodes."""
         self._check_streams(codes, offsets, episodes)
+        cover, source, known = _checked(codes, offsets, cover, source, known, (len(episodes.starts), OUTCOME_SIZE))
         flags = np.stack([self.flags_for_margin(float(m), episodes.reach_margin) for m in episodes.margins])
-        return _run_episodes(codes, offsets, flags, self._arrays[1], episodes.starts, self._limits, episodes.slips, episodes.noise)
+        return _run_episodes(codes, offsets, flags, self._arrays[1], episodes.starts, self._limits, episodes.slips, episodes.noise, cover, source, known)
+
+
+def _checked(codes, offsets, cover, source, known, row_shape):
+    """The optional arrays of :meth:`Simulator.run_flat`, checked (a ValueError naming the one that is wrong)."""
+    if cover is not None and (cover.dtype != np.uint8 or cover.shape != codes.shape or not cover.flags.c_contiguous):
+        raise ValueError(f"cover must be a contiguous uint8 array of the codes' shape {codes.shape}, got {cover.dtype} {cover.shape}")
+    if (source is None) != (known is None):
+        raise ValueError("give source and known together")
+    if source is not None:
+        source = np.ascontiguousarray(source, np.int64)
+        known = np.ascontiguousarray(known, np.float64)
+        if source.shape != (len(offsets) - 1,):
+            raise ValueError(f"source must have one entry a program ({len(offsets) - 1}), got shape {source.shape}")
+        if known.shape[1:] != row_shape or (len(source) and source.max() >= len(known)):
+            raise ValueError(f"known must be (P,) + {row_shape} outcomes with P above every source, got shape {known.shape}")
+    return cover, source, known
 
 
 @njit(cache=True)
