@@ -60,14 +60,15 @@ def main() -> None:
 
 
 def _programs_run(sim, call, robust: bool) -> int:
-    """The programs ``call`` hands to ``sim``'s kernel."""
+    """The programs ``call`` has ``sim``'s kernel run (those it gives a known outcome are not counted)."""
     name = "run_episodes_flat" if robust else "run_flat"
     real = getattr(sim, name)
     count = [0]
 
-    def spy(codes, offsets, *rest, **kwargs):
-        count[0] += len(offsets) - 1
-        return real(codes, offsets, *rest, **kwargs)
+    def spy(codes, offsets, *rest):
+        source = rest[-2] if len(rest) >= 2 else None  # (..., cover, source, known): a program with a source is not run
+        count[0] += len(offsets) - 1 - (0 if source is None else int(np.sum(source >= 0)))
+        return real(codes, offsets, *rest)
 
     setattr(sim, name, spy)
     try:

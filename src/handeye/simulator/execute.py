@@ -49,11 +49,9 @@ from handeye.simulator.world import SimWorld
 
 # terminal opcodes (handeye.program.TERMINALS order)
 _HIT, _SEE, _INC, _DEC, _OUT = 6, 7, 8, 9, 10
-# the linear code a program tree is compiled to before its run: the terminals'
-# own opcodes, and jumps on the value register, and a stack for eager conditions
-# an instruction is ``terminal + 16 * post``: a terminal's opcode (or _NOP, none) and the control that follows it
-_POST_NONE, _POST_JT, _POST_JF, _POST_JMP, _POST_PUSH, _POST_ANDJF, _POST_ORJF = 0, 1, 2, 3, 4, 5, 6
-_NOP = 15  # no terminal: the instruction is its control alone
+# the code a program tree is compiled to before its run: one instruction a terminal, in prefix order, each
+# ``terminal + 16 * kind`` with its successors in code_arg / code_arg2 (_compile): what follows the terminal
+_GOTO, _BRANCH, _PUSH, _AND, _OR = 0, 1, 2, 3, 4
 
 # outcome vector layout (CONTACTS: motion commands refused by contact)
 REACHED, DEAD, EVALUATIONS, FINAL_DISTANCE, SUM_DISTANCE, NOT_SEE, PAIN, MOVES, CONTACTS = range(9)
@@ -149,110 +147,72 @@ def pose_geometry(world: SimWorld) -> np.ndarray:
 
 
 @njit(cache=True)
-def _control(code_op, length, terminal, post):
-    """Emit the control ``post`` (a _POST_ code): fused into the terminal just compiled
-    (at ``length - 1``) when ``terminal``, else as an instruction of its own (_NOP's).
-    Returns (where it is, the new length)."""
-    if terminal:
-        code_op[length - 1] += 16 * post
-        return length - 1, length
-    code_op[length] = _NOP + 16 * post
-    return length, length + 1
+def _compile(prog, eager, code_op, code_arg, code_arg2, ends, kind, then, other, first):
+    """The prefix tree ``prog`` as code: its terminals in prefix order, each told what follows it; returns
+    the code's length (its terminals' count; a successor of that length ends the evaluation).
 
+    Every ``if-`` is compiled away into its terminals' successors (continuation passing): an argument is
+    told where to go on with its value. ``(if-not a b c)``: a branches to c if true, else to b; b and c go
+    on as the ``if-not`` itself does. Short-circuit ``(if-and a b c d)``: a to b or d, b to c or d;
+    ``(if-or a b c d)``: a to c or b, b to c or d. Eager: a pushes its value and goes to b; b pops it,
+    and / or's the two, and goes to c or d. An expression's exits are its branches' exits, and each
+    ends in a terminal: every control is a terminal's, so a run dispatches once a terminal and never
+    for a control alone. A subtree starts at its leftmost terminal (``first[i]`` for the subtree at
+    symbol ``i``: the terminals before it), the only place a run can enter it. What a value does is
+    as in the tree walk: the value of an ``if-`` is that of the branch it ran.
 
-@njit(cache=True)
-def _compile(prog, eager, code_op, code_arg, node, phase, patch1, patch2, first):
-    """The prefix tree ``prog`` as linear code with jumps; returns its length.
-    ``first[i]``: where the code of the subtree at prefix symbol ``i`` starts (its
-    leftmost terminal's instruction; the only place a run can enter that subtree).
-
-    ``(if-not a b c)``: a, JT L, b, JMP E, L: c, E. Short-circuit
-    ``(if-and a b c d)``: a, JF L, b, JF L, c, JMP E, L: d, E; ``(if-or a b
-    c d)``: a, JT C, b, JF L, C: c, JMP E, L: d, E. Eager: a, PUSH, b,
-    ANDJF L (or ORJF: pop, and / or, jump if false), c, JMP E, L: d, E. The
-    value register after the code of an expression is the expression's value,
-    as in the tree walk.
-
-    An instruction is a terminal and the control after it (``terminal + 16 *
-    post``, the ``_POST_`` codes; :func:`_control`): a control that follows a
-    terminal argument is fused into the terminal's instruction, since no jump
-    can land between them (a jump lands only at the start of a branch or just
-    past an ``if-`` expression); any other stands alone, with _NOP for its
-    terminal. The code then takes fewer dispatches.
-
-    One pass over the prefix symbols: an argument's code follows its
-    predecessor's, so the next argument is always the next unread symbol
-    (``node`` holds the open nodes' opcodes).
+    ``ends``, ``kind``, ``then``, ``other``: scratch of ``len(prog) + 1`` (the subtree ends, and each
+    symbol's successor kind and targets).
     """
-    length = 0
-    sp = 0
-    node[0] = prog[0]
-    phase[0] = 0
-    first[0] = 0
-    unread = 1
-    terminal = False  # the argument just compiled was a terminal (its instruction at length - 1)
-    while sp >= 0:
-        op = node[sp]
+    n = prog.shape[0]
+    terminals = 0
+    for i in range(n):  # first[i]: the terminals before symbol i
+        first[i] = terminals
+        if prog[i] < FIRST_FUNCTION:
+            terminals += 1
+    first[n] = terminals
+    top = n  # subtree ends, right to left: a stack of the ends of the subtrees to the right, kept in ``ends[top:]`` of scratch below
+    for i in range(n - 1, -1, -1):
+        if prog[i] < FIRST_FUNCTION:
+            end = i + 1
+        else:
+            end = i + 1
+            for _ in range(3 if prog[i] == IF_NOT else 4):
+                end = other[top]
+                top += 1
+        top -= 1
+        other[top] = end
+        ends[i] = end
+    kind[0], then[0], other[0] = _GOTO, terminals, terminals  # the root: then the evaluation ends
+    for i in range(n):
+        op = prog[i]
         if op < FIRST_FUNCTION:
-            code_op[length] = op
-            length += 1
-            sp -= 1
-            terminal = True
+            at = first[i]
+            code_op[at] = op + 16 * kind[i]
+            code_arg[at] = then[i]
+            code_arg2[at] = other[i]
             continue
-        ph = phase[sp]
-        nxt = False
+        a = i + 1
+        b = ends[a]
+        c = ends[b]
         if op == IF_NOT:
-            if ph == 0:
-                nxt = True
-            elif ph == 1:
-                patch1[sp], length = _control(code_op, length, terminal, _POST_JT)
-                nxt = True
-            elif ph == 2:
-                patch2[sp], length = _control(code_op, length, terminal, _POST_JMP)
-                code_arg[patch1[sp]] = length
-                nxt = True
-            else:
-                code_arg[patch2[sp]] = length
+            kind[a], then[a], other[a] = _BRANCH, first[c], first[b]
+            kind[b], then[b], other[b] = kind[i], then[i], other[i]
+            kind[c], then[c], other[c] = kind[i], then[i], other[i]
+            continue
+        d = ends[c]
+        if eager:
+            kind[a], then[a], other[a] = _PUSH, first[b], first[b]
+            kind[b], then[b], other[b] = _AND if op == IF_AND else _OR, first[c], first[d]
+        elif op == IF_AND:
+            kind[a], then[a], other[a] = _BRANCH, first[b], first[d]
+            kind[b], then[b], other[b] = _BRANCH, first[c], first[d]
         else:
-            if ph == 0:
-                nxt = True
-            elif ph == 1:
-                if eager:
-                    _, length = _control(code_op, length, terminal, _POST_PUSH)
-                else:
-                    patch1[sp], length = _control(code_op, length, terminal, _POST_JF if op == IF_AND else _POST_JT)
-                nxt = True
-            elif ph == 2:
-                if eager:
-                    patch1[sp], length = _control(code_op, length, terminal, _POST_ANDJF if op == IF_AND else _POST_ORJF)
-                else:
-                    patch2[sp], length = _control(code_op, length, terminal, _POST_JF)
-                    if op == IF_OR:
-                        code_arg[patch1[sp]] = length  # a was true: on to c
-                nxt = True
-            elif ph == 3:
-                jump, length = _control(code_op, length, terminal, _POST_JMP)
-                if eager:
-                    code_arg[patch1[sp]] = length
-                else:
-                    if op == IF_AND:
-                        code_arg[patch1[sp]] = length
-                    code_arg[patch2[sp]] = length
-                patch1[sp] = jump
-                nxt = True
-            else:
-                code_arg[patch1[sp]] = length
-        if not nxt:
-            sp -= 1
-            terminal = False
-        else:
-            phase[sp] = ph + 1
-            sp += 1
-            node[sp] = prog[unread]
-            first[unread] = length  # nothing is emitted between an argument's start and its leftmost terminal
-            unread += 1
-            phase[sp] = 0
-    return length
+            kind[a], then[a], other[a] = _BRANCH, first[c], first[b]
+            kind[b], then[b], other[b] = _BRANCH, first[c], first[d]
+        kind[c], then[c], other[c] = kind[i], then[i], other[i]
+        kind[d], then[d], other[d] = kind[i], then[i], other[i]
+    return terminals
 
 
 _SEEN_SLOTS = 512  # the hash table of states seen after each evaluation (a power of two, over twice max_evaluations + 1)
@@ -275,7 +235,7 @@ def _workspace(size, max_evals):
         np.empty(max_evals + 1), np.empty(max_evals + 1, np.int64), np.empty(max_evals + 1, np.int64),
         np.empty(4 * size + 4, np.int8), np.empty(4 * size + 4, np.int32), np.empty(size + 1, np.bool_),
         np.empty(_SEEN_SLOTS, np.int64), np.zeros(_SEEN_SLOTS, np.int64), np.zeros(1, np.int64),
-        np.zeros(4 * size + 4, np.int8), np.empty(size + 1, np.int32),
+        np.zeros(4 * size + 4, np.int8), np.empty(size + 1, np.int32), np.empty(4 * size + 4, np.int32),
     )
 
 
@@ -352,7 +312,7 @@ def _run_into(prog, flags, geo, start, limits, trace, slips, noise, ws, result, 
     if recording:
         trace[0, 0], trace[0, 1], trace[0, 2] = s, e, w
     n = prog.shape[0]
-    node, phase, patch1, patch2, history, packed, step_moved, step_distance, step_moves, step_contacts, code_op, code_arg, value_stack, seen, marks, runs, executed, first = ws
+    node, phase, patch1, patch2, history, packed, step_moved, step_distance, step_moves, step_contacts, code_op, code_arg, value_stack, seen, marks, runs, executed, first, code_arg2 = ws
     # a state is looked up only in exact, untraced runs; by hash, unless the table could fill (then the linear scan)
     hashing = max_evals < _SEEN_SLOTS // 2 and not (recording or stochastic)
     # history: the state after each evaluation (row 0: the start)
@@ -371,7 +331,7 @@ def _run_into(prog, flags, geo, start, limits, trace, slips, noise, ws, result, 
     distance_before = 0.0
     moves_before = 0
     contacts_before = 0
-    length = _compile(prog, eager, code_op, code_arg, node, phase, patch1, patch2, first) if compiled < 0 else compiled  # value_stack: eager conditions' first values
+    length = _compile(prog, eager, code_op, code_arg, code_arg2, node, phase, patch1, patch2, first) if compiled < 0 else compiled  # value_stack: eager conditions' first values
     if cover is not None:  # (numba compiles a run without coverage apart, and prunes these branches from it)
         executed[:length] = 0
     while not done and not dead and evaluations < max_evals:
@@ -386,9 +346,7 @@ def _run_into(prog, flags, geo, start, limits, trace, slips, noise, ws, result, 
                 executed[pc] = 1
             post = op >> 4
             op = op & 15
-            if op == _NOP:
-                pass  # a control alone
-            elif op < 6:
+            if op < 6:
                 axis = op // 2
                 direction = -1 if op % 2 == 0 else 1  # '+' turns clockwise: the angle decreases
                 ns, ne, nw = s, e, w
@@ -466,32 +424,19 @@ def _run_into(prog, flags, geo, start, limits, trace, slips, noise, ws, result, 
                 value = dec
             else:  # _OUT
                 value = last_out
-            # the instruction's control (_compile)
-            if post == _POST_NONE:
-                pc += 1
-            elif post == _POST_JT:
-                if value:
-                    pc = code_arg[pc]
-                else:
-                    pc += 1
-            elif post == _POST_JF:
-                if not value:
-                    pc = code_arg[pc]
-                else:
-                    pc += 1
-            elif post == _POST_JMP:
+            # what follows the terminal (_compile)
+            if post == _GOTO:
                 pc = code_arg[pc]
-            elif post == _POST_PUSH:
+            elif post == _BRANCH:
+                pc = code_arg[pc] if value else code_arg2[pc]
+            elif post == _PUSH:
                 value_stack[vsp] = value
                 vsp += 1
-                pc += 1
-            else:  # _POST_ANDJF, _POST_ORJF
+                pc = code_arg[pc]
+            else:  # _AND, _OR: the first condition's value popped and combined with this one
                 vsp -= 1
-                value = (value_stack[vsp] and value) if post == _POST_ANDJF else (value_stack[vsp] or value)
-                if not value:
-                    pc = code_arg[pc]
-                else:
-                    pc += 1
+                value = (value_stack[vsp] and value) if post == _AND else (value_stack[vsp] or value)
+                pc = code_arg[pc] if value else code_arg2[pc]
         if done or dead:
             break
         if not every_move:  # the paper's criteria, tested between evaluations
@@ -622,7 +567,7 @@ def _run_episodes(codes, offsets, flags, geo, starts, limits, slips, noise, cove
             results[k] = known[source[k]]
             continue
         a, b = offsets[k], offsets[k + 1]
-        length = _compile(codes[a:b], eager, ws[10], ws[11], ws[0], ws[1], ws[2], ws[3], ws[17])
+        length = _compile(codes[a:b], eager, ws[10], ws[11], ws[18], ws[0], ws[1], ws[2], ws[3], ws[17])
         for j in range(episodes):
             if cover is None:
                 _run_into(codes[a:b], flags[j], geo, starts[j], limits, no_trace, slips[j], noise[j], ws, results[k, j], length, None)
