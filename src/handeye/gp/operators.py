@@ -296,22 +296,36 @@ def extension(rng: np.random.Generator, program: np.ndarray) -> np.ndarray:
 
 # -- the whole of stage 5 in one compiled loop --------------------------------
 @njit(cache=True)
-def _pick_point(codes, start, stop, u_kind, u_where):
-    """A crossover point: a function node with probability 0.9 if there is one, else a terminal."""
-    functions = 0
-    for i in range(start, stop):
-        if codes[i] >= FIRST_FUNCTION:
-            functions += 1
+def _by_kind(codes, offsets, order, functions):
+    """For each program k: ``order[offsets[k]:]`` its function nodes' places in order, then its terminals';
+    ``functions[k]`` how many function nodes it has."""
+    for k in range(offsets.shape[0] - 1):
+        start, stop = offsets[k], offsets[k + 1]
+        count = 0
+        for i in range(start, stop):
+            if codes[i] >= FIRST_FUNCTION:
+                count += 1
+        functions[k] = count
+        f, t = start, start + count
+        for i in range(start, stop):
+            if codes[i] >= FIRST_FUNCTION:
+                order[f] = i
+                f += 1
+            else:
+                order[t] = i
+                t += 1
+
+
+@njit(cache=True)
+def _pick_point(order, functions, start, stop, u_kind, u_where):
+    """A crossover point of the program ``codes[start:stop]`` (``order`` and its ``functions`` as
+    :func:`_by_kind` makes them): a function node with probability 0.9 if there is one, else a terminal;
+    the ``int(u_where * count)``-th of that kind, from the left."""
     terminals = (stop - start) - functions
     want_function = functions > 0 and (terminals == 0 or u_kind < INTERNAL_CROSSOVER)
-    count = functions if want_function else terminals
-    k = int(u_where * count)
-    for i in range(start, stop):
-        if (codes[i] >= FIRST_FUNCTION) == want_function:
-            if k == 0:
-                return i
-            k -= 1
-    return stop - 1
+    if want_function:
+        return order[start + int(u_where * functions)]
+    return order[start + functions + int(u_where * terminals)]
 
 
 @njit(cache=True)
@@ -343,6 +357,9 @@ def _breed_kernel(codes, offsets, n_cross, n_add, n_ext, max_size, uniform, out,
     ends = np.empty(codes.shape[0], np.int64)
     for k in range(n):
         _ends_into(codes, offsets[k], offsets[k + 1], ends)
+    order = np.empty(codes.shape[0], np.int64)
+    functions = np.empty(n, np.int64)
+    _by_kind(codes, offsets, order, functions)
     cursor = 0
     position = 0
     child = 0
@@ -364,8 +381,8 @@ def _breed_kernel(codes, offsets, n_cross, n_add, n_ext, max_size, uniform, out,
         sb, eb = offsets[b], offsets[b + 1]
         made = False
         for _attempt in range(8):
-            pa = _pick_point(codes, sa, ea, uniform[cursor], uniform[cursor + 1])
-            pb = _pick_point(codes, sb, eb, uniform[cursor + 2], uniform[cursor + 3])
+            pa = _pick_point(order, functions[a], sa, ea, uniform[cursor], uniform[cursor + 1])
+            pb = _pick_point(order, functions[b], sb, eb, uniform[cursor + 2], uniform[cursor + 3])
             cursor += 4
             size = (pa - sa) + (ends[pb] - pb) + (ea - ends[pa])
             if size <= max_size:
@@ -407,19 +424,9 @@ def _breed_kernel(codes, offsets, n_cross, n_add, n_ext, max_size, uniform, out,
                 if kind == 0:
                     at, stop = sp, ep  # the whole program becomes the kept argument
                 else:
-                    terminals = 0
-                    for i in range(sp, ep):
-                        if codes[i] < FIRST_FUNCTION:
-                            terminals += 1
-                    t = int(uniform[cursor] * terminals)
+                    terminals = (ep - sp) - functions[p]
+                    at = order[sp + functions[p] + int(uniform[cursor] * terminals)]  # the t-th terminal from the left
                     cursor += 1
-                    at = sp
-                    for i in range(sp, ep):
-                        if codes[i] < FIRST_FUNCTION:
-                            if t == 0:
-                                at = i
-                                break
-                            t -= 1
                     stop = at + 1
                 point[child] = AT_ROOT if kind == 0 else at - sp
                 out[position : position + at - sp] = codes[sp:at]
