@@ -66,7 +66,8 @@ def _programs_run(sim, call, robust: bool) -> int:
     count = [0]
 
     def spy(codes, offsets, *rest):
-        source = rest[-2] if len(rest) >= 2 else None  # (..., cover, source, known): a program with a source is not run
+        at = 2 if robust else 1  # run_flat(codes, offsets, cover, source, known), run_episodes_flat(codes, offsets, episodes, cover, source, known)
+        source = rest[at] if len(rest) > at else None  # a program with a source is not run
         count[0] += len(offsets) - 1 - (0 if source is None else int(np.sum(source >= 0)))
         return real(codes, offsets, *rest)
 
