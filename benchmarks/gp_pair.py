@@ -1,7 +1,8 @@
 """Whole GP runs (``evolve``) against an earlier commit's, paired in one process.
 
-The other commit's ``gp/evolve.py`` and ``simulator/execute.py`` are loaded from git as modules of their own (its
-``evolve`` driving its own kernel through its own ``Simulator``), and each side's runs of the same seeds are
+The other commit's ``gp/evolve.py``, ``gp/operators.py`` and ``simulator/execute.py`` are loaded from git as modules
+of their own (its ``evolve`` breeding with its own operators and driving its own kernel through its own
+``Simulator``; the modules they import besides are this code's), and each side's runs of the same seeds are
 alternated, a batch at a time; the figure is the median of the per-pair ratios (this code's time over the
 other's; see benchmarks/_paired.py). Both sides' results are asserted equal, run for run (``RunResult.to_json``).
 Also counts the programs this code's runs hand to the kernel (a child that inherits its parent's run is not run).
@@ -43,6 +44,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as folder:
         old_execute = module_at(args.commit, "src/handeye/simulator/execute.py", Path(folder))
         old_gp = module_at(args.commit, "src/handeye/gp/evolve.py", Path(folder))
+        old_gp.operators = module_at(args.commit, "src/handeye/gp/operators.py", Path(folder))  # its own breeding too
         for name in args.problems.split(","):
             world = prepare(name, kinematics="table", rig=Rig(), log=lambda m: None).world
             new_sim, old_sim = execute.Simulator(world), old_execute.Simulator(world)

@@ -2,6 +2,7 @@
 terminal, in prefix order, each with what follows it, hand-worked."""
 
 import numpy as np
+import pytest
 
 from handeye.program import OPCODE, parse
 from handeye.simulator import execute
@@ -58,6 +59,16 @@ def test_a_nested_if_passes_on_what_follows_it_to_each_of_its_exits():
     assert first == [0, 0, 0, 1, 2, 3, 4]
 
 
+def test_an_eager_condition_nested_in_a_second_condition_keeps_its_own_value_on_the_stack():
+    """(if-and hit? (if-or see? out? inc? dec?) e+ e-), eager: hit? pushes; see? pushes; out? or's with see? and
+    goes to inc? or dec?; each of those is the outer second condition, so each and's with hit? and goes to e+ or e-."""
+    code, _ = compiled("(if-and hit? (if-or see? out? inc? dec?) e+ e-)")
+    assert code[0][:3] == (op("hit?"), _PUSH, 1) and code[1][:3] == (op("see?"), _PUSH, 2)
+    assert code[2] == (op("out?"), _OR, 3, 4)
+    assert code[3] == (op("inc?"), _AND, 5, 6) and code[4] == (op("dec?"), _AND, 5, 6)
+    assert code[5][:3] == (op("e+"), _GOTO, 7) and code[6][:3] == (op("e-"), _GOTO, 7)
+
+
 def test_the_code_runs_as_the_tree_walk_on_every_reading():
     """The compiled kernel against the reference interpreter on programs with deep nesting."""
     import sys
@@ -76,5 +87,6 @@ def test_the_code_runs_as_the_tree_walk_on_every_reading():
         for program in programs:
             outcome = sim.run(program, trace=False)
             ref = reference_run(sim.world, program, semantics)
-            assert (outcome.reached, outcome.dead, outcome.evaluations, outcome.moves, outcome.contacts, outcome.pain) == (
-                ref["reached"], ref["dead"], ref["evaluations"], ref["moves"], ref["contacts"], ref["pain"])
+            assert (outcome.reached, outcome.dead, outcome.evaluations, outcome.moves, outcome.contacts, outcome.pain, outcome.not_see) == (
+                ref["reached"], ref["dead"], ref["evaluations"], ref["moves"], ref["contacts"], ref["pain"], ref["not_see"])
+            assert outcome.sum_distance == pytest.approx(ref["sum_distance"], rel=1e-12) and outcome.final_distance == ref["final_distance"]

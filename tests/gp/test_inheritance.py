@@ -8,7 +8,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from handeye.gp import operators
-from handeye.gp.evolve import GPConfig, evolve
+from handeye.gp.evolve import GPConfig, evolve, run_inheriting
 from handeye.program import ARITY, FIRST_FUNCTION, is_valid, parse, subtree_end
 from handeye.semantics import DEFAULT, Semantics, name_of
 from handeye.simulator.execute import Simulator, flatten
@@ -38,13 +38,17 @@ def test_coverage_marks_the_subtrees_a_run_entered_hand_worked():
     assert coverage("s+", start=(4, 4, 4), target=(40.0, 40.0)) == [0]  # the start is on the target: nothing runs
 
 
-def test_coverage_is_or_ed_into_what_the_array_holds_and_runs_are_unchanged_by_it():
+def test_coverage_is_each_run_s_own_whatever_the_array_held_and_runs_are_unchanged_by_it():
+    """A program run gets its own run's coverage; one given a known outcome keeps what the array holds there."""
     sim = Simulator(world())
-    codes, offsets = flatten([parse("(if-not see? s+ s-)"), parse("(if-or dec? e+ w- s-)")])
+    codes, offsets = flatten([parse("(if-not see? s+ s-)"), parse("(if-not see? e+ w-)")])
     cover = np.ones(len(codes), np.uint8)
     with_cover = sim.run_flat(codes, offsets, cover)
-    assert cover.tolist() == [1] * len(codes)
+    assert cover.tolist() == [1, 1, 0, 1] * 2
     assert np.array_equal(with_cover, sim.run_flat(codes, offsets))
+    cover[:] = 1
+    sim.run_flat(codes, offsets, cover, np.array([-1, 0]), with_cover[:1])
+    assert cover.tolist() == [1, 1, 0, 1] + [1, 1, 1, 1]
 
 
 def test_bad_coverage_and_inheritance_arrays_are_refused_by_name():
@@ -60,6 +64,10 @@ def test_bad_coverage_and_inheritance_arrays_are_refused_by_name():
         sim.run_flat(codes, offsets, None, np.array([-1]), np.zeros((1, 9)))
     with pytest.raises(ValueError, match="known must be"):
         sim.run_flat(codes, offsets, None, np.array([0, 1]), np.zeros((1, 9)))
+    with pytest.raises(ValueError, match="got list"):
+        sim.run_flat(codes, offsets, [0, 0])
+    with pytest.raises(ValueError, match="source must hold integers"):
+        sim.run_flat(codes, offsets, None, np.array([0.9, -1.0]), np.zeros((1, 9)))
 
 
 def test_a_program_with_a_known_source_is_not_run_but_given_that_outcome():
@@ -140,6 +148,22 @@ def test_bred_children_that_inherit_run_as_their_parent_and_carry_its_coverage(s
         assert np.array_equal(bred.cover[bred.offsets[k] : bred.offsets[k + 1]], own[bred.offsets[k] : bred.offsets[k + 1]])
 
 
+@settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.integers(0, 10**6))
+def test_a_bred_population_run_inheriting_has_every_program_s_own_outcome_and_coverage(seed):
+    """run_inheriting, as a GP run's generation calls it: every program's outcome and coverage are those of its own
+    run, whether it was run (its parent's marks cleared first) or inherited."""
+    sim = Simulator(open_and_blocked_world())
+    codes, offsets = flatten(random_programs(seed, 10))
+    cover = np.zeros(len(codes), np.uint8)
+    known = sim.run_flat(codes, offsets, cover)
+    bred = operators.breed_lineage(np.random.default_rng(seed), codes, offsets, 40, 25, 25, 1000, cover)
+    outcomes, bred_cover = run_inheriting(sim, bred, cover, offsets, known)
+    own = np.zeros(len(bred.codes), np.uint8)
+    assert np.array_equal(outcomes, sim.run_flat(bred.codes, bred.offsets, own))
+    assert np.array_equal(bred_cover, own)
+
+
 def run_everything(monkeypatch):
     """The control: only copies inherit (the elite carried over, as before coverage); every other child is run."""
     monkeypatch.setattr(operators.Bred, "inherits", lambda self, cover, offsets: self.point == operators.SAME)
@@ -174,9 +198,20 @@ def test_a_robust_run_that_skips_inheriting_children_is_the_run_that_runs_them(m
     config = GPConfig.scaled(60, generations=5)
     pool = [parse("(if-not see? s- e+)"), parse("(if-or w- (if-not e- s+ e+) s+ e-)")]
     cases = [dict(perturbation=Perturbation(episodes=4)), dict(perturbation=Perturbation(episodes=4, exact_generations=2), pool=pool, pool_draws=2)]
+    counted = []
+    real = sim.run_episodes_flat
+
+    def spy(codes, offsets, episodes, cover=None, source=None, known=None):
+        counted.append(len(offsets) - 1 - (0 if source is None else int(np.sum(source >= 0))))
+        return real(codes, offsets, episodes, cover, source, known)
+
+    sim.run_episodes_flat = spy
     skipping = [evolve(sim, config, seed=s, **kw).to_json() for s in range(3) for kw in cases]
+    ran_skipping = sum(counted)
+    counted.clear()
     run_everything(monkeypatch)
     assert [evolve(sim, config, seed=s, **kw).to_json() for s in range(3) for kw in cases] == skipping
+    assert ran_skipping < sum(counted)
 
 
 def test_the_lineage_of_each_operator():

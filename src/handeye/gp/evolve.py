@@ -192,6 +192,15 @@ def evaluate_robust_flat(simulator: Simulator, codes: np.ndarray, offsets: np.nd
     return episode_costs(outcomes, starts, formula), simulator.solved(outcomes).all(axis=1), outcomes, episodes
 
 
+def run_inheriting(simulator: Simulator, bred: operators.Bred, parent_cover: np.ndarray, parent_offsets: np.ndarray, known: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The outcomes of a bred population on the exact world and each program's coverage (parallel to its codes):
+    a child that :meth:`~operators.Bred.inherits` its parent's run has the parent's outcome (``known``, one row a
+    parent) and the coverage breeding gave it, unrun; every other child is run, with coverage of its own run."""
+    source = np.where(bred.inherits(parent_cover, parent_offsets), bred.parent, -1)
+    cover = bred.cover.copy()  # the kernel writes over a run child's part with its own run's
+    return simulator.run_flat(bred.codes, bred.offsets, cover, source, known), cover
+
+
 def ranking(costs: np.ndarray, sizes: np.ndarray, semantics: Semantics) -> np.ndarray:
     """Stage 4's order, best first: by cost, ties broken by position (under
     lexicographic size pressure by size, then position)."""
@@ -345,8 +354,7 @@ def evolve(
                 cover = np.zeros(len(codes), np.uint8)
                 outcomes = simulator.run_flat(codes, offsets, cover)
             else:
-                cover = bred.cover  # a child that inherits its parent's run inherits its coverage
-                outcomes = simulator.run_flat(codes, offsets, cover, np.where(bred.inherits(elite_cover, elite_offsets), bred.parent, -1), known)
+                outcomes, cover = run_inheriting(simulator, bred, elite_cover, elite_offsets, known)
             costs = cost(outcomes, initial_distance, formula)
             reached = simulator.solved(outcomes)
         if order is None:

@@ -171,7 +171,7 @@ def _compile(prog, eager, code_op, code_arg, code_arg2, ends, kind, then, other,
         if prog[i] < FIRST_FUNCTION:
             terminals += 1
     first[n] = terminals
-    top = n  # subtree ends, right to left: a stack of the ends of the subtrees to the right, kept in ``ends[top:]`` of scratch below
+    top = n  # subtree ends, right to left, with a stack of the ends of the subtrees to the right kept in ``other[top:]`` (``other`` is written over after)
     for i in range(n - 1, -1, -1):
         if prog[i] < FIRST_FUNCTION:
             end = i + 1
@@ -532,9 +532,10 @@ def _run_into(prog, flags, geo, start, limits, trace, slips, noise, ws, result, 
 def _run_many(codes, offsets, flags, geo, start, limits, cover, source, known):
     """(N, OUTCOME_SIZE): the N programs ``codes[offsets[k]:offsets[k + 1]]``, one after another.
 
-    ``cover``: None, or parallel to ``codes``: each program's coverage (:func:`_run_into`).
-    ``source``: None, or (N,): where ``source[k] >= 0``, program k is not run: its
-    outcome is ``known[source[k]]`` (a parent's, whose run it repeats exactly)."""
+    ``cover``: None, or parallel to ``codes``: each program run gets its run's coverage
+    there (:func:`_run_into`). ``source``: None, or (N,): where ``source[k] >= 0``,
+    program k is not run: its outcome is ``known[source[k]]`` (a parent's, whose run
+    it repeats exactly), and its part of ``cover`` is left as it is."""
     count = offsets.shape[0] - 1
     results = np.empty((count, OUTCOME_SIZE))
     no_trace = np.zeros((1, 3), np.int32)
@@ -547,15 +548,17 @@ def _run_many(codes, offsets, flags, geo, start, limits, cover, source, known):
         elif cover is None:
             _run_into(codes[offsets[k] : offsets[k + 1]], flags, geo, start, limits, no_trace, no_slips, no_noise, ws, results[k], -1, None)
         else:
-            _run_into(codes[offsets[k] : offsets[k + 1]], flags, geo, start, limits, no_trace, no_slips, no_noise, ws, results[k], -1, cover[offsets[k] : offsets[k + 1]])
+            mine = cover[offsets[k] : offsets[k + 1]]
+            mine[:] = 0  # its own run's coverage
+            _run_into(codes[offsets[k] : offsets[k + 1]], flags, geo, start, limits, no_trace, no_slips, no_noise, ws, results[k], -1, mine)
     return results
 
 
 @njit(cache=True)
 def _run_episodes(codes, offsets, flags, geo, starts, limits, slips, noise, cover, source, known):
     """(N, K, OUTCOME_SIZE): every program on every episode; ``flags`` (K, S, E, W);
-    ``cover``: None, or parallel to ``codes``: each program's coverage over its K episodes
-    (their union); ``source`` and ``known`` (P, K, OUTCOME_SIZE) as :func:`_run_many`'s."""
+    ``cover``: None, or parallel to ``codes``: each program run gets the union of its K
+    runs' coverage there; ``source`` and ``known`` (P, K, OUTCOME_SIZE) as :func:`_run_many`'s."""
     count = offsets.shape[0] - 1
     episodes = starts.shape[0]
     results = np.empty((count, episodes, OUTCOME_SIZE))
@@ -568,6 +571,8 @@ def _run_episodes(codes, offsets, flags, geo, starts, limits, slips, noise, cove
             continue
         a, b = offsets[k], offsets[k + 1]
         length = _compile(codes[a:b], eager, ws[10], ws[11], ws[18], ws[0], ws[1], ws[2], ws[3], ws[17])
+        if cover is not None:
+            cover[a:b] = 0  # then the union of its K runs' coverage
         for j in range(episodes):
             if cover is None:
                 _run_into(codes[a:b], flags[j], geo, starts[j], limits, no_trace, slips[j], noise[j], ws, results[k, j], length, None)
@@ -673,8 +678,8 @@ class Simulator:
                  known: np.ndarray | None = None) -> np.ndarray:
         """(N, OUTCOME_SIZE) outcome vectors of the programs ``codes[offsets[k]:offsets[k + 1]]``.
 
-        ``cover``: a uint8 array parallel to ``codes`` that receives their coverage (1 where a run
-        entered the subtree at that symbol; OR'd into what it holds). ``source`` (N,) and ``known``
+        ``cover``: a uint8 array parallel to ``codes`` that receives the coverage of each program
+        run (1 where its run entered the subtree at that symbol, else 0). ``source`` (N,) and ``known``
         (P, OUTCOME_SIZE): program k with ``source[k] >= 0`` is not run, its outcome is
         ``known[source[k]]`` (and its coverage left as ``cover`` holds it)."""
         cover, source, known = _checked(codes, offsets, cover, source, known, (OUTCOME_SIZE,))
@@ -724,11 +729,14 @@ class Simulator:
 
 def _checked(codes, offsets, cover, source, known, row_shape):
     """The optional arrays of :meth:`Simulator.run_flat`, checked (a ValueError naming the one that is wrong)."""
-    if cover is not None and (cover.dtype != np.uint8 or cover.shape != codes.shape or not cover.flags.c_contiguous):
-        raise ValueError(f"cover must be a contiguous uint8 array of the codes' shape {codes.shape}, got {cover.dtype} {cover.shape}")
+    if cover is not None and (not isinstance(cover, np.ndarray) or cover.dtype != np.uint8 or cover.shape != codes.shape or not cover.flags.c_contiguous):
+        got = f"{cover.dtype} {cover.shape}" if isinstance(cover, np.ndarray) else type(cover).__name__
+        raise ValueError(f"cover must be a contiguous uint8 array of the codes' shape {codes.shape}, got {got}")
     if (source is None) != (known is None):
         raise ValueError("give source and known together")
     if source is not None:
+        if not np.issubdtype(np.asarray(source).dtype, np.integer):
+            raise ValueError(f"source must hold integers (a known outcome's row, or -1 to run), got {np.asarray(source).dtype}")
         source = np.ascontiguousarray(source, np.int64)
         known = np.ascontiguousarray(known, np.float64)
         if source.shape != (len(offsets) - 1,):
