@@ -225,7 +225,7 @@ def robust_ranking(costs: np.ndarray, sizes: np.ndarray, episodes_solved: np.nda
 def record_generation(result: RunResult, generation: int, codes, offsets, costs, solved, order, elite: int, on_generation=None) -> Generation:
     """A generation's (or random search's block's) record, appended to ``result``,
     and the run's first and best solutions updated from it."""
-    sizes = np.diff(offsets)
+    sizes = offsets[1:] - offsets[:-1]  # (np.diff's wrapper costs more than the subtraction)
     top = order[:elite]
     best = int(order[0])
     record = Generation(
@@ -343,7 +343,7 @@ def evolve(
         if generation == seeded_at and pool and pool_draws:
             codes, offsets = seeded_population(codes, offsets, pool_draw(pool, pool_draws, sequence))  # every program evaluated anew here
             bred = None
-        sizes = np.diff(offsets)
+        sizes = offsets[1:] - offsets[:-1]  # (np.diff's wrapper costs more than the subtraction)
         robust_now = perturbation is not None and generation >= perturbation.exact_generations
         order = None
         if robust_now:

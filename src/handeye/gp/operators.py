@@ -477,7 +477,7 @@ def positions(offsets: np.ndarray, indices: np.ndarray) -> tuple[np.ndarray, np.
     starts = offsets[indices]
     out_offsets = np.zeros(len(indices) + 1, np.int64)
     np.cumsum(offsets[indices + 1] - starts, out=out_offsets[1:])
-    where = np.arange(out_offsets[-1], dtype=np.int64) + np.repeat(starts - out_offsets[:-1], np.diff(out_offsets))
+    where = np.arange(out_offsets[-1], dtype=np.int64) + np.repeat(starts - out_offsets[:-1], out_offsets[1:] - out_offsets[:-1])
     return where, out_offsets
 
 
@@ -525,7 +525,7 @@ def breed_lineage(rng: np.random.Generator, codes: np.ndarray, offsets: np.ndarr
     n = len(offsets) - 1
     if min(crossovers, additions, extensions) < 0 or (crossovers and n < 2):
         raise ValueError("breeding needs non-negative counts and, for crossover, two elite programs")
-    if int(np.max(np.diff(offsets))) > max_size:
+    if int((offsets[1:] - offsets[:-1]).max()) > max_size:
         raise ValueError("an elite program is larger than max_size")
     count = n + crossovers + additions + extensions
     uniform = rng.random(2 * n + 34 * crossovers + 8 * (additions + extensions) + 8)
