@@ -59,15 +59,16 @@ def main() -> None:
             flags = np.stack([sim.flags_for_margin(float(m), episodes.reach_margin) for m in episodes.margins])
             robust = (bred, bred_offsets, flags, sim._arrays[1], episodes.starts, sim._limits, episodes.slips, episodes.noise)
             for kind, fn, arguments in (("exact", "_run_many", exact), ("episodes", "_run_episodes", robust)):
-                new_fn, old_fn = _without_cover(getattr(execute, fn)), _without_cover(getattr(old, fn))
+                new_fn, old_fn = _without_cover(getattr(execute, fn), kind), _without_cover(getattr(old, fn), kind)
                 assert np.array_equal(new_fn(*arguments), old_fn(*arguments)), f"{name} {kind}: outcomes differ from {args.commit}'s"
                 rows.append({"problem": name, "runs": kind, **paired({"new": lambda: new_fn(*arguments), "old": lambda: old_fn(*arguments)}, args.pairs)})
                 print(json.dumps(rows[-1]), flush=True)
                 if args.cover and _takes_cover(getattr(execute, fn)):  # the same kernel recording each program's coverage, against it without
                     covering = getattr(execute, fn)
                     cover = np.zeros(arguments[0].shape[0], np.uint8)
-                    assert np.array_equal(covering(*arguments, cover, None, None), new_fn(*arguments))
-                    rows.append({"problem": name, "runs": kind + "+cover", **paired({"new": lambda: covering(*arguments, cover, None, None), "old": lambda: new_fn(*arguments)}, args.pairs)})
+                    none = _no_source(kind)
+                    assert np.array_equal(covering(*arguments, cover, *none), new_fn(*arguments))
+                    rows.append({"problem": name, "runs": kind + "+cover", **paired({"new": lambda: covering(*arguments, cover, *none), "old": lambda: new_fn(*arguments)}, args.pairs)})
                     print(json.dumps(rows[-1]), flush=True)
     print(json.dumps({"commit": args.commit, "pairs": args.pairs, "rows": rows}))
 
@@ -76,10 +77,16 @@ def _takes_cover(fn) -> bool:
     return "cover" in inspect.signature(fn.py_func).parameters
 
 
-def _without_cover(fn):
+def _no_source(kind: str):
+    """No known outcomes: an empty ``source`` and ``known`` (2-D for exact runs, 3-D for episodes)."""
+    return np.zeros(0, np.int64), np.zeros((0, 9) if kind == "exact" else (0, 1, 9))
+
+
+def _without_cover(fn, kind: str):
     """A kernel called as before coverage came (kernels since then take ``cover, source, known`` last: None, none)."""
     if _takes_cover(fn):
-        return lambda *a: fn(*a, None, None, None)
+        none = _no_source(kind)
+        return lambda *a: fn(*a, None, *none)
     return fn
 
 

@@ -533,7 +533,7 @@ def _run_many(codes, offsets, flags, geo, start, limits, cover, source, known):
     """(N, OUTCOME_SIZE): the N programs ``codes[offsets[k]:offsets[k + 1]]``, one after another.
 
     ``cover``: None, or parallel to ``codes``: each program run gets its run's coverage
-    there (:func:`_run_into`). ``source``: None, or (N,): where ``source[k] >= 0``,
+    there (:func:`_run_into`). ``source``: empty (none), or (N,): where ``source[k] >= 0``,
     program k is not run: its outcome is ``known[source[k]]`` (a parent's, whose run
     it repeats exactly), and its part of ``cover`` is left as it is."""
     count = offsets.shape[0] - 1
@@ -543,7 +543,7 @@ def _run_many(codes, offsets, flags, geo, start, limits, cover, source, known):
     no_noise = np.zeros(0)
     ws = _workspace(_largest(offsets), limits[0])
     for k in range(count):
-        if source is not None and source[k] >= 0:
+        if source.shape[0] > 0 and source[k] >= 0:
             results[k] = known[source[k]]
         elif cover is None:
             _run_into(codes[offsets[k] : offsets[k + 1]], flags, geo, start, limits, no_trace, no_slips, no_noise, ws, results[k], -1, None)
@@ -566,7 +566,7 @@ def _run_episodes(codes, offsets, flags, geo, starts, limits, slips, noise, cove
     ws = _workspace(_largest(offsets), limits[0])
     eager = limits[6] != 0
     for k in range(count):  # each program compiled once for its K episodes
-        if source is not None and source[k] >= 0:
+        if source.shape[0] > 0 and source[k] >= 0:
             results[k] = known[source[k]]
             continue
         a, b = offsets[k], offsets[k + 1]
@@ -734,15 +734,16 @@ def _checked(codes, offsets, cover, source, known, row_shape):
         raise ValueError(f"cover must be a contiguous uint8 array of the codes' shape {codes.shape}, got {got}")
     if (source is None) != (known is None):
         raise ValueError("give source and known together")
-    if source is not None:
-        if not np.issubdtype(np.asarray(source).dtype, np.integer):
-            raise ValueError(f"source must hold integers (a known outcome's row, or -1 to run), got {np.asarray(source).dtype}")
-        source = np.ascontiguousarray(source, np.int64)
-        known = np.ascontiguousarray(known, np.float64)
-        if source.shape != (len(offsets) - 1,):
-            raise ValueError(f"source must have one entry a program ({len(offsets) - 1}), got shape {source.shape}")
-        if known.shape[1:] != row_shape or (len(source) and source.max() >= len(known)):
-            raise ValueError(f"known must be (P,) + {row_shape} outcomes with P above every source, got shape {known.shape}")
+    if source is None:  # empty arrays, not None: one compiled kernel whether or not some outcomes are known
+        return cover, np.zeros(0, np.int64), np.zeros((0,) + row_shape)
+    if not np.issubdtype(np.asarray(source).dtype, np.integer):
+        raise ValueError(f"source must hold integers (a known outcome's row, or -1 to run), got {np.asarray(source).dtype}")
+    source = np.ascontiguousarray(source, np.int64)
+    known = np.ascontiguousarray(known, np.float64)
+    if source.shape != (len(offsets) - 1,):
+        raise ValueError(f"source must have one entry a program ({len(offsets) - 1}), got shape {source.shape}")
+    if known.shape[1:] != row_shape or (len(source) and source.max() >= len(known)):
+        raise ValueError(f"known must be (P,) + {row_shape} outcomes with P above every source, got shape {known.shape}")
     return cover, source, known
 
 
