@@ -55,7 +55,12 @@ def subtree_end(program: np.ndarray, start: int) -> int:
 @njit(cache=True)
 def _ends_into(codes, start, stop, out):
     """Subtree ends of the program ``codes[start:stop]`` into ``out[start:stop]`` (absolute indices)."""
-    stack = np.empty(stop - start + 1, np.int64)
+    _ends_with(codes, start, stop, out, np.empty(stop - start + 1, np.int64))
+
+
+@njit(cache=True)
+def _ends_with(codes, start, stop, out, stack):
+    """:func:`_ends_into` with a scratch ``stack`` of the caller's (at least ``stop - start + 1`` long; a hot loop's, reused)."""
     top = 0
     for i in range(stop - 1, start - 1, -1):
         arity = ARITY[codes[i]]

@@ -510,9 +510,9 @@ def observe(image: np.ndarray, params: VisionParams = LAB_VISION, whole_target: 
     image = _check_frame(image)
     targets = target_mask(image, params).astype(np.uint8)
     count, labels, stats, _ = cv2.connectedComponentsWithStats(targets, connectivity=8)
-    if count < 2 or stats[1:, cv2.CC_STAT_AREA].max() < params.min_target_area:
-        raise VisionError("target", "no green target region in the frame")
     areas = stats[1:, cv2.CC_STAT_AREA]
+    if count < 2 or areas.max() < params.min_target_area:
+        raise VisionError("target", "no green target region in the frame")
     biggest = 1 + int(np.argmax(areas))
     region = labels == biggest
     arm = link_mask(image, params) | (marker_binary(image, params) > 0)

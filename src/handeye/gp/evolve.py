@@ -185,7 +185,7 @@ def evaluate_robust_flat(simulator: Simulator, codes: np.ndarray, offsets: np.nd
         return (*evaluate_episodes_flat(simulator, codes, offsets, episodes, formula), episodes)
     cover = np.zeros(offsets[parents], np.uint8)
     known = simulator.run_episodes_flat(codes[: offsets[parents]], offsets[: parents + 1], episodes, cover)
-    source = np.where(lineage.inherits(cover, offsets[: parents + 1]), lineage.parent, -1)
+    source = lineage.sources(cover, offsets[: parents + 1])
     source[:parents] = np.arange(parents)  # the parents themselves: just run
     outcomes = simulator.run_episodes_flat(codes, offsets, episodes, None, source, known)
     starts = simulator.world.distance[tuple(episodes.starts.T)]
@@ -196,7 +196,7 @@ def run_inheriting(simulator: Simulator, bred: operators.Bred, parent_cover: np.
     """The outcomes of a bred population on the exact world and each program's coverage (parallel to its codes):
     a child that :meth:`~operators.Bred.inherits` its parent's run has the parent's outcome (``known``, one row a
     parent) and the coverage breeding gave it, unrun; every other child is run, with coverage of its own run."""
-    source = np.where(bred.inherits(parent_cover, parent_offsets), bred.parent, -1)
+    source = bred.sources(parent_cover, parent_offsets)
     cover = bred.cover.copy()  # the kernel writes over a run child's part with its own run's
     return simulator.run_flat(bred.codes, bred.offsets, cover, source, known), cover
 

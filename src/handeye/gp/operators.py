@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from handeye.program import ARITY, FIRST_FUNCTION, FUNCTIONS, TERMINALS, _ends_into, subtree_end
+from handeye.program import ARITY, FIRST_FUNCTION, FUNCTIONS, TERMINALS, _ends_with, subtree_end
 
 N_TERMINALS = len(TERMINALS)
 N_FUNCTIONS = len(FUNCTIONS)
@@ -355,8 +355,9 @@ def _breed_kernel(codes, offsets, n_cross, n_add, n_ext, max_size, uniform, out,
     ``out_cover`` for every symbol kept, 0 for every new one."""
     n = offsets.shape[0] - 1
     ends = np.empty(codes.shape[0], np.int64)
+    stack = np.empty(codes.shape[0] + 1, np.int64)
     for k in range(n):
-        _ends_into(codes, offsets[k], offsets[k + 1], ends)
+        _ends_with(codes, offsets[k], offsets[k + 1], ends, stack)
     order = np.empty(codes.shape[0], np.int64)
     functions = np.empty(n, np.int64)
     _by_kind(codes, offsets, order, functions)
@@ -432,7 +433,7 @@ def _breed_kernel(codes, offsets, n_cross, n_add, n_ext, max_size, uniform, out,
                 out[position : position + at - sp] = codes[sp:at]
                 _copy_cover(cover, sp, at, out_cover, position)
                 position += at - sp
-                _zero_cover(out_cover, position, 1 + arity + stop - at - 1)  # the new node, its new terminals and the kept argument
+                _zero_cover(out_cover, position, arity + stop - at)  # the new node, its arity - 1 new terminals and the kept argument
                 out[position] = code
                 position += 1
                 for j in range(arity):
@@ -461,13 +462,8 @@ def breed_population(rng: np.random.Generator, elite: list[np.ndarray], crossove
         raise ValueError("an elite program is larger than max_size")
     codes = np.concatenate(elite).astype(np.int8)
     offsets = np.concatenate([[0], np.cumsum([len(p) for p in elite])]).astype(np.int64)
-    count = len(elite) + crossovers + additions + extensions
-    uniform = rng.random(2 * len(elite) + 34 * crossovers + 8 * (additions + extensions) + 8)
-    out = np.empty(count * (max_size + 8), np.int8)
-    out_offsets = np.zeros(count + 1, np.int64)
-    lineage = np.empty(count, np.int64), np.empty(count, np.int64)
-    _breed_kernel(codes, offsets, crossovers, additions, extensions, max_size, uniform, out, out_offsets, _NO_COVER, _NO_COVER, *lineage)
-    return [out[out_offsets[k] : out_offsets[k + 1]].copy() for k in range(count)]
+    bred = breed_lineage(rng, codes, offsets, crossovers, additions, extensions, max_size)
+    return [bred.codes[bred.offsets[k] : bred.offsets[k + 1]].copy() for k in range(len(bred.offsets) - 1)]
 
 
 def positions(offsets: np.ndarray, indices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -499,6 +495,11 @@ class Bred:
     parent: np.ndarray  # (N,) int64: the elite program each child was made from
     point: np.ndarray  # (N,) int64: where, within its parent, it differs (SAME: nowhere; AT_ROOT: at the root)
     cover: np.ndarray  # parallel to codes: the parents' coverage of each kept symbol, 0 for new ones (empty: none given)
+
+    def sources(self, parent_cover: np.ndarray, parent_offsets: np.ndarray) -> np.ndarray:
+        """(N,) int64: the parent whose outcome each child has without a run (:meth:`inherits`), else -1 (the
+        ``source`` of :meth:`handeye.simulator.execute.Simulator.run_flat`)."""
+        return np.where(self.inherits(parent_cover, parent_offsets), self.parent, -1)
 
     def inherits(self, parent_cover: np.ndarray, parent_offsets: np.ndarray) -> np.ndarray:
         """(N,) bool: the children that run exactly as their parent, since they differ from it only inside a

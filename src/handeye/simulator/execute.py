@@ -42,7 +42,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from handeye.program import FIRST_FUNCTION, IF_AND, IF_NOT, IF_OR
+from handeye.program import FIRST_FUNCTION, IF_AND, IF_NOT, IF_OR, _ends_with
 from handeye.semantics import DEFAULT, Semantics
 from handeye.simulator.perturb import Episodes, flags_for_margin
 from handeye.simulator.world import SimWorld
@@ -171,18 +171,7 @@ def _compile(prog, eager, code_op, code_arg, code_arg2, ends, kind, then, other,
         if prog[i] < FIRST_FUNCTION:
             terminals += 1
     first[n] = terminals
-    top = n  # subtree ends, right to left, with a stack of the ends of the subtrees to the right kept in ``other[top:]`` (``other`` is written over after)
-    for i in range(n - 1, -1, -1):
-        if prog[i] < FIRST_FUNCTION:
-            end = i + 1
-        else:
-            end = i + 1
-            for _ in range(3 if prog[i] == IF_NOT else 4):
-                end = other[top]
-                top += 1
-        top -= 1
-        other[top] = end
-        ends[i] = end
+    _ends_with(prog, 0, n, ends, other)  # ``other`` its scratch stack here, written over below
     kind[0], then[0], other[0] = _GOTO, terminals, terminals  # the root: then the evaluation ends
     for i in range(n):
         op = prog[i]
@@ -312,7 +301,7 @@ def _run_into(prog, flags, geo, start, limits, trace, slips, noise, ws, result, 
     if recording:
         trace[0, 0], trace[0, 1], trace[0, 2] = s, e, w
     n = prog.shape[0]
-    node, phase, patch1, patch2, history, packed, step_moved, step_distance, step_moves, step_contacts, code_op, code_arg, value_stack, seen, marks, runs, executed, first, code_arg2 = ws
+    ends, kind, then, other, history, packed, step_moved, step_distance, step_moves, step_contacts, code_op, code_arg, value_stack, seen, marks, runs, executed, first, code_arg2 = ws
     # a state is looked up only in exact, untraced runs; by hash, unless the table could fill (then the linear scan)
     hashing = max_evals < _SEEN_SLOTS // 2 and not (recording or stochastic)
     # history: the state after each evaluation (row 0: the start)
@@ -331,7 +320,7 @@ def _run_into(prog, flags, geo, start, limits, trace, slips, noise, ws, result, 
     distance_before = 0.0
     moves_before = 0
     contacts_before = 0
-    length = _compile(prog, eager, code_op, code_arg, code_arg2, node, phase, patch1, patch2, first) if compiled < 0 else compiled  # value_stack: eager conditions' first values
+    length = _compile(prog, eager, code_op, code_arg, code_arg2, ends, kind, then, other, first) if compiled < 0 else compiled  # value_stack: eager conditions' first values
     if cover is not None:  # (numba compiles a run without coverage apart, and prunes these branches from it)
         executed[:length] = 0
     while not done and not dead and evaluations < max_evals:
