@@ -69,7 +69,7 @@ def _grow_into(rng, max_depth, function_probability, min_size, max_size, wanted,
             size += 1
         if too_big or size < min_size:
             continue
-        out[position : position + size] = tree[:size]
+        _copy(tree, 0, size, out, position)
         lengths[kept] = size
         position += size
         kept += 1
@@ -152,7 +152,7 @@ def _accept_distinct(trees, lengths, codes, offsets, count, table, hashes):
             continue
         table[slot] = count
         hashes[count] = h
-        codes[offsets[count] : offsets[count] + tree.shape[0]] = tree
+        _copy(tree, 0, tree.shape[0], codes, offsets[count])
         offsets[count + 1] = offsets[count] + tree.shape[0]
         count += 1
     return count
@@ -329,10 +329,19 @@ def _pick_point(order, functions, start, stop, u_kind, u_where):
 
 
 @njit(cache=True)
+def _copy(source, start, stop, out, position):
+    """``out[position : position + stop - start] = source[start:stop]``, element by element: numba compiles a
+    slice assignment with its shape-mismatch message, seconds of a cold process's start for a check these
+    copies (the lengths equal by construction) never need."""
+    for i in range(stop - start):
+        out[position + i] = source[start + i]
+
+
+@njit(cache=True)
 def _copy_cover(cover, start, stop, out_cover, position):
     """The parents' coverage of ``codes[start:stop]`` to ``out_cover[position:]`` (nothing when there is none)."""
     if cover.shape[0] > 0:
-        out_cover[position : position + stop - start] = cover[start:stop]
+        _copy(cover, start, stop, out_cover, position)
 
 
 @njit(cache=True)
@@ -366,7 +375,7 @@ def _breed_kernel(codes, offsets, n_cross, n_add, n_ext, max_size, uniform, out,
     child = 0
     for k in range(n):  # reproduction
         size = offsets[k + 1] - offsets[k]
-        out[position : position + size] = codes[offsets[k] : offsets[k + 1]]
+        _copy(codes, offsets[k], offsets[k + 1], out, position)
         _copy_cover(cover, offsets[k], offsets[k + 1], out_cover, position)
         parent[child], point[child] = k, SAME
         position += size
@@ -387,20 +396,20 @@ def _breed_kernel(codes, offsets, n_cross, n_add, n_ext, max_size, uniform, out,
             cursor += 4
             size = (pa - sa) + (ends[pb] - pb) + (ea - ends[pa])
             if size <= max_size:
-                out[position : position + pa - sa] = codes[sa:pa]
+                _copy(codes, sa, pa, out, position)
                 _copy_cover(cover, sa, pa, out_cover, position)
                 position += pa - sa
-                out[position : position + ends[pb] - pb] = codes[pb : ends[pb]]
+                _copy(codes, pb, ends[pb], out, position)
                 _zero_cover(out_cover, position, ends[pb] - pb)
                 position += ends[pb] - pb
-                out[position : position + ea - ends[pa]] = codes[ends[pa] : ea]
+                _copy(codes, ends[pa], ea, out, position)
                 _copy_cover(cover, ends[pa], ea, out_cover, position)
                 position += ea - ends[pa]
                 made = True
                 parent[child], point[child] = a, pa - sa
                 break
         if not made:
-            out[position : position + ea - sa] = codes[sa:ea]
+            _copy(codes, sa, ea, out, position)
             _copy_cover(cover, sa, ea, out_cover, position)
             parent[child], point[child] = a, SAME
             position += ea - sa
@@ -417,7 +426,7 @@ def _breed_kernel(codes, offsets, n_cross, n_add, n_ext, max_size, uniform, out,
             cursor += 2
             parent[child] = p
             if ep - sp + arity > max_size:  # growing would pass the cap: the parent is copied
-                out[position : position + ep - sp] = codes[sp:ep]
+                _copy(codes, sp, ep, out, position)
                 _copy_cover(cover, sp, ep, out_cover, position)
                 point[child] = SAME
                 position += ep - sp
@@ -430,7 +439,7 @@ def _breed_kernel(codes, offsets, n_cross, n_add, n_ext, max_size, uniform, out,
                     cursor += 1
                     stop = at + 1
                 point[child] = AT_ROOT if kind == 0 else at - sp
-                out[position : position + at - sp] = codes[sp:at]
+                _copy(codes, sp, at, out, position)
                 _copy_cover(cover, sp, at, out_cover, position)
                 position += at - sp
                 _zero_cover(out_cover, position, arity + stop - at)  # the new node, its arity - 1 new terminals and the kept argument
@@ -438,13 +447,13 @@ def _breed_kernel(codes, offsets, n_cross, n_add, n_ext, max_size, uniform, out,
                 position += 1
                 for j in range(arity):
                     if j == slot:
-                        out[position : position + stop - at] = codes[at:stop]
+                        _copy(codes, at, stop, out, position)
                         position += stop - at
                     else:
                         out[position] = int(uniform[cursor] * N_TERMINALS)
                         cursor += 1
                         position += 1
-                out[position : position + ep - stop] = codes[stop:ep]
+                _copy(codes, stop, ep, out, position)
                 _copy_cover(cover, stop, ep, out_cover, position)
                 position += ep - stop
             child += 1

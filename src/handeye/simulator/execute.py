@@ -533,7 +533,8 @@ def _run_many(codes, offsets, flags, geo, start, limits, cover, source, known):
     ws = _workspace(_largest(offsets), limits[0])
     for k in range(count):
         if source.shape[0] > 0 and source[k] >= 0:
-            results[k] = known[source[k]]
+            for c in range(OUTCOME_SIZE):  # (element by element: a slice copy would compile numba's shape-mismatch message too, seconds of a cold start)
+                results[k, c] = known[source[k], c]
         elif cover is None:
             _run_into(codes[offsets[k] : offsets[k + 1]], flags, geo, start, limits, no_trace, no_slips, no_noise, ws, results[k], -1, None)
         else:
@@ -556,7 +557,9 @@ def _run_episodes(codes, offsets, flags, geo, starts, limits, slips, noise, cove
     eager = limits[6] != 0
     for k in range(count):  # each program compiled once for its K episodes
         if source.shape[0] > 0 and source[k] >= 0:
-            results[k] = known[source[k]]
+            for j in range(episodes):  # (element by element, as in _run_many)
+                for c in range(OUTCOME_SIZE):
+                    results[k, j, c] = known[source[k], j, c]
             continue
         a, b = offsets[k], offsets[k + 1]
         length = _compile(codes[a:b], eager, ws[10], ws[11], ws[18], ws[0], ws[1], ws[2], ws[3], ws[17])
