@@ -172,6 +172,122 @@ def _segment_clearance(clearance: np.ndarray, ax: float, ay: float, bx: float, b
     return least
 
 
+def clearance_slopes(clearance: np.ndarray) -> tuple[float, float]:
+    """The most a clearance map changes from a pixel to a neighbour along a row or column, and to a diagonal
+    neighbour [px] (both ``inf`` for a map with a NaN or an infinity, which turns the skipping off). Between
+    pixels dx and dy apart (dx >= dy), along dy diagonal steps and dx - dy straight ones, the clearance changes
+    by at most ``axis * dx + max(0, diagonal - axis) * dy``, which is what lets :func:`_segment_least` and
+    :func:`_sight_clear_skipping` skip samples that cannot matter."""
+    c = np.asarray(clearance, np.float64)
+    if not np.all(np.isfinite(c)):
+        return float("inf"), float("inf")
+    most = lambda steps: float(max((step.max() for step in steps if step.size), default=0.0))
+    axis = most([np.abs(c[1:, :] - c[:-1, :]), np.abs(c[:, 1:] - c[:, :-1])])
+    diagonal = most([np.abs(c[1:, 1:] - c[:-1, :-1]), np.abs(c[1:, :-1] - c[:-1, 1:])])
+    return axis, diagonal
+
+
+@njit(cache=True)
+def _skip_rate(ax, ay, bx, by, count, axis, diagonal):
+    """A sample k samples after another lies, in pixels, at most k * (the steps along either axis) + 2 away
+    along each (1 for ``int(x + 0.5)``'s rounding, 1 more where ``int`` truncates toward zero between -1.5 and
+    -0.5), so its clearance differs by at most ``rate * k + margin`` (:func:`clearance_slopes`): the rate."""
+    long = max(abs(bx - ax), abs(by - ay)) / (count - 1)
+    short = min(abs(bx - ax), abs(by - ay)) / (count - 1)
+    return axis * long + max(0.0, diagonal - axis) * short
+
+
+@njit(cache=True)
+def _skip_margin(axis, diagonal):
+    """The margin of :func:`_skip_rate` (0.5% more for the floats' rounding); infinite (no skipping) when a
+    slope is."""
+    if not (axis < np.inf and diagonal < np.inf):
+        return np.inf
+    return (axis + max(0.0, diagonal - axis)) * 2.01 * 1.005
+
+
+@njit(cache=True)
+def _sample(clearance, ax, ay, bx, by, count, k):
+    """Sample k of a segment's ``count``, as :func:`_segment_clearance` reads it; 1e9 outside the image."""
+    height, width = clearance.shape
+    t = k / (count - 1)
+    x = int(ax + t * (bx - ax) + 0.5)
+    y = int(ay + t * (by - ay) + 0.5)
+    if x < 0 or y < 0 or x >= width or y >= height:
+        return np.float32(1e9)
+    return clearance[y, x]
+
+
+@njit(cache=True)
+def _segment_least(clearance: np.ndarray, ax: float, ay: float, bx: float, by: float, axis: float, diagonal: float) -> float:
+    """:func:`_segment_clearance` to the bit, skipping the samples that cannot be below the least found so far.
+
+    ``axis``, ``diagonal``: :func:`clearance_slopes` of the map (``inf``: skip nothing). The two ends are read
+    first (a least does not depend on the order, and it is most often at an end); then, from a sample of
+    clearance c, the next samples whose clearance cannot fall below the least so far (:func:`_skip_rate`) are
+    not read. Every sample read is read exactly as :func:`_segment_clearance` reads it."""
+    height, width = clearance.shape
+    length = np.hypot(bx - ax, by - ay)
+    count = int(length * 2.0) + 2
+    rate = _skip_rate(ax, ay, bx, by, count, axis, diagonal)
+    margin = _skip_margin(axis, diagonal)
+    least = 1e9
+    first = _sample(clearance, ax, ay, bx, by, count, 0)
+    if first < least:
+        least = first
+    last = _sample(clearance, ax, ay, bx, by, count, count - 1)
+    if last < least:
+        least = last
+    # (a for loop that passes over the skipped samples: numba compiles a while loop that jumps ahead to code
+    # 13 times slower, and the same when it loads that code from its cache)
+    after = 0  # the next sample to read
+    for k in range(count):
+        if k < after:
+            continue
+        t = k / (count - 1)
+        x = int(ax + t * (bx - ax) + 0.5)
+        y = int(ay + t * (by - ay) + 0.5)
+        if x < 0 or y < 0 or x >= width or y >= height:
+            continue
+        c = clearance[y, x]
+        if c < least:
+            least = c
+        elif c - least > margin:
+            if rate == 0.0:  # every sample on this pixel, or every pixel's clearance the same
+                break
+            after = k + 1 + int((c - least - margin) / rate)
+    return least
+
+
+@njit(cache=True)
+def _sight_clear_skipping(clearance: np.ndarray, ax: float, ay: float, bx: float, by: float, axis: float, diagonal: float) -> bool:
+    """:func:`sight_clear` to the bit (no sample of the segment on an obstacle pixel, where the clearance is 0),
+    reading only the samples that could be on one: from a sample of clearance c, the next samples whose
+    clearance cannot fall to 0 (:func:`_skip_rate`) are not read."""
+    height, width = clearance.shape
+    length = np.hypot(bx - ax, by - ay)
+    count = int(length * 2.0) + 2
+    rate = _skip_rate(ax, ay, bx, by, count, axis, diagonal)
+    margin = _skip_margin(axis, diagonal)
+    after = 0  # the next sample to read (a for loop, as in _segment_least)
+    for k in range(count):
+        if k < after:
+            continue
+        t = k / (count - 1)
+        x = int(ax + t * (bx - ax) + 0.5)
+        y = int(ay + t * (by - ay) + 0.5)
+        if x < 0 or y < 0 or x >= width or y >= height:
+            continue
+        c = clearance[y, x]
+        if c <= 0.0:
+            return False
+        if c > margin:
+            if rate == 0.0:
+                return True
+            after = k + 1 + int((c - margin) / rate)
+    return True
+
+
 @njit(cache=True)
 def sight_clear(clearance: np.ndarray, ax: float, ay: float, bx: float, by: float) -> bool:
     """``see?``: the segment from the fingertip (ax, ay) to the target's centre
@@ -184,7 +300,7 @@ def sight_clear(clearance: np.ndarray, ax: float, ay: float, bx: float, by: floa
 
 
 @njit(cache=True)
-def _sense_all(joints, known, clearance, target_x, target_y, target_r, half_width, margin, width, height, collide, out, see, distance, reached, least):
+def _sense_all(joints, known, clearance, target_x, target_y, target_r, half_width, margin, width, height, collide, out, see, distance, reached, least, slope_axis, slope_diagonal):
     n = joints.shape[0]
     for i in range(n):
         if not known[i]:
@@ -199,7 +315,7 @@ def _sense_all(joints, known, clearance, target_x, target_y, target_r, half_widt
         out[i] = outside
         nearest = 1e9
         for j in range(3):
-            c = _segment_clearance(clearance, joints[i, j, 0], joints[i, j, 1], joints[i, j + 1, 0], joints[i, j + 1, 1])
+            c = _segment_least(clearance, joints[i, j, 0], joints[i, j, 1], joints[i, j + 1, 0], joints[i, j + 1, 1], slope_axis, slope_diagonal)
             if c < nearest:
                 nearest = c
         least[i] = nearest
@@ -209,11 +325,11 @@ def _sense_all(joints, known, clearance, target_x, target_y, target_r, half_widt
         d = np.hypot(tx - target_x, ty - target_y)
         distance[i] = d
         reached[i] = d <= target_r
-        see[i] = sight_clear(clearance, tx, ty, target_x, target_y)
+        see[i] = _sight_clear_skipping(clearance, tx, ty, target_x, target_y, slope_axis, slope_diagonal)
 
 
 @njit(cache=True)
-def _edge_clearances(joints, known, clearance):
+def _edge_clearances(joints, known, clearance, slope_axis, slope_diagonal):
     """(3, S, E, W) float32: the least obstacle clearance of the three links half
     way between pose and pose + 1 along each axis (NaN where an end is unknown
     or off the lattice). The edge is blocked where it is <= the half width."""
@@ -232,7 +348,7 @@ def _edge_clearances(joints, known, clearance):
                         mid[j, 1] = 0.5 * (joints[s, e, w, j, 1] + joints[ns, ne, nw, j, 1])
                     nearest = 1e9
                     for j in range(3):
-                        c = _segment_clearance(clearance, mid[j, 0], mid[j, 1], mid[j + 1, 0], mid[j + 1, 1])
+                        c = _segment_least(clearance, mid[j, 0], mid[j, 1], mid[j + 1, 0], mid[j + 1, 1], slope_axis, slope_diagonal)
                         if c < nearest:
                             nearest = c
                     least[axis, s, e, w] = nearest
@@ -249,15 +365,19 @@ def build_world(
     step: float,
     kinematics: str,
     source_hash: str = "",
+    skip: bool = True,
 ) -> SimWorld:
     """Precompute every sensor at every lattice pose from the scene image.
 
     ``joints`` (S, E, W, 4, 2): predicted shoulder, elbow, wrist, fingertip in
-    the image; ``known`` (S, E, W): where the prediction exists.
+    the image; ``known`` (S, E, W): where the prediction exists. ``skip``:
+    segments' least clearances skip the samples that cannot hold them
+    (:func:`_segment_least`); False reads every sample (the same world, to the bit).
     """
     shape = known.shape
     height, width = image.shape[:2]
     clearance = clearance_map(observation)
+    slopes = clearance_slopes(clearance) if skip else (float("inf"), float("inf"))
     half_width = link_half_width(image, observation)
     flat = np.ascontiguousarray(joints.reshape(-1, 4, 2), dtype=np.float64)
     flat = np.where(np.isnan(flat), -1e6, flat)
@@ -270,9 +390,9 @@ def build_world(
     reached = np.zeros(n, bool)
     least = np.full(n, np.nan, np.float32)
     tx, ty = (float(v) for v in observation.target_center)
-    _sense_all(flat, known_flat, clearance, tx, ty, float(observation.target_radius), half_width, VIEW_MARGIN, width, height, collide, out, see, distance, reached, least)
+    _sense_all(flat, known_flat, clearance, tx, ty, float(observation.target_radius), half_width, VIEW_MARGIN, width, height, collide, out, see, distance, reached, least, *slopes)
     tip = flat[:, 3, :].reshape(shape + (2,))
-    edge_clearance = _edge_clearances(flat.reshape(shape + (4, 2)), np.ascontiguousarray(known), clearance)
+    edge_clearance = _edge_clearances(flat.reshape(shape + (4, 2)), np.ascontiguousarray(known), clearance, *slopes)
     with np.errstate(invalid="ignore"):
         blocked = edge_clearance.astype(np.float64) <= half_width  # NaN (unchecked): not blocked
     return SimWorld(
