@@ -289,6 +289,20 @@ def _sight_clear_skipping(clearance: np.ndarray, ax: float, ay: float, bx: float
 
 
 @njit(cache=True)
+def _link_least(clearance, memo, j, ax, ay, bx, by, slope_axis, slope_diagonal, reuse):
+    """:func:`_segment_least` of link ``j``, or the value it gave for the same link the last time, when that
+    link's ends were the same to the bit (``memo`` (3, 5): each link's last ends and least). Poses are visited
+    with the wrist innermost, and where the kinematics moves the shoulder-elbow or the elbow-wrist link with the
+    outer joints alone (the model's chain), it is the same segment from pose to pose. ``reuse`` False: always
+    computed."""
+    if reuse and memo[j, 0] == ax and memo[j, 1] == ay and memo[j, 2] == bx and memo[j, 3] == by:
+        return memo[j, 4]
+    c = _segment_least(clearance, ax, ay, bx, by, slope_axis, slope_diagonal)
+    memo[j, 0], memo[j, 1], memo[j, 2], memo[j, 3], memo[j, 4] = ax, ay, bx, by, c
+    return c
+
+
+@njit(cache=True)
 def sight_clear(clearance: np.ndarray, ax: float, ay: float, bx: float, by: float) -> bool:
     """``see?``: the segment from the fingertip (ax, ay) to the target's centre
     (bx, by) crosses no obstacle pixel, sampled as :func:`_segment_clearance`
@@ -300,8 +314,9 @@ def sight_clear(clearance: np.ndarray, ax: float, ay: float, bx: float, by: floa
 
 
 @njit(cache=True)
-def _sense_all(joints, known, clearance, target_x, target_y, target_r, half_width, margin, width, height, collide, out, see, distance, reached, least, slope_axis, slope_diagonal):
+def _sense_all(joints, known, clearance, target_x, target_y, target_r, half_width, margin, width, height, collide, out, see, distance, reached, least, slope_axis, slope_diagonal, reuse):
     n = joints.shape[0]
+    memo = np.full((3, 5), np.nan)  # (NaN equals nothing: the first of each link is computed)
     for i in range(n):
         if not known[i]:
             out[i] = True
@@ -315,7 +330,7 @@ def _sense_all(joints, known, clearance, target_x, target_y, target_r, half_widt
         out[i] = outside
         nearest = 1e9
         for j in range(3):
-            c = _segment_least(clearance, joints[i, j, 0], joints[i, j, 1], joints[i, j + 1, 0], joints[i, j + 1, 1], slope_axis, slope_diagonal)
+            c = _link_least(clearance, memo, j, joints[i, j, 0], joints[i, j, 1], joints[i, j + 1, 0], joints[i, j + 1, 1], slope_axis, slope_diagonal, reuse)
             if c < nearest:
                 nearest = c
         least[i] = nearest
@@ -329,13 +344,14 @@ def _sense_all(joints, known, clearance, target_x, target_y, target_r, half_widt
 
 
 @njit(cache=True)
-def _edge_clearances(joints, known, clearance, slope_axis, slope_diagonal):
+def _edge_clearances(joints, known, clearance, slope_axis, slope_diagonal, reuse):
     """(3, S, E, W) float32: the least obstacle clearance of the three links half
     way between pose and pose + 1 along each axis (NaN where an end is unknown
     or off the lattice). The edge is blocked where it is <= the half width."""
     shape0, shape1, shape2 = known.shape
     least = np.full((3, shape0, shape1, shape2), np.nan, np.float32)
     mid = np.empty((4, 2))
+    memo = np.full((3, 5), np.nan)
     for axis in range(3):
         for s in range(shape0 - (axis == 0)):
             for e in range(shape1 - (axis == 1)):
@@ -348,7 +364,7 @@ def _edge_clearances(joints, known, clearance, slope_axis, slope_diagonal):
                         mid[j, 1] = 0.5 * (joints[s, e, w, j, 1] + joints[ns, ne, nw, j, 1])
                     nearest = 1e9
                     for j in range(3):
-                        c = _segment_least(clearance, mid[j, 0], mid[j, 1], mid[j + 1, 0], mid[j + 1, 1], slope_axis, slope_diagonal)
+                        c = _link_least(clearance, memo, j, mid[j, 0], mid[j, 1], mid[j + 1, 0], mid[j + 1, 1], slope_axis, slope_diagonal, reuse)
                         if c < nearest:
                             nearest = c
                     least[axis, s, e, w] = nearest
@@ -372,7 +388,9 @@ def build_world(
     ``joints`` (S, E, W, 4, 2): predicted shoulder, elbow, wrist, fingertip in
     the image; ``known`` (S, E, W): where the prediction exists. ``skip``:
     segments' least clearances skip the samples that cannot hold them
-    (:func:`_segment_least`); False reads every sample (the same world, to the bit).
+    (:func:`_segment_least`), and a link the same to the bit as at the pose
+    before is not computed again (:func:`_link_least`); False computes every
+    segment from every sample (the same world, to the bit).
     """
     shape = known.shape
     height, width = image.shape[:2]
@@ -390,9 +408,9 @@ def build_world(
     reached = np.zeros(n, bool)
     least = np.full(n, np.nan, np.float32)
     tx, ty = (float(v) for v in observation.target_center)
-    _sense_all(flat, known_flat, clearance, tx, ty, float(observation.target_radius), half_width, VIEW_MARGIN, width, height, collide, out, see, distance, reached, least, *slopes)
+    _sense_all(flat, known_flat, clearance, tx, ty, float(observation.target_radius), half_width, VIEW_MARGIN, width, height, collide, out, see, distance, reached, least, *slopes, skip)
     tip = flat[:, 3, :].reshape(shape + (2,))
-    edge_clearance = _edge_clearances(flat.reshape(shape + (4, 2)), np.ascontiguousarray(known), clearance, *slopes)
+    edge_clearance = _edge_clearances(flat.reshape(shape + (4, 2)), np.ascontiguousarray(known), clearance, *slopes, skip)
     with np.errstate(invalid="ignore"):
         blocked = edge_clearance.astype(np.float64) <= half_width  # NaN (unchecked): not blocked
     return SimWorld(
