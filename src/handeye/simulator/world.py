@@ -154,19 +154,26 @@ def clearance_map(observation: Observation) -> np.ndarray:
 
 
 @njit(cache=True)
+def _sample(clearance, ax, ay, bx, by, count, k):
+    """Sample k of the ``count`` a segment is read at (every half pixel: the pixel ``int(x + 0.5)``, ``int(y +
+    0.5)`` at ``t = k / (count - 1)``): its clearance, or NaN outside the image (no comparison holds for it,
+    so it is passed over). The one reading of a sample :func:`_segment_clearance` and :func:`_segment_least` share."""
+    height, width = clearance.shape
+    t = k / (count - 1)
+    x = int(ax + t * (bx - ax) + 0.5)
+    y = int(ay + t * (by - ay) + 0.5)
+    if x < 0 or y < 0 or x >= width or y >= height:
+        return np.float32(np.nan)
+    return clearance[y, x]
+
+
+@njit(cache=True)
 def _segment_clearance(clearance: np.ndarray, ax: float, ay: float, bx: float, by: float) -> float:
     """Least obstacle clearance [px] sampled every half pixel along a segment."""
-    height, width = clearance.shape
-    length = np.hypot(bx - ax, by - ay)
-    count = int(length * 2.0) + 2
+    count = int(np.hypot(bx - ax, by - ay) * 2.0) + 2
     least = 1e9
     for k in range(count):
-        t = k / (count - 1)
-        x = int(ax + t * (bx - ax) + 0.5)
-        y = int(ay + t * (by - ay) + 0.5)
-        if x < 0 or y < 0 or x >= width or y >= height:
-            continue
-        c = clearance[y, x]
+        c = _sample(clearance, ax, ay, bx, by, count, k)
         if c < least:
             least = c
     return least
@@ -207,18 +214,6 @@ def _skip_margin(axis, diagonal):
 
 
 @njit(cache=True)
-def _sample(clearance, ax, ay, bx, by, count, k):
-    """Sample k of a segment's ``count``, as :func:`_segment_clearance` reads it; 1e9 outside the image."""
-    height, width = clearance.shape
-    t = k / (count - 1)
-    x = int(ax + t * (bx - ax) + 0.5)
-    y = int(ay + t * (by - ay) + 0.5)
-    if x < 0 or y < 0 or x >= width or y >= height:
-        return np.float32(1e9)
-    return clearance[y, x]
-
-
-@njit(cache=True)
 def _segment_least(clearance: np.ndarray, ax: float, ay: float, bx: float, by: float, axis: float, diagonal: float) -> float:
     """:func:`_segment_clearance` to the bit, skipping the samples that cannot be below the least found so far.
 
@@ -226,9 +221,7 @@ def _segment_least(clearance: np.ndarray, ax: float, ay: float, bx: float, by: f
     first (a least does not depend on the order, and it is most often at an end); then, from a sample of
     clearance c, the next samples whose clearance cannot fall below the least so far (:func:`_skip_rate`) are
     not read. Every sample read is read exactly as :func:`_segment_clearance` reads it."""
-    height, width = clearance.shape
-    length = np.hypot(bx - ax, by - ay)
-    count = int(length * 2.0) + 2
+    count = int(np.hypot(bx - ax, by - ay) * 2.0) + 2
     rate = _skip_rate(ax, ay, bx, by, count, axis, diagonal)
     margin = _skip_margin(axis, diagonal)
     least = 1e9
@@ -244,12 +237,7 @@ def _segment_least(clearance: np.ndarray, ax: float, ay: float, bx: float, by: f
     for k in range(count):
         if k < after:
             continue
-        t = k / (count - 1)
-        x = int(ax + t * (bx - ax) + 0.5)
-        y = int(ay + t * (by - ay) + 0.5)
-        if x < 0 or y < 0 or x >= width or y >= height:
-            continue
-        c = clearance[y, x]
+        c = _sample(clearance, ax, ay, bx, by, count, k)  # NaN outside the image: no test below holds
         if c < least:
             least = c
         elif c - least > margin:
@@ -264,21 +252,14 @@ def _sight_clear_skipping(clearance: np.ndarray, ax: float, ay: float, bx: float
     """:func:`sight_clear` to the bit (no sample of the segment on an obstacle pixel, where the clearance is 0),
     reading only the samples that could be on one: from a sample of clearance c, the next samples whose
     clearance cannot fall to 0 (:func:`_skip_rate`) are not read."""
-    height, width = clearance.shape
-    length = np.hypot(bx - ax, by - ay)
-    count = int(length * 2.0) + 2
+    count = int(np.hypot(bx - ax, by - ay) * 2.0) + 2
     rate = _skip_rate(ax, ay, bx, by, count, axis, diagonal)
     margin = _skip_margin(axis, diagonal)
     after = 0  # the next sample to read (a for loop, as in _segment_least)
     for k in range(count):
         if k < after:
             continue
-        t = k / (count - 1)
-        x = int(ax + t * (bx - ax) + 0.5)
-        y = int(ay + t * (by - ay) + 0.5)
-        if x < 0 or y < 0 or x >= width or y >= height:
-            continue
-        c = clearance[y, x]
+        c = _sample(clearance, ax, ay, bx, by, count, k)  # NaN outside the image: no test below holds
         if c <= 0.0:
             return False
         if c > margin:
