@@ -58,7 +58,7 @@ from handeye.robot import MOTIONS, Robot
 from handeye.semantics import DEFAULT, Semantics
 from handeye.simulator.execute import RunLimits
 from handeye.simulator.world import VIEW_MARGIN, clearance_map, sight_clear
-from handeye.vision import VisionError, locate_joints, locate_joints_window, marker_candidates, observe, vision_of
+from handeye.vision import JointReader, VisionError, observe, vision_of
 
 
 @dataclass
@@ -82,22 +82,6 @@ class RobotRun:
 
 class _Stop(Exception):
     pass
-
-
-_CANDIDATES: dict = {}  # (ids of a robot's background bounds, vision parameters) -> (the bounds, their marker candidates)
-
-
-def _candidates(bounds: tuple[np.ndarray, np.ndarray], params) -> np.ndarray | None:
-    """:func:`handeye.vision.marker_candidates` of a robot's background bounds, kept for the last few
-    (robots of a scene share their bounds; the bounds are kept with them, so an id is not reused)."""
-    key = (id(bounds[0]), id(bounds[1]), params)
-    found = _CANDIDATES.get(key)
-    if found is None or found[0][0] is not bounds[0] or found[0][1] is not bounds[1]:
-        found = (bounds, marker_candidates(bounds[0], bounds[1], params))
-        if len(_CANDIDATES) >= 16:
-            _CANDIDATES.pop(next(iter(_CANDIDATES)))
-        _CANDIDATES[key] = found
-    return found[1]
 
 
 class RobotController:
@@ -133,22 +117,13 @@ class RobotController:
         self.trajectory = [tuple(robot.commanded)]
         # a robot whose frames can be rendered only where they are read (the lab's exposures): vision reads
         # the window around the arm and the few pixels outside it that could pass for a marker's, with the
-        # same readings as from the whole frame (handeye.vision.locate_joints_window)
-        self.candidates = None
-        if getattr(robot, "exposes", False):
-            self.candidates = _candidates(robot.background_bounds(), self.vision)
+        # same readings as from the whole frame (handeye.vision.JointReader)
+        self.reader = JointReader(robot, self.vision)
 
     def _look(self) -> np.ndarray | None:
         """The joints in a new frame, or None if the arm is at the border or unreadable."""
         try:
-            if self.candidates is not None:
-                exposure = self.robot.exposure()
-                shape = exposure.shape
-                joints = locate_joints_window(exposure, self.candidates, self.vision)
-            else:
-                frame = self.robot.capture()
-                shape = frame.shape
-                joints = locate_joints(frame, self.vision)
+            joints, shape = self.reader.read()
         except VisionError:
             joints = None
         if self.on_pose is not None:

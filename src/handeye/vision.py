@@ -368,6 +368,42 @@ def locate_joints_window(exposure, candidates: np.ndarray, params: VisionParams 
         return locate_joints(exposure.frame(), params)
 
 
+class JointReader:
+    """Reads the joints where a robot stands now: :func:`locate_joints` of its :meth:`capture`, or, for a
+    robot whose frames can be rendered only where they are read (the lab's, whose ``exposes`` is true),
+    :func:`locate_joints_window` of its ``exposure()``: the same joints to the bit, or the same refusal,
+    from the window around the arm and the few pixels outside it that could pass for a marker's.
+    ``read()`` returns the joints and the frame's (height, width); it raises :class:`VisionError`."""
+
+    def __init__(self, robot, params: VisionParams = LAB_VISION):
+        self.robot = robot
+        self.params = params
+        self.candidates = _robot_candidates(robot.background_bounds(), params) if getattr(robot, "exposes", False) else None
+
+    def read(self) -> tuple[np.ndarray, tuple[int, int]]:
+        if self.candidates is not None:
+            exposure = self.robot.exposure()
+            return locate_joints_window(exposure, self.candidates, self.params), exposure.shape[:2]
+        frame = self.robot.capture()
+        return locate_joints(frame, self.params), frame.shape[:2]
+
+
+_CANDIDATES: dict = {}  # (ids of a robot's background bounds, vision parameters) -> (the bounds, their marker candidates)
+
+
+def _robot_candidates(bounds: tuple[np.ndarray, np.ndarray], params: VisionParams) -> np.ndarray | None:
+    """:func:`marker_candidates` of a robot's background bounds, kept for the last few (robots of a scene
+    share their bounds; the bounds are kept with them, so an id is not reused)."""
+    key = (id(bounds[0]), id(bounds[1]), params)
+    found = _CANDIDATES.get(key)
+    if found is None or found[0][0] is not bounds[0] or found[0][1] is not bounds[1]:
+        found = (bounds, marker_candidates(bounds[0], bounds[1], params))
+        if len(_CANDIDATES) >= 16:
+            _CANDIDATES.pop(next(iter(_CANDIDATES)))
+        _CANDIDATES[key] = found
+    return found[1]
+
+
 _NO_MASK = np.zeros((0, 0), dtype=np.uint8)
 
 

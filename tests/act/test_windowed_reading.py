@@ -44,9 +44,9 @@ def test_windowed_runs_equal_whole_frame_runs(name):
         program = random_program(rng)
         kwargs = {"semantics": Semantics(termination="move") if k % 2 else Semantics(), "reach_margin": 1.5 * (k % 3 == 2)}
         lab, proxied = LabRobot(scene, seed=k), _WholeFrames(LabRobot(scene, seed=k))
-        assert RobotController(LabRobot(scene, seed=k)).candidates is not None
-        assert RobotController(RobotProxy(LabRobot(scene, seed=k))).candidates is not None  # a plain proxy forwards the exposures
-        assert RobotController(_WholeFrames(LabRobot(scene, seed=k))).candidates is None
+        assert RobotController(LabRobot(scene, seed=k)).reader.candidates is not None
+        assert RobotController(RobotProxy(LabRobot(scene, seed=k))).reader.candidates is not None  # a plain proxy forwards the exposures
+        assert RobotController(_WholeFrames(LabRobot(scene, seed=k))).reader.candidates is None
         if k % 3 == 1:
             start = tuple(float(a + 5 * rng.integers(-2, 3)) for a in scene.initial)
             try:

@@ -27,12 +27,23 @@ RANGES = {
 }
 
 
+class _ReferenceReader:
+    """The reference vision on every whole frame (the lab's default thresholds)."""
+
+    def __init__(self, robot, params=None):
+        self.robot = robot
+
+    def read(self):
+        frame = self.robot.capture()
+        return reference_vision.locate_joints(frame), frame.shape[:2]
+
+
 def _tables(monkeypatch, ranges, repeats=2):
     scene = load_scene("problem1").cleared()
     scene = Scene(scene.name, scene.description, tuple(r[0] for r in ranges), scene.target, (), ArmParams(ranges=ranges))
     fast = calibrate(functools.partial(LabRobot, scene, CameraParams(), ServoParams()), ranges, repeats=repeats, seed=3)
     with monkeypatch.context() as patch:
-        patch.setattr(table_module, "locate_joints", lambda image, params=None: reference_vision.locate_joints(image))  # the lab's default thresholds
+        patch.setattr(table_module, "JointReader", _ReferenceReader)
         patch.setattr(table_module, "VisionError", reference_vision.VisionError)
         reference = calibrate(functools.partial(ReferenceRobot, scene, CameraParams(), ServoParams()), ranges, repeats=repeats, seed=3)
     return fast, reference

@@ -34,7 +34,7 @@ from handeye.files import write_atomic
 from handeye.geometry import lattice_axes
 from handeye.processes import spawn_context
 from handeye.robot import STEP_DEGREES, Joint, Robot, RobotError
-from handeye.vision import VisionError, locate_joints, vision_of
+from handeye.vision import JointReader, VisionError, vision_of
 
 FORMAT_VERSION = 1
 POINTS = ("elbow", "wrist", "fingertip")
@@ -203,6 +203,7 @@ def _chunk_plan(shape: tuple[int, int, int], repeats: int) -> list[tuple[int, in
 def _sweep_chunk(make_robot: Callable[..., Robot], seed: int, shape: tuple[int, int, int], ranges, step: float, repeat: int, shoulder: int, backwards: bool):
     """One chunk: one shoulder angle, every elbow-wrist pair; returns image points."""
     robot = make_robot(seed=np.random.SeedSequence([seed, repeat, shoulder]))
+    reader = JointReader(robot, vision_of(robot))  # (a lab robot's frames read where they matter: the same joints)
     order = list(serpentine(shape[1:]))
     if backwards:
         order.reverse()
@@ -238,7 +239,7 @@ def _sweep_chunk(make_robot: Callable[..., Robot], seed: int, shape: tuple[int, 
                 moves += abs(here[0] - target[0]) + abs(here[1] - target[1])
             here = target
         try:
-            joints = locate_joints(robot.capture(), vision_of(robot))
+            joints, _ = reader.read()
         except VisionError:
             continue
         points[target] = joints[1:]
