@@ -133,13 +133,14 @@ class LabRobot:
 
     def true_joints(self) -> np.ndarray:
         """(4, 2) [mm] shoulder, elbow, wrist, fingertip where they really are."""
-        points = np.zeros((4, 2))
-        heading = 0.0
-        for k, (angle, length) in enumerate(zip(self._actual, self.scene.arm.links)):
+        points = [0.0, 0.0]
+        x = y = heading = 0.0
+        for angle, length in zip(self._actual.tolist(), self.scene.arm.links):  # in Python floats: the same sums as in float64
             heading += math.radians(angle)
-            points[k + 1, 0] = points[k, 0] + length * math.cos(heading)
-            points[k + 1, 1] = points[k, 1] + length * math.sin(heading)
-        return points
+            x = x + length * math.cos(heading)
+            y = y + length * math.sin(heading)
+            points += (x, y)
+        return np.array(points).reshape(4, 2)
 
     def true_pixels(self) -> np.ndarray:
         """(4, 2) [px] where the camera images the four points (without noise)."""
