@@ -115,10 +115,7 @@ class RobotController:
         self.on_watch_stop: Callable[[int], None] | None = None
         self.moves = self.commands = self.contacts = 0
         self.trajectory = [tuple(robot.commanded)]
-        # a robot whose frames can be rendered only where they are read (the lab's exposures): vision reads
-        # the window around the arm and the few pixels outside it that could pass for a marker's, with the
-        # same readings as from the whole frame (handeye.vision.JointReader)
-        self.reader = JointReader(robot, self.vision)
+        self.reader = JointReader(robot, self.vision)  # a lab robot's frames read only where they matter
 
     def _look(self) -> np.ndarray | None:
         """The joints in a new frame, or None if the arm is at the border or unreadable."""
@@ -130,7 +127,7 @@ class RobotController:
             self.on_pose(tuple(self.robot.commanded), None if joints is None else joints.copy())
         if joints is None:
             return None
-        h, w = shape[:2]
+        h, w = shape
         right, bottom = w - 1 - VIEW_MARGIN, h - 1 - VIEW_MARGIN
         for x, y in joints.tolist():
             if x < VIEW_MARGIN or y < VIEW_MARGIN or x > right or y > bottom:

@@ -393,10 +393,10 @@ _CANDIDATES: dict = {}  # (ids of a robot's background bounds, vision parameters
 
 def _robot_candidates(bounds: tuple[np.ndarray, np.ndarray], params: VisionParams) -> np.ndarray | None:
     """:func:`marker_candidates` of a robot's background bounds, kept for the last few (robots of a scene
-    share their bounds; the bounds are kept with them, so an id is not reused)."""
+    share their bounds; the bounds are kept with them, so while an entry lives its ids are not reused)."""
     key = (id(bounds[0]), id(bounds[1]), params)
     found = _CANDIDATES.get(key)
-    if found is None or found[0][0] is not bounds[0] or found[0][1] is not bounds[1]:
+    if found is None:
         found = (bounds, marker_candidates(bounds[0], bounds[1], params))
         if len(_CANDIDATES) >= 16:
             _CANDIDATES.pop(next(iter(_CANDIDATES)))
