@@ -432,5 +432,5 @@ def test_sampled_episodes_carry_the_perturbation_reach_margin():
     episodes = sample_episodes(w, exact(reach_margin=0.75), np.random.default_rng(0))
     assert episodes.reach_margin == 0.75 and episodes[1].reach_margin == 0.75
     assert Episodes.exact(w).reach_margin == 0.0
-    with pytest.raises(ValueError, match="reach_margin"):
-        Episodes([[4, 4, 4]], [0.0], np.zeros((1, 0), bool), np.zeros((1, 0)), -1.0)
+    with pytest.raises(ValueError, match="reach_margin"):  # checked where the episodes' settings are made
+        exact(reach_margin=-1.0)

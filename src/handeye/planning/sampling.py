@@ -230,7 +230,7 @@ class ContinuousWorld:
         joints = np.asarray(joints, dtype=np.float64)
         if joints.shape != tuple(world.shape) + (4, 2):
             raise ValueError(f"the kinematics grid has shape {joints.shape}, the world needs {tuple(world.shape) + (4, 2)}")
-        if min(world.shape) < 2:
+        if min(world.shape) < 2:  # guards the kernel's memory: interpolation reads a cell's upper corner
             raise ValueError(f"a continuous world needs at least 2 lattice poses per joint, the world has {world.shape}")
         known = world.known & np.isfinite(joints).all(axis=(3, 4))
         self.world = world
@@ -342,9 +342,8 @@ def plan_sampling(
     continuous: ContinuousWorld | None = None,
 ) -> Plan:
     """Plan with OMPL's RRT-Connect (``"rrtconnect"``) or PRM (``"prm"``) from
-    ``world.initial`` to the target; see the module's docstring for the choices."""
-    if method not in SAMPLING_METHODS:
-        raise ValueError(f"method must be one of {', '.join(SAMPLING_METHODS)}, got {method!r}")
+    ``world.initial`` to the target; see the module's docstring for the choices.
+    ``method`` is taken as one of :data:`SAMPLING_METHODS` (:func:`handeye.planning.plan` checks it)."""
     if not time_limit > 0:
         raise ValueError(f"the time limit must be positive, got {time_limit!r}")
     if int(seed) < 1:

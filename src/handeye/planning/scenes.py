@@ -24,11 +24,9 @@ def scene_inputs(prepared) -> tuple[np.ndarray, Observation]:
 
 
 def plan_scene(method: str, prepared, *, time_limit: float | None = None, seed: int = 1) -> Plan:
-    """:func:`handeye.planning.plan` on a prepared scene."""
-    from handeye.planning import DEFAULT_TIME_LIMIT, METHODS, plan
+    """:func:`handeye.planning.plan` on a prepared scene (which checks ``method``)."""
+    from handeye.planning import DEFAULT_TIME_LIMIT, plan
 
-    if method not in METHODS:
-        raise ValueError(f"unknown planning method {method!r}: use one of {', '.join(METHODS)}")
     if method == "bfs":
         return plan(method, prepared.world)
     joints, observation = scene_inputs(prepared)

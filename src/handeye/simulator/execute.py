@@ -123,10 +123,6 @@ class MarginFlags:
         self._radius = float(world.target_radius)
 
     def __call__(self, margin: float, reach_margin: float = 0.0) -> np.ndarray:
-        if not margin >= 0:
-            raise ValueError(f"margin must be >= 0, got {margin!r}")
-        if not reach_margin >= 0:
-            raise ValueError(f"reach_margin must be >= 0, got {reach_margin!r}")
         if not self._exact:
             return flags_for_margin(self.world, margin, reach_margin)
         out = np.empty(self._fixed.shape[0], np.uint8)
@@ -693,7 +689,7 @@ class Simulator:
 
     def _check_streams(self, codes: np.ndarray, offsets: np.ndarray, episodes: Episodes) -> None:
         """Refuse episodes that start off the lattice or whose streams are too short for a program."""
-        if np.any(episodes.starts < 0) or np.any(episodes.starts >= np.array(self.world.shape)):
+        if np.any(episodes.starts < 0) or np.any(episodes.starts >= np.array(self.world.shape)):  # guards the kernel's memory: a start indexes the flags
             raise ValueError(f"episode starts must be lattice indices within {self.world.shape}")
         capacity = episodes.commands
         if capacity is None:
@@ -721,6 +717,7 @@ class Simulator:
 
 def _checked(codes, offsets, cover, source, known, row_shape):
     """The optional arrays of :meth:`Simulator.run_flat`, checked (a ValueError naming the one that is wrong)."""
+    # guards the kernel's memory: coverage is written per symbol, a known outcome read per source
     if cover is not None and (not isinstance(cover, np.ndarray) or cover.dtype != np.uint8 or cover.shape != codes.shape or not cover.flags.c_contiguous):
         got = f"{cover.dtype} {cover.shape}" if isinstance(cover, np.ndarray) else type(cover).__name__
         raise ValueError(f"cover must be a contiguous uint8 array of the codes' shape {codes.shape}, got {got}")

@@ -194,14 +194,12 @@ class Episodes:
         margins = np.ascontiguousarray(np.asarray(self.margins, dtype=np.float64).reshape(-1))
         slips = np.ascontiguousarray(np.asarray(self.slips, dtype=np.bool_).reshape(count, -1))
         noise = np.ascontiguousarray(np.asarray(self.noise, dtype=np.float64).reshape(count, -1))
-        if count < 1 or margins.shape != (count,):
+        if count < 1 or margins.shape != (count,):  # guards the kernel's memory: one flags array per start is read
             raise ValueError(f"episodes need K >= 1 starts and K margins, got {starts.shape[0]} starts and {margins.shape} margins")
         if np.any(margins < 0) or not np.all(np.isfinite(margins)):
             raise ValueError("episode margins must be finite and >= 0")
         if slips.shape[1] and noise.shape[1] and noise.shape[1] != slips.shape[1] + 1:
             raise ValueError(f"noise must hold one more entry than slips per episode, got {noise.shape[1]} and {slips.shape[1]}")
-        if not _is_number(self.reach_margin) or not 0.0 <= self.reach_margin < math.inf:
-            raise ValueError(f"reach_margin must be a finite number of pixels >= 0, got {self.reach_margin!r}")
         for name, value in (("starts", starts), ("margins", margins), ("slips", slips), ("noise", noise), ("reach_margin", float(self.reach_margin))):
             object.__setattr__(self, name, value)
 
@@ -296,13 +294,10 @@ def flags_for_margin(world: SimWorld, margin: float, reach_margin: float = 0.0) 
     where the kinematics knows it), an edge blocked where its half-way
     clearance is, and the target reached only where the fingertip is at
     least ``reach_margin`` px inside its rim (distance <= radius -
-    reach_margin). At both margins 0 it equals ``pack_flags(world)``."""
+    reach_margin). At both margins 0 it equals ``pack_flags(world)``. The
+    margins are taken as checked (:class:`Perturbation`, :class:`Episodes`)."""
     from handeye.simulator.execute import COLLIDE_BIT, EDGE_SHIFT, OUT_BIT, REACHED_BIT, SEE_BIT
 
-    if not margin >= 0:
-        raise ValueError(f"margin must be >= 0, got {margin!r}")
-    if not reach_margin >= 0:
-        raise ValueError(f"reach_margin must be >= 0, got {reach_margin!r}")
     limit = float(world.half_width) + float(margin)
     with np.errstate(invalid="ignore"):
         # float64 on both sides: a float32 comparison would round the limit
