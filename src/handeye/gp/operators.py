@@ -464,11 +464,8 @@ def _breed_kernel(codes, offsets, n_cross, n_add, n_ext, max_size, uniform, out,
 def breed_population(rng: np.random.Generator, elite: list[np.ndarray], crossovers: int, additions: int, extensions: int, max_size: int) -> list[np.ndarray]:
     """Stage 5 in one compiled loop: the elite, then ``crossovers`` crossover
     children of two different elite programs, ``additions`` by addition and
-    ``extensions`` by extension, every choice drawn from ``rng``."""
-    if min(crossovers, additions, extensions) < 0 or (crossovers and len(elite) < 2):
-        raise ValueError("breeding needs non-negative counts and, for crossover, two elite programs")
-    if max(len(p) for p in elite) > max_size:
-        raise ValueError("an elite program is larger than max_size")
+    ``extensions`` by extension, every choice drawn from ``rng`` (the counts
+    and sizes checked by :func:`breed_lineage`)."""
     codes = np.concatenate(elite).astype(np.int8)
     offsets = np.concatenate([[0], np.cumsum([len(p) for p in elite])]).astype(np.int64)
     bred = breed_lineage(rng, codes, offsets, crossovers, additions, extensions, max_size)
@@ -535,7 +532,7 @@ def breed_lineage(rng: np.random.Generator, codes: np.ndarray, offsets: np.ndarr
     n = len(offsets) - 1
     if min(crossovers, additions, extensions) < 0 or (crossovers and n < 2):
         raise ValueError("breeding needs non-negative counts and, for crossover, two elite programs")
-    if int((offsets[1:] - offsets[:-1]).max()) > max_size:
+    if int((offsets[1:] - offsets[:-1]).max()) > max_size:  # guards the kernel's memory: children are written into max_size slots
         raise ValueError("an elite program is larger than max_size")
     count = n + crossovers + additions + extensions
     uniform = rng.random(2 * n + 34 * crossovers + 8 * (additions + extensions) + 8)
@@ -543,7 +540,7 @@ def breed_lineage(rng: np.random.Generator, codes: np.ndarray, offsets: np.ndarr
     out_offsets = np.zeros(count + 1, np.int64)
     parent, point = np.empty(count, np.int64), np.empty(count, np.int64)
     codes = np.ascontiguousarray(codes, dtype=np.int8)
-    if cover is not None and (cover.dtype != np.uint8 or cover.shape != codes.shape):
+    if cover is not None and (cover.dtype != np.uint8 or cover.shape != codes.shape):  # guards the kernel's memory: read per symbol
         raise ValueError(f"cover must be a uint8 array of the codes' shape {codes.shape}, got {cover.dtype} {cover.shape}")
     cover = _NO_COVER if cover is None else np.ascontiguousarray(cover)
     out_cover = np.empty(out.shape[0], np.uint8) if cover.shape[0] else _NO_COVER
