@@ -19,7 +19,7 @@ import cv2
 import numpy as np
 
 from handeye.lab.scene import load_scene
-from handeye.study.groundtruth import in_view_poses
+from handeye.grading.groundtruth import in_view_poses
 from handeye.study.rig import Rig
 from handeye.vision import VisionError, locate_joints
 

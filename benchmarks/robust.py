@@ -109,8 +109,9 @@ def _gp_run(name: str, generations: int, perturbation, run: int, pool: tuple = (
 def table(args) -> None:
     from handeye.lab.scene import load_scene
     from handeye.study.experiment import summarise
-    from handeye.study.markdown import blocks
-    from handeye.study.robust import gains, style_margin, trial_programs
+    from handeye.presentation.markdown import blocks
+    from handeye.grading.verdicts import gains
+    from handeye.study.robust import style_margin, trial_programs
     from handeye.study.transfer import select_programs
 
     from handeye.study.experiment import solution_pool

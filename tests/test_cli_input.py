@@ -193,7 +193,7 @@ def test_effort_of_an_experiment_no_run_solved(tmp_path, monkeypatch):
 def test_other_outputs_are_checked_before_the_work(tmp_path, monkeypatch, no_table, command):
     """calibrate -o (a sweep), show -o (a run on the robot), see --overlay: an unwritable output is refused first."""
     monkeypatch.chdir(tmp_path)
-    monkeypatch.setattr("handeye.study.playback.robot_film", lambda *a, **k: pytest.fail("the robot ran"))
+    monkeypatch.setattr("handeye.presentation.playback.robot_film", lambda *a, **k: pytest.fail("the robot ran"))
     done = invoke(*command)
     assert done.exit_code == 2 and "cannot write in /proc" in done.stderr, done.stderr
 
@@ -316,7 +316,7 @@ def test_eye_test_json_of_a_scene_with_no_readable_frame_is_valid_json():
     import json
     import math
 
-    from handeye.study.groundtruth import EyeTest
+    from handeye.grading.groundtruth import EyeTest
 
     data = EyeTest(5, math.nan, math.nan, math.nan, 0, 5).to_json()
     assert data["median_error_px"] is None and data["p99_error_px"] is None and data["max_error_px"] is None

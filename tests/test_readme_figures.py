@@ -6,7 +6,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from handeye.study.markdown import blocks, readme_blocks, render, update_readme
+from handeye.presentation.markdown import blocks, readme_blocks, render, update_readme
 
 ROOT = Path(__file__).resolve().parents[1]
 SNAPSHOT = ROOT / "docs" / "results" / "reproduce.json"

@@ -294,7 +294,7 @@ def calibrate_command(
     import numpy as np
 
     from handeye.kinematics.model import fit_model
-    from handeye.study.groundtruth import kinematics_error, lattice_truth
+    from handeye.grading.groundtruth import kinematics_error, lattice_truth
     from handeye.study.rig import Rig
 
     if output is not None:
@@ -412,7 +412,7 @@ def eye_test_command(
     as_json: bool = typer.Option(False, "--json", help="Print JSON."),
 ) -> None:
     """Vision accuracy against the lab's ground truth, camera noise on."""
-    from handeye.study.groundtruth import eye_test
+    from handeye.grading.groundtruth import eye_test
     from handeye.study.rig import Rig
 
     loaded = _load_scene(scene)
@@ -436,7 +436,7 @@ def figure_distortion(
 ) -> None:
     """The paper's Figure 8: the finger's imaged length over the workspace against its average."""
     output = _check_output(output, (".png", ".pdf", ".svg"), "the figure")  # before the table, which may take a sweep
-    from handeye.study.figures import distortion_figure
+    from handeye.presentation.figures import distortion_figure
     from handeye.study.rig import Rig
 
     loaded = _load_scene(scene)
@@ -833,7 +833,7 @@ def show_command(
     """Write an animated GIF of one program's run, in the simulator or on the robot, for slides and papers."""
     import cv2
 
-    from handeye.study import playback
+    from handeye.presentation import playback
     from handeye.study.worlds import is_image
 
     code = _read_program(program)
@@ -1061,7 +1061,7 @@ def reproduce_command(
             raise fail(str(exc))
         except OSError as exc:
             raise fail(f"--dask {dask}: cannot reach the scheduler: {exc}", EXIT_FAILED)
-    from handeye.study.report import tables
+    from handeye.presentation.report import tables
 
     table1, table2 = tables(results)
     from rich import box
@@ -1215,7 +1215,7 @@ def report_command(
     update: Optional[Path] = typer.Option(None, "--update", help="Rewrite the marked figure blocks of this README from RESULTS instead of printing them."),
 ) -> None:
     """The README's figure tables from a results file (the figures the README shows, printed from data)."""
-    from handeye.study import markdown as md
+    from handeye.presentation import markdown as md
 
     if not markdown and update is None:
         raise fail("say --markdown (print the tables) or --update README.md (rewrite its marked blocks)")

@@ -1,6 +1,6 @@
 """Differential tests (issue 13): the robot's controller (handeye.act) against the simulator
 (handeye.simulator.execute) through a robot whose steps, refusals and frames come from a simulator
-world (handeye.study.differential.WorldRobot). Every test here has "differential" in its name."""
+world (handeye.study.differential.harness.WorldRobot). Every test here has "differential" in its name."""
 
 from __future__ import annotations
 
@@ -15,7 +15,8 @@ from handeye.robot import Robot
 from handeye.semantics import DEFAULT, VARIANTS
 from handeye.simulator.execute import Simulator
 from handeye.simulator.world import clearance_map, sight_clear
-from handeye.study.differential import HarnessError, WorldRobot, build_harness, compare, differential, scene_harness
+from handeye.study.differential.analysis import compare, differential
+from handeye.study.differential.harness import HarnessError, WorldRobot, build_harness, scene_harness
 from handeye.vision import locate_joints
 
 PROBLEMS = ("problem1", "problem2", "problem3")

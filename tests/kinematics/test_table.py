@@ -95,7 +95,7 @@ def test_sweep_steps_are_single_joint_single_step_and_moves_are_counted():
 def test_every_pose_in_view_is_known_and_close_to_ground_truth():
     """In the empty workspace every pose with the whole arm in view is read, close to where the camera sees the arm on average."""
     from handeye.lab.camera import Camera
-    from handeye.study.groundtruth import expected_pixels
+    from handeye.grading.groundtruth import expected_pixels
 
     table = small_table()
     grid = np.stack(np.meshgrid(*table.axes(), indexing="ij"), -1)
@@ -118,7 +118,7 @@ def test_poses_the_arm_cannot_take_are_unknown_never_guessed():
     from handeye.lab.scene import free_poses
 
     from handeye.lab.camera import Camera
-    from handeye.study.groundtruth import expected_pixels
+    from handeye.grading.groundtruth import expected_pixels
 
     from handeye.lab import world
     from handeye.lab.scene import lattice_poses

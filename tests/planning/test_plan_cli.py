@@ -22,7 +22,7 @@ from handeye.cli import app
 from handeye.kinematics.table import LookupTable
 from handeye.lab.camera import Camera
 from handeye.lab.scene import load_scene
-from handeye.study.groundtruth import lattice_truth
+from handeye.grading.groundtruth import lattice_truth
 from handeye.study.rig import Rig
 
 HANDEYE = Path(sys.executable).with_name("handeye")

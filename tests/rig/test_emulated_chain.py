@@ -30,7 +30,7 @@ from handeye.lab.robot import LabRobot
 from handeye.program import parse, to_sexpr
 from handeye.robot import Joint, RobotProxy
 from handeye.simulator.execute import Simulator
-from handeye.study.groundtruth import kinematics_error, lattice_truth
+from handeye.grading.groundtruth import kinematics_error, lattice_truth
 from handeye.study.rig import Rig, open_rig, table_for
 from handeye.study.transfer import transfer
 from handeye.study.worlds import prepare

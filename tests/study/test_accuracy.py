@@ -6,7 +6,7 @@ import os
 import subprocess
 import sys
 
-from handeye.study.markdown import blocks
+from handeye.presentation.markdown import blocks
 
 
 def test_reproduce_records_the_eye_test_and_the_tables_error(lab_table, small_report):

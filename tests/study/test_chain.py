@@ -132,7 +132,7 @@ def test_model_is_clearly_worse_than_the_table_where_the_camera_distorts(lab_tab
     from handeye.kinematics.model import fit_model
     from handeye.lab.arm import ServoParams
     from handeye.lab.camera import Camera
-    from handeye.study.groundtruth import kinematics_error, lattice_truth
+    from handeye.grading.groundtruth import kinematics_error, lattice_truth
 
     table, _ = lab_table
     truth = lattice_truth(load_scene("problem1"), Camera(), ServoParams())

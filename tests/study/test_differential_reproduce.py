@@ -8,7 +8,9 @@ import numpy as np
 import pytest
 
 from handeye.gp.operators import initial_population
-from handeye.study.differential import HarnessError, database_solutions, differential_database, ideal_gap
+from handeye.study.differential.analysis import ideal_gap
+from handeye.study.differential.harness import HarnessError
+from handeye.study.differential.store import database_solutions, differential_database
 
 WHY = {"contact on the robot only", "contact in the simulator only", "out of view on the robot only", "out of view in the simulator only", "sensing", "reach", "stop"}
 
@@ -57,7 +59,7 @@ def test_reproduce_reports_the_ideal_robots_gap_on_table2s_programs(small_report
     simulator: results.json's ideal_gap per problem, its rows in report.html and in `report --markdown`'s ideal-gap block."""
     import json
 
-    from handeye.study.markdown import blocks
+    from handeye.presentation.markdown import blocks
 
     out, done = small_report
     assert done.returncode == 0, done.stderr

@@ -15,7 +15,7 @@ from handeye.lab.scene import load_scene
 from handeye.online import OnlineLearner, learn_online
 from handeye.program import parse
 from handeye.robot import RobotProxy
-from handeye.study.online import online_study, planned_sweep_moves
+from handeye.study.online_study import online_study, planned_sweep_moves
 from handeye.study.rig import Rig
 from handeye.vision import VisionError, locate_joints
 
@@ -303,7 +303,7 @@ def test_online_study_never_reads_ground_truth_while_learning(monkeypatch):
     """While the learner runs, every lab robot's ground truth (true angles, joints, pixels) raises unless the robot's
     own camera is rendering a frame with it, and grading may not start: the study still completes, the same as
     without the guard (deterministic by seed), and grades only after the learning."""
-    import handeye.study.online as study
+    import handeye.study.online_study as study
     from handeye.lab.robot import LabRobot
 
     plain = _study()
@@ -382,10 +382,10 @@ def test_online_summary_and_report_rows(tmp_path):
     import subprocess
     import sys
 
-    from handeye.study.markdown import blocks
-    from handeye.study.online import summary
-    from handeye.study.report import _online_row
-    from handeye.study.statistics import wilson_interval
+    from handeye.presentation.markdown import blocks
+    from handeye.grading.summaries import summary
+    from handeye.presentation.report import _online_row
+    from handeye.grading.statistics import wilson_interval
 
     rows = [_row("p", 100, True, 300, True), _row("p", 200, False, 3900, True), _row("p", None, None, None, None)]
     s = summary(rows)

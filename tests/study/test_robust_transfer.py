@@ -115,8 +115,8 @@ def test_evolve_robust_cli_takes_a_seeded_start(lab_table, tmp_path):
 def test_at_least_95_percent_is_decided_on_the_wilson_interval():
     """Hand-worked: 242 of 250 (96.8%) has a Wilson interval of 93.8% to 98.4%: inconclusive, not "at least 95%";
     250 of 250 (lower bound 98.5%) holds; 225 of 250 (90%, upper bound 93.2%) does not hold; no trials is inconclusive."""
-    from handeye.study.robust import target_verdict
-    from handeye.study.statistics import wilson_interval
+    from handeye.grading.verdicts import target_verdict
+    from handeye.grading.statistics import wilson_interval
 
     low, high = wilson_interval(242, 250)
     assert round(low, 3) == 0.938 and round(high, 3) == 0.984
@@ -141,8 +141,8 @@ def test_each_style_runs_under_its_reach_rule():
 def test_the_gains_are_control_minus_paper_and_robust_minus_control():
     """Hand-worked with Newcombe's interval: paper 20 of 50, control 30 of 50, robust 45 of 50; per-program rates
     (0.2, 0.6), (0.4, 0.8), (0.88, 0.92)."""
-    from handeye.study.robust import gains
-    from handeye.study.statistics import newcombe_interval
+    from handeye.grading.verdicts import gains
+    from handeye.grading.statistics import newcombe_interval
 
     def t(wins):
         return {"transfer": {"trials": 50, "successes": int(sum(wins)), "per_program": [{"rate": w / 25} for w in wins]}}
@@ -205,7 +205,7 @@ def test_the_control_runs_the_paper_programs_under_the_robust_margin(monkeypatch
 
 
 def test_the_markdown_table_prints_three_rows_their_verdicts_and_the_gains():
-    from handeye.study.markdown import blocks
+    from handeye.presentation.markdown import blocks
 
     row = lambda style, margin, wins: {"problem": "problem2", "style": style, "solved": 10, "runs": 20, "effort_koza": 19200, "programs": 5, "starts": 56,
                                        "trials": 250, "successes": wins, "rate": wins / 250, "interval": [0.0, 1.0], "reach_margin": margin}
@@ -228,7 +228,7 @@ def test_the_markdown_table_prints_three_rows_their_verdicts_and_the_gains():
     (0, 0, 0, "does not hold"),      # no robust program at all
 ])
 def test_issue_13s_goal_for_problem_3_is_decided_on_the_count_and_the_interval(programs, successes, trials, verdict):
-    from handeye.study.verdicts import robust_findings
+    from handeye.grading.verdicts import robust_findings
 
     transfer = {"programs": programs, "successes": successes, "trials": trials}
     found = robust_findings({"problem3": {"beyond": {"robust": {"robust": {"transfer": transfer}}}}})

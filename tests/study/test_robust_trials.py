@@ -14,7 +14,7 @@ from handeye.study import trials as trials_module
 from handeye.study.database import Results
 from handeye.study.rig import Rig
 from handeye.study.robust import STUDY, perturbed_starts, robust_jobs, trial_programs
-from handeye.study.statistics import wilson_interval
+from handeye.grading.statistics import wilson_interval
 from handeye.vision import VisionError
 
 # problem1's best solutions of paper-style GP runs 3 and 19 and of robust run 13 (seed 0, the lab's table): programs that
@@ -145,7 +145,7 @@ def test_online_seeds_side_by_side_equal_the_sequential_ones(tmp_path):
     seeds one after the other, in seed order (the wall time aside); each is stored as the sequential stage stores it,
     and reloaded, not run again."""
     from handeye.study.experiment import RunPool
-    from handeye.study.online import online_study
+    from handeye.study.online_study import online_study
     from handeye.study.reproduce import _stored, _stored_map
 
     strip = lambda rows: [{k: v for k, v in r.items() if k != "seconds"} for r in rows]

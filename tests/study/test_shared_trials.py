@@ -118,7 +118,8 @@ def test_the_reproduce_robust_stage_gives_the_transfers_and_gains_of_the_styles_
     (as the stage ran them before the paper trials were read off the control's); started again on the same
     database, it runs no robot trial."""
     from handeye.study import reproduce
-    from handeye.study.robust import gains, style_margin
+    from handeye.grading.verdicts import gains
+    from handeye.study.robust import style_margin
 
     paper = [{"run": 3, "solved_generation": 3, "best_solution": EVOLVED[0][1]}, {"run": 4, "solved_generation": None, "best_solution": None},
              {"run": 5, "solved_generation": 1, "best_solution": STILL[1]}]

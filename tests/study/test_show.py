@@ -10,7 +10,7 @@ from PIL import Image
 
 from handeye.program import parse
 from handeye.simulator.execute import Simulator
-from handeye.study.playback import FilmingRobot, kinematics_grid, robot_film, sim_film
+from handeye.presentation.playback import FilmingRobot, kinematics_grid, robot_film, sim_film
 from handeye.study.rig import Rig
 from handeye.study.worlds import prepare
 from handeye.lab.scene import load_scene
@@ -131,7 +131,7 @@ def test_long_runs_are_shown_every_kth_frame_within_the_limit():
     program of 18,000 moves used to hold every frame and run out of memory)."""
     import numpy as np
 
-    from handeye.study import playback
+    from handeye.presentation import playback
 
     assert playback.sampled(5, 10) == [0, 1, 2, 3, 4]
     assert playback.sampled(10, 10) == list(range(10))

@@ -1,4 +1,4 @@
-"""Koza's performance statistics (handeye.study.statistics)."""
+"""Koza's performance statistics (handeye.grading.statistics)."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from handeye.study.statistics import (
+from handeye.grading.statistics import (
     CONVENTIONS,
     BootstrapInterval,
     Effort,

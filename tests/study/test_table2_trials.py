@@ -9,10 +9,10 @@ from handeye.lab.scene import load_scene
 from handeye.study import trials as trials_module
 from handeye.study.database import Results
 from handeye.study.rig import Rig
-from handeye.study.statistics import wilson_interval
+from handeye.grading.statistics import wilson_interval
 from handeye.study.transfer import summarise_trials, table2_jobs, transfer
 from handeye.study.trials import TrialJob, reliable_threshold, run_trials
-from handeye.study.verdicts import _table2_finding
+from handeye.grading.verdicts import _table2_finding
 
 # two short hand-written programs (a trial of each takes a few milliseconds)
 PROGRAMS = [(3, "(if-not hit? (if-and see? e+ s- w-) (if-or inc? s+ w+ e-))"), (6, "(if-and see? (if-not dec? s- e+) w- (if-not out? w+ e-))")]
@@ -102,8 +102,8 @@ def test_verdict_on_reliable_programs_with_newcombe_and_inconclusive_where_it_sp
 
 
 def test_table2_block_reads_the_new_rows():
-    from handeye.study.markdown import blocks
-    from handeye.study.report import _table2_row
+    from handeye.presentation.markdown import blocks
+    from handeye.presentation.report import _table2_row
 
     summary = lambda wins: summarise_trials([(i, "s+") for i in range(len(wins))], _rows(wins, 20), 20)
     row = _table2_row("problem1", {"table": summary([20, 19, 0]), "model": summary([18, 0])})

@@ -12,7 +12,7 @@ import pytest
 from handeye.lab.camera import BENCH, LINK, MARKER, OBSTACLE, TARGET
 from handeye.lab.robot import LabRobot
 from handeye.lab.scene import load_scene
-from handeye.study.groundtruth import eye_test
+from handeye.grading.groundtruth import eye_test
 from handeye.vision import VisionError, locate_joints, observe, read_image
 
 SHOULDER, ELBOW, WRIST, TIP = (40.0, 200.0), (140.0, 120.0), (220.0, 150.0), (255.0, 170.0)

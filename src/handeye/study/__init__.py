@@ -1,2 +1,2 @@
-"""Studies: experiments, statistics, transfer to the robot, accuracy against
-ground truth, figures and the report."""
+"""Studies: experiments, the ablation, the paper end to end, transfer to the robot and the studies beyond
+the paper (robust transfer, online learning, planners, differential testing)."""

@@ -29,7 +29,7 @@ from handeye.gp.evolve import GPConfig
 from handeye.semantics import DEFAULT, VARIANTS, Semantics
 from handeye.study.database import Results
 from handeye.study.experiment import Interrupted, RunPool, run_experiment
-from handeye.study.statistics import bootstrap_effort_interval, effort_ordering, effort_report
+from handeye.grading.statistics import bootstrap_effort_interval, effort_ordering, effort_report
 
 PAPER_ORDER = ("problem2", "problem1", "problem3")  # the paper: "The problem 2 is easiest ... The problem 3 is hardest"
 

@@ -3,13 +3,13 @@
 What ``handeye eye-test problemN`` and ``handeye calibrate --json`` print,
 gathered into one JSON block of results.json (``accuracy``) so that the
 README's tables of both are printed from the release's results snapshot
-(:mod:`handeye.study.markdown`) and cannot drift from the code:
+(:mod:`handeye.presentation.markdown`) and cannot drift from the code:
 
-- ``vision[problem]``: the eye test (:func:`handeye.study.groundtruth.eye_test`),
+- ``vision[problem]``: the eye test (:func:`handeye.grading.groundtruth.eye_test`),
   ``poses`` random collision-free in-view poses of the scene on the lab's robot
   of seed ``seed``, camera noise on;
 - ``kinematics``: the fingertip error of the look-up table and of the fitted
-  model against ground truth (:func:`handeye.study.groundtruth.kinematics_error`),
+  model against ground truth (:func:`handeye.grading.groundtruth.kinematics_error`),
   with the table's size and cost.
 
 Ground truth is the lab's: a real rig has none, and this is skipped there.
@@ -22,7 +22,7 @@ import numpy as np
 from handeye.kinematics.model import fit_model
 from handeye.kinematics.table import LookupTable
 from handeye.lab.camera import Camera
-from handeye.study.groundtruth import eye_test, kinematics_error, lattice_truth
+from handeye.grading.groundtruth import eye_test, kinematics_error, lattice_truth
 from handeye.study.rig import Rig
 
 EYE_TEST_POSES = 2000  # what the README's table has always used

@@ -37,7 +37,7 @@ from handeye.simulator.execute import Simulator
 from handeye.simulator.perturb import Perturbation
 from handeye.simulator.world import SimWorld
 from handeye.study.database import Results
-from handeye.study.statistics import effort_report
+from handeye.grading.statistics import effort_report
 
 METHODS = ("gp", "random")
 

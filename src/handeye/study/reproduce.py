@@ -23,24 +23,24 @@ from handeye.lab.scene import load_scene
 from handeye.program import parse
 from handeye.simulator.execute import Simulator
 from handeye.simulator.perturb import Perturbation
-from handeye.study import report
+from handeye.presentation import report
 from handeye.study.database import Results
 from handeye.study.baselines import compare as _compare_planners
 from handeye.semantics import DEFAULT, Semantics
-from handeye.study import verdicts
+from handeye.grading import verdicts
 from handeye.study.ablation import effort_summary, random_semantics
 from handeye.study.accuracy import table_accuracy, vision_accuracy
-from handeye.study.differential import gap_summary as _gap_summary
-from handeye.study.differential import ideal_gap
+from handeye.study.differential.analysis import gap_summary as _gap_summary
+from handeye.study.differential.analysis import ideal_gap
 from handeye.study.experiment import RunPool, drain, run_experiment, solution_pool, summarise
-from handeye.study.online import online_study as _online_study
+from handeye.study.online_study import online_study as _online_study
 from handeye.study.robust import style_margin
 from handeye.study.robust import trial_margins as _robust_trial_margins
 from handeye.study.robust import trial_programs as _robust_trials
-from handeye.study.figures import distortion_figure
+from handeye.presentation.figures import distortion_figure
 from handeye.study.rig import Rig, table_for
 from handeye.study.transfer import PAPER_COUNTS, TRIALS, select_programs, transfer
-from handeye.study.viewer import problem_data
+from handeye.presentation.viewer import problem_data
 from handeye.study.worlds import prepare
 
 PAPER_RUNS = {"problem1": 20, "problem2": 20, "problem3": 40}

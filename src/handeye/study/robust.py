@@ -59,12 +59,11 @@ from handeye.simulator.world import VIEW_MARGIN
 from handeye.study.database import Results
 from handeye.study.rig import Rig
 from handeye.study.trials import CHUNK, TrialJob, run_trials
-from handeye.study.statistics import DOES_NOT_HOLD, HOLDS, INCONCLUSIVE, newcombe_interval, wilson_interval
+from handeye.grading.statistics import wilson_interval
 from handeye.vision import VisionError, locate_joints
 
 OFFSETS = (-2, -1, 1, 2)  # lattice steps per joint
 STYLES = ("paper", "control", "robust")  # in the table's order
-TARGET = 0.95  # issue 7's "at least 95% of robot trials"
 STUDY = "robust"  # the results database's study of these trials
 
 
@@ -75,44 +74,6 @@ def style_margin(style: str, reach_margin: float) -> float:
     if style not in STYLES:
         raise ValueError(f"style must be one of {', '.join(STYLES)}, got {style!r}")
     return 0.0 if style == "paper" else float(reach_margin)
-
-
-def target_verdict(successes: int, trials: int, target: float = TARGET) -> str:
-    """"At least ``target`` of trials succeed", from the 95% Wilson interval:
-    holds when its lower bound is >= target, does not hold when its upper
-    bound is < target, inconclusive otherwise (and without trials)."""
-    if not trials:
-        return INCONCLUSIVE
-    low, high = wilson_interval(successes, trials)
-    if low >= target:
-        return HOLDS
-    if high < target:
-        return DOES_NOT_HOLD
-    return INCONCLUSIVE
-
-
-def _difference(a: dict, b: dict) -> dict:
-    """a's robot success minus b's: over trials with Newcombe's 95% interval (trials
-    of one program are correlated, so the interval is too narrow by that much), and
-    the mean of per-program rates, each program weighted alike."""
-    if not a.get("trials") or not b.get("trials"):
-        return {"difference": None, "interval": [None, None], "per_program": None}
-    d, low, high = newcombe_interval(a["successes"], a["trials"], b["successes"], b["trials"])
-    rate = lambda t: float(np.mean([p["rate"] for p in t["per_program"] if p["rate"] is not None]))
-    return {"difference": d, "interval": [low, high], "per_program": rate(a) - rate(b)}
-
-
-def gains(styles: dict) -> dict:
-    """What the reach margin gains (control - paper: the same programs, starts and robots)
-    and what robust evolution gains (robust - control: the same rule, starts and robots),
-    from the three styles' :func:`trial_programs` results (``styles[style]["transfer"]``)."""
-    t = {k: v["transfer"] for k, v in styles.items()}
-    out = {}
-    if "control" in t and "paper" in t:
-        out["margin"] = _difference(t["control"], t["paper"])
-    if "robust" in t and "control" in t:
-        out["robust"] = _difference(t["robust"], t["control"])
-    return out
 
 
 def perturbed_starts(scene: Scene, rig: Rig = Rig(), seed: int = 0) -> list[tuple[float, float, float]]:

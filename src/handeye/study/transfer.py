@@ -26,7 +26,7 @@ from handeye.lab.scene import Scene
 from handeye.semantics import DEFAULT, Semantics
 from handeye.study.database import Results
 from handeye.study.rig import Rig
-from handeye.study.statistics import wilson_interval
+from handeye.grading.statistics import wilson_interval
 from handeye.study.trials import TrialJob, reliable_threshold, run_trials
 
 PAPER_COUNTS = {"problem1": 20, "problem2": 20, "problem3": 5}

@@ -110,7 +110,7 @@ def context_digest(scene: Scene, rig: Rig, semantics: Semantics) -> str:
     the semantics, and the code that runs and grades a program on the robot."""
     from handeye import act, program, robot
     from handeye.files import code_digest
-    from handeye.study import playback
+    from handeye.presentation import playback
 
     described = scene.to_toml() if hasattr(scene, "to_toml") else repr(scene)  # a real rig's bench (a frozen dataclass) has no TOML
     blob = {"scene": described, "rig": _rig_description(rig, scene), "semantics": semantics.to_json(), "code": code_digest(act, program, robot, playback)}
@@ -130,7 +130,7 @@ def run_trial(scene: Scene, rig: Rig, semantics: Semantics, job: TrialJob) -> di
     :meth:`TrialJob.separate_jobs`, in order, from one robot run: each equal to :func:`run_trial` of that job
     (a smaller margin's run stops no later, and is graded by ground truth at that moment)."""
     from handeye.act import run_on_robot
-    from handeye.study.playback import robot_film
+    from handeye.presentation.playback import robot_film
 
     robot = rig.robot(scene, seed=np.random.SeedSequence(list(job.seed)))
     if job.start is not None:

@@ -43,7 +43,7 @@ Choices:
   few milliseconds a step; a real arm about a second, so on one the moves
   dominate.
 
-Measure: ``python -m handeye.study.online problem1 problem2 problem3 --seeds 3``
+Measure: ``python -m handeye.study.online_study problem1 problem2 problem3 --seeds 3``
 (``--checks K`` the checks, ``--json`` for the rows).
 """
 
@@ -62,16 +62,10 @@ from handeye.program import parse
 from handeye.robot import STEP_DEGREES
 from handeye.semantics import DEFAULT, Semantics
 from handeye.study.rig import Rig
-from handeye.study.statistics import wilson_interval
+from handeye.grading.summaries import SECONDS_PER_MOVE, hours, summary
 from handeye.vision import VisionError
 
 SWEEP_REPEATS = 3
-SECONDS_PER_MOVE = 1.0  # the paper's pace: "one second a move" (331,778 moves, 92 hours; README, "Calibrate")
-
-
-def hours(moves: int | float | None) -> float | None:
-    """Robot moves as hours at the paper's pace (:data:`SECONDS_PER_MOVE`)."""
-    return None if moves is None else moves * SECONDS_PER_MOVE / 3600
 
 
 def planned_sweep_moves(shape: tuple[int, int, int], repeats: int) -> int:
@@ -195,44 +189,12 @@ def online_study(
     }
 
 
-def _share(flags: list[bool]) -> dict:
-    n, k = len(flags), sum(bool(f) for f in flags)
-    return {"confirmed": k, "of": n, "rate": k / n if n else None, "wilson": list(wilson_interval(k, n)) if n else [None, None]}
-
-
-def summary(rows: list[dict]) -> dict:
-    """The study's rows (seeds, one problem or several) in one: how many accepted, the moves (median and range)
-    to the first seen reach and to acceptance, the shares ground truth confirms (95% Wilson intervals over the
-    rows), and the headline in hours at the paper's pace."""
-    accepted = [r["accepted_moves"] for r in rows if r["accepted_moves"] is not None]
-    first = [r["first_seen_moves"] for r in rows if r["first_seen_moves"] is not None]
-    median = lambda v: float(np.median(v)) if v else None
-    sweeps = sorted({r["sweep_moves"] for r in rows})
-    return {
-        "rows": len(rows),
-        "accepted": len(accepted),
-        "first_seen": len(first),
-        "first_seen_moves_median": median(first),
-        "first_seen_moves_min": min(first) if first else None,
-        "first_seen_moves_max": max(first) if first else None,
-        "accepted_moves_median": median(accepted),
-        "accepted_moves_min": min(accepted) if accepted else None,
-        "accepted_moves_max": max(accepted) if accepted else None,
-        "first_seen_confirmed": _share([r["first_seen_confirmed"] for r in rows if r["first_seen_confirmed"] is not None]),
-        "accepted_confirmed": _share([r["accepted_confirmed"] for r in rows if r["accepted_confirmed"] is not None]),
-        "accepted_hours_median": hours(median(accepted)),
-        "sweep_moves": sweeps[0] if len(sweeps) == 1 else None,
-        "sweep_hours": hours(sweeps[0]) if len(sweeps) == 1 else None,
-        "seconds_median": median([r["seconds"] for r in rows]),
-    }
-
-
 def main(argv: list[str] | None = None) -> None:
-    """``python -m handeye.study.online [SCENE ...] [--seeds N] [--max-cycles K] [--checks C] [--json]``: the measurement table."""
+    """``python -m handeye.study.online_study [SCENE ...] [--seeds N] [--max-cycles K] [--checks C] [--json]``: the measurement table."""
     import argparse
     import json
 
-    parser = argparse.ArgumentParser(prog="python -m handeye.study.online", description=main.__doc__)
+    parser = argparse.ArgumentParser(prog="python -m handeye.study.online_study", description=main.__doc__)
     parser.add_argument("scenes", nargs="*", default=["problem1", "problem2", "problem3"])
     parser.add_argument("--seeds", type=int, default=3)
     parser.add_argument("--max-cycles", type=int, default=20)

@@ -22,8 +22,7 @@ from PIL import Image
 from handeye.act import RobotRun, run_on_robot
 from handeye.semantics import DEFAULT, Semantics
 from handeye.files import write_atomic
-from handeye.lab.robot import LabRobot
-from handeye.robot import Joint, RobotProxy, StepResult
+from handeye.robot import Joint, Robot, RobotProxy, StepResult
 from handeye.simulator.execute import Outcome, Simulator
 from handeye.simulator.world import SimWorld
 
@@ -86,12 +85,12 @@ class Film:
 
 
 class FilmingRobot(RobotProxy):
-    """A lab robot that remembers where the arm really was after every step
+    """A robot that remembers where the arm was after every step: the lab's true pixels
     (and, with ``keep_images``, the camera frames the controller took). A
     real rig has no ground truth: its film is where its vision saw the arm
     (``last_joints()``; the previous frame's where it could not read one)."""
 
-    def __init__(self, robot: LabRobot, keep_images: bool = False):
+    def __init__(self, robot: Robot, keep_images: bool = False):
         super().__init__(robot)
         self.keep_images = keep_images
         self._kept = _Kept()
@@ -148,7 +147,7 @@ def sim_film(world: SimWorld, joints: np.ndarray, program: np.ndarray, semantics
     return outcome, Film(frames, [0] * len(frames))
 
 
-def robot_film(robot: LabRobot, program: np.ndarray, keep_images: bool = False, reach_margin: float = 0.0, semantics: Semantics = DEFAULT) -> tuple[RobotRun, Film]:
+def robot_film(robot: Robot, program: np.ndarray, keep_images: bool = False, reach_margin: float = 0.0, semantics: Semantics = DEFAULT) -> tuple[RobotRun, Film]:
     """A program's run on a lab robot and where the real arm went (``reach_margin``, ``semantics``: see :func:`handeye.act.run_on_robot`)."""
     filming = FilmingRobot(robot, keep_images)
     if keep_images:

@@ -16,8 +16,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from handeye.files import write_atomic  # noqa: E402
-from handeye.study import viewer as viewer_section  # noqa: E402
-from handeye.study.robust import gains, target_verdict  # noqa: E402
+from handeye.presentation import viewer as viewer_section  # noqa: E402
+from handeye.grading.verdicts import gains, target_verdict  # noqa: E402
 
 PAPER_TABLE1 = {"problem1": {"size": 42, "effort": 16000}, "problem2": {"size": 36, "effort": 2800}, "problem3": {"size": 66, "effort": 72000}}
 PAPER_TABLE2 = {"problem1": {"ref15": 0.80, "paper": 0.90}, "problem2": {"ref15": 0.70, "paper": 0.90}, "problem3": {"ref15": 0.83, "paper": 0.80}}
@@ -128,7 +128,7 @@ def _table2_row(name: str, t: dict) -> dict:
 
 
 def gap_table(results: dict) -> list[dict]:
-    """The reality gap on the ideal robot (handeye.study.differential.ideal_gap), one row a problem: Table 2's programs run on
+    """The reality gap on the ideal robot (handeye.study.differential.analysis.ideal_gap), one row a problem: Table 2's programs run on
     the lab's robot without servo errors or sensor noise and in the simulator on the table and on the model; the runs that part
     (trajectories or the reach differ), with their Wilson interval, the first cause most often seen and the median common moves
     before they part, and the runs that reached on the robot and in each simulator."""
@@ -188,8 +188,8 @@ def beyond_tables(results: dict) -> dict:
 
 def _online_row(name: str, rows: list[dict]) -> dict:
     """The online study's rows of one problem (or of all, ``name`` "all") as one table row: the learner's own
-    stopping rule (vision), ground truth only grading afterwards (handeye.study.online.summary)."""
-    from handeye.study.online import SECONDS_PER_MOVE, summary
+    stopping rule (vision), ground truth only grading afterwards (handeye.study.online_study.summary)."""
+    from handeye.grading.summaries import SECONDS_PER_MOVE, summary
 
     s = summary(rows)
     first, accepted = s["first_seen_confirmed"], s["accepted_confirmed"]

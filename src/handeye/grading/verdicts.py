@@ -24,7 +24,7 @@ import numpy as np
 
 from handeye.program import parse
 from handeye.simulator.execute import Simulator
-from handeye.study.statistics import DOES_NOT_HOLD, HOLDS, INCONCLUSIVE, decide, effort_ordering, newcombe_interval, size_effort_correlation, wilson_interval
+from handeye.grading.statistics import DOES_NOT_HOLD, HOLDS, INCONCLUSIVE, decide, effort_ordering, newcombe_interval, size_effort_correlation, wilson_interval
 
 GENERATIONS = 9
 POPULATION = 400
@@ -143,3 +143,44 @@ def _table2_finding(problems: dict) -> list[dict]:
                      f"reliable programs (at least {first['reliable_threshold']} of {first['trials_per_program']} trials succeed) {t['reliable']} of {t['programs']} against {m['reliable']} of {m['programs']}, "
                      f"difference {100 * d:+.0f} points, 95% interval {100 * lo:+.0f} to {100 * hi:+.0f}; {share(t)} against {share(m)}",
                      decide(lo, hi), "Newcombe's hybrid score interval for the difference of two proportions of programs, 95%; inconclusive where it spans 0")]
+
+
+TARGET = 0.95  # robust programs: "at least 95% of robot trials" from perturbed starts
+
+
+def target_verdict(successes: int, trials: int, target: float = TARGET) -> str:
+    """"At least ``target`` of trials succeed", from the 95% Wilson interval:
+    holds when its lower bound is >= target, does not hold when its upper
+    bound is < target, inconclusive otherwise (and without trials)."""
+    if not trials:
+        return INCONCLUSIVE
+    low, high = wilson_interval(successes, trials)
+    if low >= target:
+        return HOLDS
+    if high < target:
+        return DOES_NOT_HOLD
+    return INCONCLUSIVE
+
+
+def _difference(a: dict, b: dict) -> dict:
+    """a's robot success minus b's: over trials with Newcombe's 95% interval (trials
+    of one program are correlated, so the interval is too narrow by that much), and
+    the mean of per-program rates, each program weighted alike."""
+    if not a.get("trials") or not b.get("trials"):
+        return {"difference": None, "interval": [None, None], "per_program": None}
+    d, low, high = newcombe_interval(a["successes"], a["trials"], b["successes"], b["trials"])
+    rate = lambda t: float(np.mean([p["rate"] for p in t["per_program"] if p["rate"] is not None]))
+    return {"difference": d, "interval": [low, high], "per_program": rate(a) - rate(b)}
+
+
+def gains(styles: dict) -> dict:
+    """What the reach margin gains (control - paper: the same programs, starts and robots)
+    and what robust evolution gains (robust - control: the same rule, starts and robots),
+    from the three styles' :func:`trial_programs` results (``styles[style]["transfer"]``)."""
+    t = {k: v["transfer"] for k, v in styles.items()}
+    out = {}
+    if "control" in t and "paper" in t:
+        out["margin"] = _difference(t["control"], t["paper"])
+    if "robust" in t and "control" in t:
+        out["robust"] = _difference(t["robust"], t["control"])
+    return out

@@ -109,7 +109,7 @@ def problem_data(name: str, world, image: np.ndarray, joints: np.ndarray, record
 
 def section(problems: list[dict]) -> str:
     """The viewer as one HTML section, its script and data inline."""
-    script = resources.files("handeye.study").joinpath("viewer.js").read_text(encoding="utf-8")
+    script = resources.files("handeye.presentation").joinpath("viewer.js").read_text(encoding="utf-8")
     data = json.dumps({"problems": problems}, separators=(",", ":"), allow_nan=False).replace("</", "<\\/")
     return f"""<section id="viewer"><h2>Viewer: watch the programs</h2>
 <p>Choose a problem and a run. Left, the program in the simulator (the arm where the look-up table says it is); right, the same program on the

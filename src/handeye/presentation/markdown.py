@@ -12,8 +12,8 @@ from __future__ import annotations
 
 import re
 
-from handeye.study.report import PAPER_TABLE1, PAPER_TABLE2, gap_table
-from handeye.study.robust import target_verdict
+from handeye.presentation.report import PAPER_TABLE1, PAPER_TABLE2, gap_table
+from handeye.grading.verdicts import target_verdict
 
 
 def _n(v) -> str:
