@@ -45,7 +45,7 @@ from numba import njit
 from handeye.program import FIRST_FUNCTION, IF_AND, IF_NOT, IF_OR, _ends_with
 from handeye.semantics import DEFAULT, Semantics
 from handeye.simulator.perturb import Episodes, flags_for_margin
-from handeye.simulator.world import SimWorld
+from handeye.simulator.world import COLLIDE_BIT, EDGE_SHIFT, OUT_BIT, REACHED_BIT, SEE_BIT, SimWorld, pack_flags  # noqa: F401  (the flags' layout, re-exported)
 
 # terminal opcodes (handeye.program.TERMINALS order)
 _HIT, _SEE, _INC, _DEC, _OUT = 6, 7, 8, 9, 10
@@ -65,21 +65,6 @@ class RunLimits:
     max_pain: int = 500  # "the value of PAIN-variable is over 500 units"
     pain_hit: int = 5
     pain_relief: int = 1
-
-
-# bits of the packed per-pose flags
-OUT_BIT, COLLIDE_BIT, REACHED_BIT, SEE_BIT, EDGE_SHIFT = 1, 2, 4, 8, 4
-
-
-def pack_flags(world: SimWorld) -> np.ndarray:
-    """(S, E, W) uint8: out, collide, reached, see and the three blocked edges in one byte per pose."""
-    flags = world.out.astype(np.uint8) * OUT_BIT
-    flags |= world.collide.astype(np.uint8) * COLLIDE_BIT
-    flags |= world.reached.astype(np.uint8) * REACHED_BIT
-    flags |= world.see.astype(np.uint8) * SEE_BIT
-    for axis in range(3):
-        flags |= world.blocked_edge[axis].astype(np.uint8) << (EDGE_SHIFT + axis)
-    return flags
 
 
 @njit(cache=True)

@@ -39,7 +39,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from handeye.simulator.world import SimWorld
+from handeye.simulator.world import COLLIDE_BIT, EDGE_SHIFT, OUT_BIT, REACHED_BIT, SEE_BIT, SimWorld
 
 RANKINGS = ("cost", "solved")  # robust evolution's selection: by mean cost; by episodes solved, then mean cost
 DEFAULT_COMMANDS = 10_000  # stream length: 100 evaluations of a program with up to 100 motion terminals
@@ -289,15 +289,13 @@ def sample_episodes(world: SimWorld, perturbation: Perturbation, rng: np.random.
 
 
 def flags_for_margin(world: SimWorld, margin: float, reach_margin: float = 0.0) -> np.ndarray:
-    """(S, E, W) uint8 like :func:`handeye.simulator.execute.pack_flags`, with
+    """(S, E, W) uint8 like :func:`handeye.simulator.world.pack_flags`, with
     a pose colliding where its clearance is <= half_width + margin (and only
     where the kinematics knows it), an edge blocked where its half-way
     clearance is, and the target reached only where the fingertip is at
     least ``reach_margin`` px inside its rim (distance <= radius -
     reach_margin). At both margins 0 it equals ``pack_flags(world)``. The
     margins are taken as checked (:class:`Perturbation`, :class:`Episodes`)."""
-    from handeye.simulator.execute import COLLIDE_BIT, EDGE_SHIFT, OUT_BIT, REACHED_BIT, SEE_BIT
-
     limit = float(world.half_width) + float(margin)
     with np.errstate(invalid="ignore"):
         # float64 on both sides: a float32 comparison would round the limit

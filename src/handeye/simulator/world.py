@@ -31,6 +31,9 @@ from handeye.vision import Observation, link_mask
 WORLD_FORMAT = 2  # 2: the clearance and edge_clearance arrays
 VIEW_MARGIN = 6.0  # [px] a joint nearer the image border than this is out of bound (its marker would be cut)
 
+# bits of the packed per-pose flags the simulator's kernel reads (pack_flags)
+OUT_BIT, COLLIDE_BIT, REACHED_BIT, SEE_BIT, EDGE_SHIFT = 1, 2, 4, 8, 4
+
 
 @dataclass(frozen=True)
 class SimWorld:
@@ -130,6 +133,17 @@ class SimWorld:
             source_hash=meta["source_hash"],
             **arrays,
         )
+
+
+def pack_flags(world: SimWorld) -> np.ndarray:
+    """(S, E, W) uint8: out, collide, reached, see and the three blocked edges in one byte per pose."""
+    flags = world.out.astype(np.uint8) * OUT_BIT
+    flags |= world.collide.astype(np.uint8) * COLLIDE_BIT
+    flags |= world.reached.astype(np.uint8) * REACHED_BIT
+    flags |= world.see.astype(np.uint8) * SEE_BIT
+    for axis in range(3):
+        flags |= world.blocked_edge[axis].astype(np.uint8) << (EDGE_SHIFT + axis)
+    return flags
 
 
 def link_half_width(image: np.ndarray, observation: Observation) -> float:
@@ -431,15 +445,17 @@ def match_pose(observation: Observation, joints: np.ndarray, known: np.ndarray) 
 def world_hash(image: np.ndarray, kinematics_hash: str, initial, kinematics: str) -> str:
     """The cache key of a world: its image, kinematics and start, and the code that builds it and runs programs in it."""
     import sys
+    from types import SimpleNamespace
 
     from handeye import vision
     from handeye.files import code_digest
     from handeye.kinematics import model
-    from handeye.simulator import execute
 
     digest = hashlib.sha256()
     digest.update(np.ascontiguousarray(image).tobytes())
     # the kernel too: experiments are keyed by this hash, and a run's result depends on the kernel's semantics
+    # (its module named by its file: it imports this one)
+    execute = SimpleNamespace(__file__=str(Path(__file__).with_name("execute.py")))
     code = code_digest(vision, sys.modules[__name__], model, execute)
     digest.update(json.dumps([kinematics_hash, list(initial), kinematics, WORLD_FORMAT, code]).encode())
     return digest.hexdigest()[:20]
