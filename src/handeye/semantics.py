@@ -117,10 +117,6 @@ class Semantics:
         """A short human name: the readings that differ from the default, or 'default'."""
         return name_of(self)
 
-    def search_key(self) -> tuple:
-        """The readings random search depends on (not the fitness, not size pressure)."""
-        return (self.termination, self.solution, self.conditions, self.initial_sizes)
-
 
 DEFAULT = Semantics()
 

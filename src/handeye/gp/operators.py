@@ -483,12 +483,6 @@ def positions(offsets: np.ndarray, indices: np.ndarray) -> tuple[np.ndarray, np.
     return where, out_offsets
 
 
-def gather(codes: np.ndarray, offsets: np.ndarray, indices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The programs ``indices`` of a flat population, in that order, as a new flat population."""
-    where, out_offsets = positions(offsets, indices)
-    return codes[where], out_offsets
-
-
 _NO_COVER = np.zeros(0, np.uint8)
 
 
