@@ -6,8 +6,8 @@ result, :class:`Semantics` holds the choice. It is passed to the simulator
 (:func:`handeye.gp.evolve.evolve`) and to random search; it is stored with
 every experiment in the results database and shown in the report. The
 defaults are argued from the paper's words in docs/semantics.md ("Readings");
-:data:`PREVIOUS` is the reading of release 0.1, kept by name so that its
-figures can be reproduced and the change measured (``handeye ablate``).
+:data:`PREVIOUS` (the variant ``v0.1``) holds the readings of release 0.1,
+so that its figures can be reproduced and set beside the defaults' (``handeye ablate``).
 
 - ``termination``: when the termination criteria ("Successful: the arm has
   reached the target", "the value of PAIN-variable is over 500 units") are
@@ -120,7 +120,7 @@ class Semantics:
 
 DEFAULT = Semantics()
 
-#: The readings of release 0.1 (before issue 12): the target and PAIN tested
+#: The readings of release 0.1: the target and PAIN tested
 #: after every motion command, contact allowed on the way, short-circuit
 #: conditions.
 PREVIOUS = Semantics(termination="move", solution="lenient", conditions="short-circuit")

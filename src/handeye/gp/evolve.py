@@ -27,7 +27,7 @@ and it counts as reaching the target (``solved``, ``solutions``, the first
 and best solutions) only if it solves every one of that generation's
 episodes (under the strict reading: reached without contact). Selection
 ranks by the number of episodes solved, then by that cost
-(``Perturbation.ranking="solved"``; ``"cost"``, the first rule, by the cost
+(``Perturbation.ranking="solved"``; ``"cost"``, the cost ranking, by the cost
 alone: :func:`robust_ranking`). With ``Perturbation.exact_generations`` N,
 generations 0 to N-1 are the paper's exact run, draw for draw the paper-style
 run of the same seed, and count no robust solution (a paper-style start).

@@ -331,8 +331,8 @@ def _pick_point(order, functions, start, stop, u_kind, u_where):
 @njit(cache=True)
 def _copy(source, start, stop, out, position):
     """``out[position : position + stop - start] = source[start:stop]``, element by element: numba compiles a
-    slice assignment with its shape-mismatch message, seconds of a cold process's start for a check these
-    copies (the lengths equal by construction) never need."""
+    slice assignment with its shape-mismatch message, lengthening a cold start for a check these copies (the
+    lengths equal by construction) never need."""
     for i in range(stop - start):
         out[position + i] = source[start + i]
 

@@ -60,7 +60,7 @@ def _unpack(x: np.ndarray):
 
 def fit_model(table: LookupTable, *, max_poses: int = 20000, seed: int = 0) -> FittedModel:
     """Least-squares fit (scipy) of the model to the table's known poses."""
-    from scipy.optimize import least_squares  # imported here: scipy.optimize costs half a second at start-up
+    from scipy.optimize import least_squares  # imported here: scipy.optimize is slow to import, and only a fit needs it
 
     known = np.argwhere(table.known)
     if len(known) < 10:

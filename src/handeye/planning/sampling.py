@@ -26,9 +26,9 @@ What the planners see, each choice made here:
   along it at most ``DENSE_STEP`` = 0.25 deg apart per joint (the end
   included) is: a motion validator of our own (a Python subclass of OMPL's
   ``MotionValidator``, the loop compiled with numba) replaces OMPL's
-  discrete validator, whose spacing is Euclidean (a first version with it at
-  0.5 deg returned 2 paths in 30 that the 0.25-deg re-check refused: grazing
-  contacts between its samples). The returned path is checked again, state by
+  discrete validator, whose spacing is Euclidean (at 0.5 deg it let grazing
+  contacts between its samples through, which the 0.25-deg re-check
+  refused). The returned path is checked again, state by
   state, every 0.25 deg per joint from the start (``valid``); with the same
   spacing this is expected to agree, and it guards against any motion the
   planner or the simplifier did not check. (The bindings let Python override

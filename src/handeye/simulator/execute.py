@@ -514,7 +514,7 @@ def _run_many(codes, offsets, flags, geo, start, limits, cover, source, known):
     ws = _workspace(_largest(offsets), limits[0])
     for k in range(count):
         if source.shape[0] > 0 and source[k] >= 0:
-            for c in range(OUTCOME_SIZE):  # (element by element: a slice copy would compile numba's shape-mismatch message too, seconds of a cold start)
+            for c in range(OUTCOME_SIZE):  # (element by element: a slice copy would also compile numba's shape-mismatch message, lengthening a cold start)
                 results[k, c] = known[source[k], c]
         elif cover is None:
             _run_into(codes[offsets[k] : offsets[k + 1]], flags, geo, start, limits, no_trace, no_slips, no_noise, ws, results[k], -1, None)

@@ -53,13 +53,11 @@ class Perturbation:
 
     - ``episodes = 16``: sixteen starts per program and generation; with
       fresh episodes every generation a surviving elite has been tried on
-      many more. Measured in the simulator (10 seeds, each run's best
-      solution from 50 fresh perturbed episodes): 8 episodes gave 0.86
-      (problem 1) and 0.71 (problem 2), 16 gave 0.98 and 0.88, for about
-      twice the run time; there are only 64 offset combinations, of which
-      8 cover too few.
+      many more. Of the 64 offset combinations, 8 cover too few: the best
+      solutions then hold on fewer fresh episodes (in the simulator, 0.86
+      of them on problem 1 and 0.71 on problem 2, against 0.98 and 0.88).
     - ``start_steps = (1, 2)``: each joint starts 1 or 2 steps (5 to 10
-      degrees) off, either way (the issue's "1 to 2 steps per joint").
+      degrees) off, either way.
     - ``slip = 0.05``: the lab's servos never lose a step outright, but the
       robot does not follow the simulator step for step (a step the simulator
       accepts is refused on the robot by a graze, or taken back at the view's
@@ -89,12 +87,11 @@ class Perturbation:
 
     - ``ranking = "solved"``: programs are ranked by how many of the
       generation's episodes they solve (reached, and under the strict reading
-      without contact), then by the mean cost. ``"cost"``, the first rule, by
+      without contact), then by the mean cost. ``"cost"``, the cost ranking, by
       the mean cost alone: it rewards a run that reaches by sliding along an
       obstacle as much as one that reaches clear of it, so under the strict
-      reading it leads away from solutions (measured, problem 1, the same 20
-      seeds: 0 of 20 runs solved in 10 generations and 1 in 30 by cost,
-      4 and 13 by episodes solved).
+      reading it leads away from solutions (problem 1, 20 seeds, 30
+      generations: 1 run solved by cost, 13 by episodes solved).
     - ``exact_generations = 0``: the first generations are the paper's run
       (each program run once from the exact start, nothing counted as a
       robust solution), the rest on episodes: a paper-style start. 0 starts
@@ -147,9 +144,9 @@ class Perturbation:
         return self.slip > 0.0 or self.distance_noise > 0.0
 
     def to_json(self) -> dict:
-        """The settings as JSON; the selection rules only where they differ
-        from the first rule (cost ranking, a random start), so that an
-        experiment of that rule keeps its identity in the results database."""
+        """The settings as JSON; the selection settings only where they differ
+        from the cost ranking from a random start, so that an experiment
+        under those keeps its identity in the results database."""
         data = asdict(self)
         data["start_steps"] = list(self.start_steps)
         for name, first in (("ranking", "cost"), ("exact_generations", 0)):
@@ -159,7 +156,7 @@ class Perturbation:
 
     @classmethod
     def from_json(cls, data: dict) -> "Perturbation":
-        """The inverse of :meth:`to_json`: JSON without a ranking is the first rule's (by cost)."""
+        """The inverse of :meth:`to_json`: JSON without a ranking is the cost ranking's."""
         values = {"ranking": "cost", **data}
         if "start_steps" in values:
             values["start_steps"] = tuple(values["start_steps"])

@@ -245,8 +245,8 @@ def _segment_least(clearance: np.ndarray, ax: float, ay: float, bx: float, by: f
     last = _sample(clearance, ax, ay, bx, by, count, count - 1)
     if last < least:
         least = last
-    # (a for loop that passes over the skipped samples: numba compiled a while loop that jumped ahead to code
-    # up to 13 times slower, always when it loaded that code from its cache; see the README's "Speed")
+    # a for loop that passes over the skipped samples, not a while loop that jumps ahead: numba compiles the
+    # for loop to faster code
     after = 0  # the next sample to read
     for k in range(count):
         if k < after:
