@@ -1,7 +1,8 @@
-"""The README's figure tables are printed from the committed results snapshot by the project's own command:
-a test keeps them equal, so that the README's figures cannot drift from the run that made them."""
+"""The README's and the documentation's figure tables are printed from the committed results snapshot by the
+project's own command: a test keeps them equal, so that the figures cannot drift from the run that made them."""
 
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -10,15 +11,64 @@ from handeye.presentation.markdown import blocks, readme_blocks, render, update_
 
 ROOT = Path(__file__).resolve().parents[1]
 SNAPSHOT = ROOT / "docs" / "results" / "reproduce.json"
+# a generated block: <!-- figures:NAME --> ... <!-- /figures:NAME --> (handeye report --markdown prints them so)
+BLOCK = re.compile(r"<!-- figures:([a-z0-9-]+) -->\n(.*?)<!-- /figures:\1 -->", re.S)
+OPENING = re.compile(r"<!-- figures:([a-z0-9-]+) -->")
+
+
+def _marked_files() -> list[Path]:
+    """README.md and every page of the documentation."""
+    return [ROOT / "README.md", *sorted((ROOT / "docs").rglob("*.md"))]
+
+
+def _printed_blocks() -> dict[str, str]:
+    """What `handeye report docs/results/reproduce.json --markdown` prints, block by block (markers included)."""
+    from typer.testing import CliRunner
+
+    from handeye.cli import app
+
+    done = CliRunner().invoke(app, ["report", str(SNAPSHOT), "--markdown"])
+    assert done.exit_code == 0, done.output
+    printed = {m.group(1): m.group(0) for m in BLOCK.finditer(done.stdout)}
+    assert printed, "report --markdown printed no block"
+    return printed
+
+
+def test_every_generated_block_in_the_readme_and_the_docs_equals_what_report_prints():
+    """Each block of README.md and docs/**/*.md is byte for byte the one `handeye report ... --markdown` prints, no
+    marker is left open, and every printed block is shown somewhere (the README keeps the headline tables, the
+    documentation the rest)."""
+    printed = _printed_blocks()
+    shown = set()
+    fix = "run `handeye report docs/results/reproduce.json --update FILE` for README.md and each docs page with markers"
+    for path in _marked_files():
+        text = path.read_text(encoding="utf-8")
+        found = {m.group(1): m.group(0) for m in BLOCK.finditer(text)}
+        name = path.relative_to(ROOT)
+        unclosed = sorted(set(OPENING.findall(text)) - set(found))
+        assert not unclosed, f"{name}: markers without their pair: {unclosed}"
+        for block, body in found.items():
+            assert block in printed, f"{name}: block {block!r} is not one that report --markdown prints"
+            assert body == printed[block], f"{name}: block {block!r} is stale: {fix}"
+        shown |= set(found)
+    assert shown == set(printed), f"blocks printed but shown nowhere: {sorted(set(printed) - shown)}"
+
+
+def test_the_readme_keeps_the_headline_results():
+    """Table 1 (the paper's protocol and at scale), Table 2 and the verdicts stay in the README itself."""
+    readme = {m.group(1) for m in BLOCK.finditer((ROOT / "README.md").read_text(encoding="utf-8"))}
+    assert {"table1-protocol", "table1-scale", "table2", "verdicts"} <= readme
 
 
 def test_the_readmes_figure_tables_equal_what_the_snapshot_prints():
+    """The README's blocks (a part of them: the rest are in the documentation, see the test above) equal the tables
+    the snapshot gives through the module itself."""
     snapshot = json.loads(SNAPSHOT.read_text())
     readme = readme_blocks((ROOT / "README.md").read_text())
     fresh = blocks(snapshot)
-    assert set(fresh) == set(readme), "README markers and the snapshot's tables differ: run `handeye report docs/results/reproduce.json --update README.md`"
-    for name, table in fresh.items():
-        assert readme[name] == table, f"README block {name!r} is stale: run `handeye report docs/results/reproduce.json --update README.md`"
+    assert readme and set(readme) <= set(fresh), "README markers the snapshot has no table for: run `handeye report docs/results/reproduce.json --update README.md`"
+    for name, table in readme.items():
+        assert fresh[name] == table, f"README block {name!r} is stale: run `handeye report docs/results/reproduce.json --update README.md`"
 
 
 def test_update_rewrites_only_the_marked_blocks():
