@@ -1,9 +1,9 @@
 """Writing files so that a crash leaves the old file or the new one, never half of one,
-and checking where a command will write before it does any work.
+and checking where a command will write (or what it will read) before it does any work.
 
-Only regular files are written. A device node, a FIFO or a socket is refused by
-name (writing over one would replace it with a regular file). A symbolic link is
-followed: the link stays, its target is written."""
+Only regular files are read or written. A device node, a FIFO or a socket is refused by
+name (writing over one would replace it with a regular file; reading one could block
+forever). A symbolic link is followed: the link stays, its target is read or written."""
 
 from __future__ import annotations
 
@@ -66,6 +66,58 @@ def _long_name(path: Path) -> str | None:
     if len(os.fsencode(str(path))) >= path_max:
         return f"path too long: {len(os.fsencode(str(path)))} bytes, under {path_max} must be"
     return None
+
+
+class InputError(ValueError):
+    """An input path that is not a regular file a command can read; the message names it and why
+    (``problem`` alone, without the path, for callers that name the file their own way)."""
+
+    def __init__(self, path: str | Path, problem: str):
+        self.path, self.problem = str(path), problem
+        super().__init__(f"{path}: {problem}")
+
+
+def check_input_file(path: str | Path, missing: str = "no such file", folder: str = "is a folder, not a file") -> Path:
+    """``path`` if it is a regular file (or a link to one); :class:`InputError` naming it otherwise: ``missing``,
+    ``folder``, a device node, FIFO or socket ("is a FIFO, not a regular file"), a dangling link or a link loop,
+    a name too long, a folder that cannot be entered."""
+    path = Path(path)
+    too_long = _long_name(path)
+    if too_long:
+        raise InputError(path, too_long)
+    try:
+        mode = os.stat(path).st_mode
+    except (FileNotFoundError, NotADirectoryError):
+        if os.path.islink(path):
+            raise InputError(path, f"is a symbolic link to {os.readlink(path)}, which does not exist") from None
+        raise InputError(path, missing) from None
+    except OSError as exc:
+        if exc.errno == errno.ELOOP:
+            raise InputError(path, "is a loop of symbolic links") from None
+        if exc.errno == errno.ENAMETOOLONG:
+            raise InputError(path, "file name too long") from None
+        raise InputError(path, f"cannot be read: {exc.strerror or exc}") from None
+    if stat.S_ISDIR(mode):
+        raise InputError(path, folder)
+    if not stat.S_ISREG(mode):
+        raise InputError(path, f"is a {_kind(mode)}, not a regular file")
+    return path
+
+
+def utf8_problem(exc: UnicodeDecodeError, kind: str = "") -> str:
+    """What a file's bytes are, said plainly, when they are not UTF-8 text: UTF-16 or UTF-32 (by a byte-order
+    mark, or by the zero bytes of mostly-ASCII text), or the first byte that is not UTF-8 and its line."""
+    data = bytes(exc.object)
+    what = f"not UTF-8 {kind} text" if kind else "not UTF-8 text"
+    for mark, name in ((b"\xff\xfe\x00\x00", "UTF-32"), (b"\x00\x00\xfe\xff", "UTF-32"), (b"\xff\xfe", "UTF-16"), (b"\xfe\xff", "UTF-16")):
+        if data.startswith(mark):
+            return f"{what}: it is {name}, by its byte-order mark; save it as UTF-8"
+    head = data[:200]
+    if len(head) >= 4 and (head[1::2].count(0) > len(head) // 4 or head[0::2].count(0) > len(head) // 4):
+        return f"{what}: it looks like UTF-16 (every other byte zero); save it as UTF-8"
+    line = data[: exc.start].count(b"\n") + 1
+    column = exc.start - (data.rfind(b"\n", 0, exc.start) + 1) + 1
+    return f"{what}: byte 0x{data[exc.start]:02x} at line {line}, column {column} is not UTF-8"
 
 
 def _output_target(path: Path) -> Path:

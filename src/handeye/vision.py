@@ -149,12 +149,14 @@ def _stderr_caught():
 
 def read_image(path: str | Path) -> np.ndarray:
     """A BGR uint8 frame from a PNG or JPEG file; ValueError naming the file and
-    what is wrong otherwise (missing, a folder, unreadable, not an image, greyscale)."""
+    what is wrong otherwise (missing, a folder, a FIFO or device, unreadable, not an image, greyscale)."""
+    from handeye.files import InputError, check_input_file
+
     path = Path(path)
-    if not path.exists():
-        raise ValueError(f"{path}: no such image file")
-    if path.is_dir():
-        raise ValueError(f"{path}: is a folder, not an image file")
+    try:
+        check_input_file(path, missing="no such image file", folder="is a folder, not an image file")
+    except InputError as exc:
+        raise ValueError(str(exc)) from None
     try:
         data = np.fromfile(str(path), dtype=np.uint8)
     except OSError as exc:

@@ -380,7 +380,7 @@ def test_a_wall_4_mm_or_more_thick_is_a_wall_and_a_thin_part_out_of_view_does_no
 
 def test_a_picture_under_another_name_is_named_as_a_picture(tmp_path):
     """A PNG saved as fake.txt, given where a scene goes, said "'utf-8' codec can't decode"; now it names the
-    picture's kind and the suffix to give it. Text that is not UTF-8 is still "cannot be read"."""
+    picture's kind and the suffix to give it. Text that is not UTF-8 is still "cannot be read", and says so without the codec's words."""
     import cv2
     import numpy as np
 
@@ -394,7 +394,7 @@ def test_a_picture_under_another_name_is_named_as_a_picture(tmp_path):
         load_scene(gif)
     latin = tmp_path / "latin.toml"
     latin.write_bytes("name = \"caf\xe9\"".encode("latin-1"))
-    with pytest.raises(SceneError, match="cannot be read: 'utf-8' codec"):
+    with pytest.raises(SceneError, match="cannot be read: not UTF-8 TOML text: byte 0xe9 at line 1, column 12 is not UTF-8"):
         load_scene(latin)
 
 

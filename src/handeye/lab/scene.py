@@ -20,6 +20,7 @@ import numpy as np
 import shapely
 import tomli_w
 
+from handeye.files import InputError, check_input_file, utf8_problem
 from handeye.geometry import lattice_axes
 from handeye.lab import world
 from handeye.lab.arm import ArmParams, ServoParams, servo_envelope
@@ -122,10 +123,11 @@ def load_scene(name_or_path: str | Path) -> Scene:
         path = Path(name_or_path)
         if path.suffix.lower() in PICTURE_SUFFIXES:
             raise SceneError(text_name, "", f"is a picture; this needs a scene: a built-in name ({', '.join(BUILTIN)}) or a TOML scene file")
-        if not path.exists():
-            raise SceneError(text_name, "", f"no such scene file (built-in scenes: {', '.join(BUILTIN)}; older versions: {', '.join(OLDER)})")
-        if path.is_dir():
-            raise SceneError(text_name, "", "is a directory, not a scene file")
+        try:
+            check_input_file(path, missing=f"no such scene file (built-in scenes: {', '.join(BUILTIN)}; older versions: {', '.join(OLDER)})",
+                             folder="is a directory, not a scene file")
+        except InputError as exc:
+            raise SceneError(text_name, "", exc.problem) from None
         try:
             size = path.stat().st_size
         except OSError as exc:
@@ -136,20 +138,24 @@ def load_scene(name_or_path: str | Path) -> Scene:
         text = path.read_text(encoding="utf-8-sig")  # a byte-order mark some editors write is not TOML's
     except UnicodeDecodeError as exc:
         kind = _picture_kind(path)
-        if kind:
+        if kind in FRAME_KINDS:
             raise SceneError(str(path), "", f"holds a {kind} picture under a {path.suffix or 'suffix-less'} name: name it .{kind.lower()} to give it as a frame, or give a TOML scene file") from None
-        raise SceneError(str(path), "", f"cannot be read: {exc}") from None
+        if kind:
+            raise SceneError(str(path), "", f"cannot be read: it is a {kind} picture, not a TOML scene (and no camera frame either: those are {', '.join(FRAME_KINDS[:-1])} or {FRAME_KINDS[-1]})") from None
+        raise SceneError(str(path), "", f"cannot be read: {utf8_problem(exc, 'TOML')}") from None
     except OSError as exc:
         raise SceneError(str(path), "", f"cannot be read: {exc}") from None
     return parse_scene(text, source=text_name if named else str(path))
 
 
-_PICTURE_MAGIC = ((b"\x89PNG\r\n\x1a\n", "PNG"), (b"\xff\xd8\xff", "JPEG"), (b"BM", "BMP"), (b"II*\x00", "TIFF"), (b"MM\x00*", "TIFF"))
+_PICTURE_MAGIC = ((b"\x89PNG\r\n\x1a\n", "PNG"), (b"\xff\xd8\xff", "JPEG"), (b"BM", "BMP"), (b"II*\x00", "TIFF"), (b"MM\x00*", "TIFF"),
+                  (b"GIF87a", "GIF"), (b"GIF89a", "GIF"))
+FRAME_KINDS = ("PNG", "JPEG", "BMP", "TIFF", "WebP")  # the pictures a command takes as a camera frame (PICTURE_SUFFIXES')
 
 
 def _picture_kind(path: Path) -> str | None:
-    """The kind of camera frame (:data:`PICTURE_SUFFIXES`'s: PNG, JPEG, BMP, TIFF, WebP) a file's first bytes say
-    it is, or None."""
+    """The kind of picture a file's first bytes say it is (a camera frame's, :data:`FRAME_KINDS`, or a GIF),
+    or None."""
     try:
         with open(path, "rb") as f:
             head = f.read(12)

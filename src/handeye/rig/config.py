@@ -52,6 +52,7 @@ from typing import Any
 
 import numpy as np
 
+from handeye.files import InputError, check_input_file, utf8_problem
 from handeye.rig.errors import RigFileError
 from handeye.robot import STEP_DEGREES
 from handeye.vision import VisionParams
@@ -333,12 +334,14 @@ def parse_rig(text: str, source: str = "<string>") -> RigFile:
 def load_rig(path: str | Path) -> RigFile:
     """A rig file by path; :class:`RigFileError` naming the file otherwise."""
     path = Path(path)
-    if not path.exists():
-        raise RigFileError(str(path), "", "no such rig file")
-    if path.is_dir():
-        raise RigFileError(str(path), "", "is a directory, not a rig file")
+    try:
+        check_input_file(path, missing="no such rig file", folder="is a directory, not a rig file")
+    except InputError as exc:
+        raise RigFileError(str(path), "", exc.problem) from None
     try:
         text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
+    except UnicodeDecodeError as exc:
+        raise RigFileError(str(path), "", f"cannot be read: {utf8_problem(exc, 'TOML')}") from None
+    except OSError as exc:
         raise RigFileError(str(path), "", f"cannot be read: {exc}") from None
     return parse_rig(text, source=str(path))

@@ -143,10 +143,21 @@ class Recording:
     """A recording read back and checked."""
 
     def __init__(self, path: str | Path):
+        from handeye.files import InputError, check_input_file
+
         self.path = Path(path)
         where = str(self.path)
-        if not self.path.exists():
-            raise RigFileError(where, "", "no such recording")
+        try:
+            check_input_file(self.path, missing="no such recording", folder="is a folder, not a recording")
+        except InputError as exc:
+            raise RigFileError(where, "", exc.problem) from None
+        try:
+            with open(self.path, "rb") as handle:
+                head = handle.read(4)
+        except OSError as exc:
+            raise RigFileError(where, "", f"cannot be read: {exc.strerror or exc}") from None
+        if head != b"PK\x03\x04":  # np.load would take it for a .npy array or a pickle, and say so
+            raise RigFileError(where, "", "not a handeye recording (.npz): one is written by `handeye rig record -o FILE.npz`")
         try:
             with np.load(self.path, allow_pickle=False) as data:
                 meta = json.loads(bytes(data["meta"]).decode())

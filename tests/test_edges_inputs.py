@@ -1,0 +1,292 @@
+"""Input files at their edges: a FIFO, a name too long, a picture whose header claims a huge size, a file nested
+500 deep, numbers past any bench's, text that is not UTF-8, a replay file that is no recording. Each is refused
+in one clear line naming the file (and the key), exit 2, no traceback, without hanging or decoding gigabytes."""
+
+from __future__ import annotations
+
+import errno
+import json
+import math
+import os
+import re
+import struct
+import subprocess
+import sys
+import threading
+import time
+import zlib
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+import tomli_w
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from typer.testing import CliRunner
+
+from handeye.cli import app
+from handeye.lab.scene import SceneError, load_scene, parse_scene
+from handeye.rig.config import load_rig, parse_rig
+from handeye.rig.errors import RigFileError
+from handeye.vision import read_image
+
+REPO = Path(__file__).resolve().parents[1]
+
+RIG = """
+[servo]
+port = "/dev/ttyUSB0"
+baud = 115200
+
+[shoulder]
+channel = 0
+pulse_at = [[0, 600], [90, 1500], [180, 2400]]
+range = [0, 180]
+
+[elbow]
+channel = 1
+pulse_at = [[-90, 2400], [90, 600]]
+range = [-90, 90]
+
+[wrist]
+channel = 2
+pulse_at = [[-90, 600], [90, 2400]]
+range = [-90, 90]
+
+[camera]
+device = 0
+width = 320
+height = 240
+
+[scene]
+initial = [90, -45, -45]
+"""
+
+
+def invoke(*args):
+    done = CliRunner().invoke(app, [str(a) for a in args])
+    assert done.exception is None or isinstance(done.exception, SystemExit), done.exception
+    return done
+
+
+def run_cli(*args):
+    """The command line in its own process: what reaches file descriptor 2 (OpenCV's and libpng's own lines too)."""
+    return subprocess.run([sys.executable, "-m", "handeye.cli", *map(str, args)], capture_output=True, text=True)
+
+
+@pytest.fixture
+def no_table(monkeypatch):
+    """Fail the test if a command gets as far as the look-up table (building one takes a minute)."""
+    def refuse(*args, **kwargs):
+        raise AssertionError("the command reached the look-up table")
+
+    monkeypatch.setattr("handeye.study.worlds.table_for", refuse)
+    monkeypatch.setattr("handeye.study.rig.table_for", refuse)
+
+
+def png_header(path: Path, width: int, height: int) -> Path:
+    """A PNG whose header claims ``width`` x ``height`` RGB pixels, with one small (wrong) data chunk."""
+    def chunk(kind: bytes, data: bytes) -> bytes:
+        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data) & 0xFFFFFFFF)
+
+    header = struct.pack(">IIBBBBB", width, height, 8, 2, 0, 0, 0)
+    path.write_bytes(b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", header) + chunk(b"IDAT", zlib.compress(bytes(100))) + chunk(b"IEND", b""))
+    return path
+
+
+def one_line_error(done, *words):
+    assert done.exit_code == 2, done.output
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: "), done.stderr
+    for word in words:
+        assert word in lines[0], (word, lines[0])
+    return lines[0]
+
+
+# -- FIFOs ----------------------------------------------------------------------------
+class Feeder:
+    """A writer for a FIFO: should the command under test open the FIFO to read it (the old behaviour), it gets
+    ``data`` and an end of file instead of waiting forever; nothing is written when no one reads."""
+
+    def __init__(self, path: Path, data: bytes = b"junk"):
+        self.path, self.data, self.fed = path, data, False
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+
+    def _run(self):
+        while not self._stop.is_set():
+            try:
+                fd = os.open(self.path, os.O_WRONLY | os.O_NONBLOCK)  # ENXIO while no one has it open to read
+            except OSError as exc:
+                if exc.errno != errno.ENXIO:
+                    return
+                time.sleep(0.005)
+                continue
+            try:
+                os.set_blocking(fd, True)
+                os.write(fd, self.data)
+            except OSError:
+                pass
+            finally:
+                os.close(fd)
+            self.fed = True
+
+    def stop(self):
+        self._stop.set()
+        self._thread.join()
+
+
+@pytest.fixture
+def fifo(tmp_path):
+    made = []
+
+    def make(name: str) -> Path:
+        path = tmp_path / name
+        os.mkfifo(path)
+        made.append(Feeder(path))
+        return path
+
+    yield make
+    for feeder in made:
+        feeder.stop()
+        assert not feeder.fed, f"{feeder.path} was opened to be read"
+
+
+@pytest.mark.parametrize("command, name", [
+    (("scene", "show", "{fifo}"), "scene.toml"),
+    (("evolve", "{fifo}"), "scene.toml"),
+    (("see", "{fifo}"), "frame.png"),
+    (("evolve", "{fifo}"), "frame.png"),
+    (("rig", "check", "{fifo}"), "rig.toml"),
+    (("rig", "check", "replay:{fifo}"), "session.npz"),
+])
+def test_a_fifo_given_as_input_is_named_as_one(fifo, no_table, command, name):
+    """A FIFO was "no such file", or was opened and waited on forever: now it is named for what it is."""
+    path = fifo(name)
+    done = invoke(*[a.format(fifo=path) for a in command])
+    one_line_error(done, f"{path}: is a FIFO, not a regular file")
+
+
+def test_the_loaders_name_a_fifo(fifo):
+    scene, frame, rig, replay = fifo("s.toml"), fifo("f.png"), fifo("r.toml"), fifo("r.npz")
+    from handeye.rig.record import Recording
+
+    with pytest.raises(SceneError, match="is a FIFO, not a regular file"):
+        load_scene(scene)
+    with pytest.raises(ValueError, match="is a FIFO, not a regular file"):
+        read_image(frame)
+    with pytest.raises(RigFileError, match="is a FIFO, not a regular file"):
+        load_rig(rig)
+    with pytest.raises(RigFileError, match="is a FIFO, not a regular file"):
+        Recording(replay)
+
+
+def test_links_to_inputs_are_followed_and_broken_ones_named(tmp_path):
+    (tmp_path / "rig.toml").write_text(RIG)
+    (tmp_path / "link.toml").symlink_to("rig.toml")
+    assert load_rig(tmp_path / "link.toml").servo.baud == 115200
+    (tmp_path / "broken.toml").symlink_to("nowhere.toml")
+    with pytest.raises(RigFileError, match="broken.toml: is a symbolic link to nowhere.toml, which does not exist"):
+        load_rig(tmp_path / "broken.toml")
+    (tmp_path / "a.toml").symlink_to("b.toml")
+    (tmp_path / "b.toml").symlink_to("a.toml")
+    with pytest.raises(SceneError, match="a.toml: is a loop of symbolic links"):
+        load_scene(tmp_path / "a.toml")
+
+
+# -- names too long ---------------------------------------------------------------------
+@pytest.mark.parametrize("command, suffix", [
+    (("scene", "show", "{long}"), ".toml"),
+    (("evolve", "{long}"), ".toml"),
+    (("see", "{long}"), ".png"),
+    (("evolve", "{long}"), ".png"),
+    (("rig", "check", "{long}"), ".toml"),
+    (("rig", "check", "replay:{long}"), ".npz"),
+])
+def test_an_input_name_too_long_is_refused_in_one_line(tmp_path, no_table, command, suffix):
+    long = tmp_path / ("n" * 300 + suffix)
+    done = invoke(*[a.format(long=long) for a in command])
+    one_line_error(done, str(long), "file name too long")
+
+
+@settings(max_examples=40, deadline=None)
+@given(size=st.integers(256, 1000), char=st.sampled_from("né日"))
+def test_every_name_over_the_limit_is_refused_by_both_loaders(size, char):
+    name = char * (size // len(char.encode())) + "x" * (size % len(char.encode()))
+    for path in (Path("/tmp") / (name + ".toml"), Path("/tmp") / name / "scene.toml"):
+        with pytest.raises(SceneError, match="file name too long"):
+            load_scene(path)
+        with pytest.raises(ValueError, match="file name too long"):
+            read_image(path.with_suffix(".png"))
+
+
+# -- pictures: their size by the header, OpenCV's log kept out ---------------------------------
+
+
+# -- nesting ---------------------------------------------------------------------------
+def deep(depth: int, key: str = "x") -> str:
+    return f"{key} = " + "[" * depth + "]" * depth + "\n"
+
+
+leaves = st.one_of(st.integers(-10**6, 10**6), st.text(st.sampled_from("[]{}#'\"\\ab\n"), max_size=8), st.booleans())
+arrays = st.recursive(leaves, lambda inner: st.lists(inner, max_size=3), max_leaves=30)
+keys = st.sampled_from(["x", "y", "a b", "[k]"])  # a quoted key may hold brackets too
+
+
+def depth_of(value) -> int:
+    return 1 + max((depth_of(v) for v in value), default=0) if isinstance(value, list) else 0
+
+
+# -- numbers: one validator for scenes and rig files --------------------------------------
+def problem(error):
+    return str(error.value).split(": ", 2)[-1]
+
+
+reals = st.one_of(st.integers(-10**30, 10**30), st.floats(allow_nan=True, allow_infinity=True), st.booleans(), st.text(max_size=3), st.none())
+
+
+SCENE = 'name = "s"\ninitial = [90.0, -45.0, -45.0]\n[target]\ncenter = [250.0, 60.0]\nradius = {value}\n'
+
+
+# -- text that is not UTF-8, pictures that are not scenes, replays that are not recordings ----------------
+def test_a_utf16_scene_or_rig_file_is_named_as_not_utf8_toml(tmp_path):
+    for name, loader, error in (("s.toml", load_scene, SceneError), ("r.toml", load_rig, RigFileError)):
+        path = tmp_path / name
+        path.write_bytes('name = "x"\n'.encode("utf-16"))
+        with pytest.raises(error, match=f"{name}: cannot be read: not UTF-8 TOML text: it is UTF-16, by its byte-order mark; save it as UTF-8$"):
+            loader(path)
+        path.write_bytes('name = "caf\xe9"\n'.encode("latin-1"))
+        with pytest.raises(error, match="not UTF-8 TOML text: byte 0xe9 at line 1, column 12 is not UTF-8$"):
+            loader(path)
+        assert "codec" not in one_line_error(invoke("scene" if error is SceneError else "rig", "show" if error is SceneError else "check", path))
+
+
+def test_a_gif_where_a_scene_goes_is_named_as_a_gif(tmp_path, no_table):
+    from PIL import Image
+
+    gif = tmp_path / "anim.gif"
+    Image.new("RGB", (320, 240), (200, 100, 50)).save(gif)
+    for command in (("scene", "show", gif), ("evolve", gif), ("run", "s+", gif)):
+        line = one_line_error(invoke(*command), f"{gif}: cannot be read: it is a GIF picture, not a TOML scene")
+        assert "codec" not in line and "PNG, JPEG, BMP, TIFF or WebP" in line
+
+
+def test_a_replay_file_that_is_no_recording_says_so(tmp_path):
+    """`rig jog replay:PNG` gave numpy's advice to load it with allow_pickle; an .npy array was a traceback."""
+    png = tmp_path / "frame.png"
+    cv2.imwrite(str(png), np.zeros((4, 4, 3), np.uint8))
+    npy = tmp_path / "array.npy"
+    np.save(npy, np.zeros(3))
+    for path in (png, npy):
+        for command in (("rig", "jog", f"replay:{path}", "shoulder", "+", "-o", tmp_path / "jog"), ("rig", "check", f"replay:{path}")):
+            line = one_line_error(invoke(*command), f"{path}: not a handeye recording (.npz)")
+            assert "pickle" not in line
+
+
+# -- dead code, and what comments cite --------------------------------------------------
+
+
+OWN = ["files.py", "values.py", "vision.py", "lab/scene.py", "rig/config.py", "rig/record.py"]
+
+
