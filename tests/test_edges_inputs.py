@@ -29,7 +29,7 @@ from handeye.cli import app
 from handeye.lab.scene import SceneError, load_scene, parse_scene
 from handeye.rig.config import load_rig, parse_rig
 from handeye.rig.errors import RigFileError
-from handeye.vision import read_image
+from handeye.vision import MAX_FRAME_SIDE, read_image
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -222,6 +222,80 @@ def test_every_name_over_the_limit_is_refused_by_both_loaders(size, char):
 
 
 # -- pictures: their size by the header, OpenCV's log kept out ---------------------------------
+@pytest.mark.parametrize("command", [("see", "{png}"), ("evolve", "{png}"), ("run", "s+", "{png}"), ("show", "s+", "{png}", "-o", "{tmp}/x.gif")])
+def test_a_header_claiming_a_huge_picture_is_refused_by_its_size(tmp_path, no_table, command):
+    """100000 x 100000 px by its header: OpenCV's CV_IO_MAX_IMAGE_PIXELS assertion (a traceback) before; now the file and its size named."""
+    png = png_header(tmp_path / "huge.png", 100_000, 100_000)
+    done = invoke(*[a.format(png=png, tmp=tmp_path) for a in command])
+    line = one_line_error(done, f"{png}: the picture is 100000 x 100000 px")
+    assert "CV_IO_MAX_IMAGE_PIXELS" not in line
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(width=st.integers(1, 2**31 - 1), height=st.integers(1, 2**31 - 1))
+def test_read_image_refuses_any_other_size_by_the_header(tmp_path, width, height):
+    """With the camera's size, any other header is refused naming both sizes; without it, one past MAX_FRAME_SIDE a
+    side is. Nothing is decoded: a 2**31-pixel-wide header costs what a small one does."""
+    png = png_header(tmp_path / "frame.png", width, height)
+    if (width, height) != (320, 240):
+        with pytest.raises(ValueError, match=f"frame.png: the picture is {width} x {height} px, not the camera's 320 x 240"):
+            read_image(png, size=(320, 240))
+    if max(width, height) > MAX_FRAME_SIDE:
+        with pytest.raises(ValueError, match=f"the picture is {width} x {height} px by its header, larger than any camera frame"):
+            read_image(png)
+
+
+def test_read_image_with_the_camera_size_reads_a_frame_of_that_size(tmp_path):
+    frame = np.zeros((240, 320, 3), np.uint8)
+    frame[..., 2] = 200
+    for suffix in (".png", ".bmp", ".tif", ".webp", ".jpg"):
+        path = tmp_path / f"frame{suffix}"
+        assert cv2.imwrite(str(path), frame)
+        assert read_image(path, size=(320, 240)).shape == (240, 320, 3)
+        assert cv2.imwrite(str(path), cv2.resize(frame, (640, 480)))
+        with pytest.raises(ValueError, match="is 640 x 480 px, not the camera's 320 x 240"):
+            read_image(path, size=(320, 240))
+
+
+@pytest.mark.xfail(strict=True, reason="needs the command line's `see` to call read_image(image, size=the camera's (320, 240))")
+def test_see_refuses_a_frame_that_is_not_the_cameras_size(tmp_path):
+    """The README: a picture that is not the camera's 320 x 240 is bad input, as from evolve, run and show."""
+    path = tmp_path / "big.png"
+    cv2.imwrite(str(path), np.full((480, 640, 3), (40, 120, 200), np.uint8))
+    one_line_error(invoke("see", path), f"{path}: the picture is 640 x 480 px, not the camera's 320 x 240")
+
+
+@pytest.mark.parametrize("command", [("evolve", "{png}"), ("run", "s+", "{png}"), ("show", "s+", "{png}", "-o", "{tmp}/x.gif")])
+def test_evolve_run_and_show_refuse_a_frame_that_is_not_the_cameras_size(tmp_path, no_table, command):
+    png = tmp_path / "big.png"
+    cv2.imwrite(str(png), np.full((480, 640, 3), (40, 120, 200), np.uint8))
+    one_line_error(invoke(*[a.format(png=png, tmp=tmp_path) for a in command]), "640 x 480 px, not the camera's 320 x 240")
+
+
+def test_opencvs_own_log_is_kept_out_of_the_message(tmp_path):
+    """A damaged BMP: OpenCV logged "[ERROR:0@0.4] global loadsave.cpp:1377 imdecode_ ... can't read header" to stderr,
+    which the reader caught and put inside its error message."""
+    bmp = tmp_path / "junk.bmp"
+    bmp.write_bytes(b"BM" + b"\xff" * 60)
+    with pytest.raises(ValueError) as info:
+        read_image(bmp)
+    message = str(info.value)
+    assert message.startswith(f"{bmp}: not an image OpenCV can read") and "loadsave" not in message and "[ERROR" not in message, message
+    done = run_cli("see", bmp)
+    assert done.returncode == 2
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and "not an image OpenCV can read" in lines[0] and "loadsave" not in done.stderr, done.stderr
+
+
+def test_libpngs_complaint_is_still_told(tmp_path):
+    """What libpng says of a damaged PNG (not OpenCV's log) stays in the one line."""
+    ok, data = cv2.imencode(".png", np.full((240, 320, 3), 90, np.uint8))
+    damaged = bytearray(data.tobytes())
+    damaged[20] ^= 0xFF  # the header's checksum no longer matches
+    path = tmp_path / "crc.png"
+    path.write_bytes(bytes(damaged))
+    with pytest.raises(ValueError, match="libpng error: IHDR: CRC error"):
+        read_image(path)
 
 
 # -- nesting ---------------------------------------------------------------------------

@@ -16,6 +16,7 @@ Positions are sub-pixel: intensity-weighted centroids over each blob.
 from __future__ import annotations
 
 import os
+import re
 import sys
 import tempfile
 from contextlib import contextmanager
@@ -147,9 +148,35 @@ def _stderr_caught():
             caught[0] = sink.read()
 
 
-def read_image(path: str | Path) -> np.ndarray:
-    """A BGR uint8 frame from a PNG or JPEG file; ValueError naming the file and
-    what is wrong otherwise (missing, a folder, a FIFO or device, unreadable, not an image, greyscale)."""
+#: [px] the widest and tallest frame read: an 8K camera's (a rig file's camera is at most this, too)
+MAX_FRAME_SIDE = 8192
+_FRAME_FORMATS = "PNG, JPEG, BMP, TIFF or WebP"
+_CV2_LOG = re.compile(r"^\[\s*(?:FATAL|ERROR|WARN|INFO|DEBUG|VERBOSE)\s*:")  # OpenCV's own log lines: "[ WARN:0@0.1] global ..."
+
+
+def _header_size(path: Path) -> tuple[int, int] | None:
+    """(width, height) [px] as the file's header gives them, read without decoding the pixels (Pillow reads only
+    the header), or None where Pillow does not know the format or the header is broken (OpenCV then decides)."""
+    from PIL import Image, UnidentifiedImageError
+
+    limit = Image.MAX_IMAGE_PIXELS
+    try:
+        Image.MAX_IMAGE_PIXELS = None  # the size is what is wanted: Pillow's bomb check would hide it in an error
+        with Image.open(path) as picture:
+            return tuple(int(v) for v in picture.size)  # type: ignore[return-value]
+    except (UnidentifiedImageError, OSError, ValueError, SyntaxError, EOFError, IndexError, TypeError):
+        return None
+    finally:
+        Image.MAX_IMAGE_PIXELS = limit
+
+
+def read_image(path: str | Path, size: tuple[int, int] | None = None) -> np.ndarray:
+    """A BGR uint8 frame from a PNG, JPEG, BMP, TIFF or WebP file; ValueError naming the file and what is wrong
+    otherwise (missing, a folder, a FIFO or device, unreadable, not an image, greyscale, of another size).
+
+    ``size``: (width, height) [px] the frame must have, the camera's, checked by the file's header before the
+    pixels are decoded. Without it, a header larger than :data:`MAX_FRAME_SIDE` a side is refused the same way
+    (OpenCV would refuse to decode it with an assertion, or decode gigabytes)."""
     from handeye.files import InputError, check_input_file
 
     path = Path(path)
@@ -157,18 +184,37 @@ def read_image(path: str | Path) -> np.ndarray:
         check_input_file(path, missing="no such image file", folder="is a folder, not an image file")
     except InputError as exc:
         raise ValueError(str(exc)) from None
+    header = _header_size(path)
+    if header is not None:
+        width, height = header
+        if size is not None and (width, height) != tuple(size):
+            raise ValueError(f"{path}: the picture is {width} x {height} px, not the camera's {size[0]} x {size[1]} "
+                             "(give a frame from the camera, uncropped and unscaled)")
+        if max(width, height) > MAX_FRAME_SIDE:
+            raise ValueError(f"{path}: the picture is {width} x {height} px by its header, larger than any camera frame "
+                             f"(at most {MAX_FRAME_SIDE} x {MAX_FRAME_SIDE}; the lab's camera gives 320 x 240)")
     try:
         data = np.fromfile(str(path), dtype=np.uint8)
     except OSError as exc:
         raise ValueError(f"{path}: cannot be read: {exc.strerror or exc}") from None
     if not data.size:
-        raise ValueError(f"{path}: is empty, not an image (PNG or JPEG expected)")
-    with _stderr_caught() as caught:
-        raw = cv2.imdecode(data, cv2.IMREAD_UNCHANGED)
-        image = cv2.imdecode(data, cv2.IMREAD_COLOR) if raw is not None else None
+        raise ValueError(f"{path}: is empty, not an image ({_FRAME_FORMATS} expected)")
+    level = cv2.utils.logging.getLogLevel()
+    cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_SILENT)  # OpenCV's log is not for the user's message
+    try:
+        with _stderr_caught() as caught:
+            raw = cv2.imdecode(data, cv2.IMREAD_UNCHANGED)
+            image = cv2.imdecode(data, cv2.IMREAD_COLOR) if raw is not None else None
+    except cv2.error:  # an image OpenCV will not decode (its size, say, where no header told it): as one it cannot read
+        raw = image = None
+    finally:
+        cv2.utils.logging.setLogLevel(level)
     if image is None:
-        complaint = " ".join(line.strip() for line in caught().splitlines() if line.strip())
-        raise ValueError(f"{path}: not an image OpenCV can read (PNG or JPEG expected{'; ' + complaint if complaint else ''})")
+        complaint = " ".join(line.strip() for line in caught().splitlines() if line.strip() and not _CV2_LOG.match(line.strip()))
+        raise ValueError(f"{path}: not an image OpenCV can read ({_FRAME_FORMATS} expected{'; ' + complaint if complaint else ''})")
+    if size is not None and image.shape[:2] != (size[1], size[0]):  # a format whose header Pillow does not read
+        raise ValueError(f"{path}: the picture is {image.shape[1]} x {image.shape[0]} px, not the camera's {size[0]} x {size[1]} "
+                         "(give a frame from the camera, uncropped and unscaled)")
     channels = 1 if raw.ndim == 2 else raw.shape[2]
     if channels < 3 or (np.array_equal(image[:, :, 0], image[:, :, 1]) and np.array_equal(image[:, :, 1], image[:, :, 2])):
         raise ValueError(f"{path}: is a greyscale image{'' if channels < 3 else ' (its three channels are equal)'}; the vision system needs a colour (BGR) camera frame")
