@@ -7,7 +7,7 @@ import typing
 import pytest
 from typer.testing import CliRunner
 
-from handeye import cli
+from handeye.cli import common, programs, scenes, studies
 from handeye.cli import app
 
 
@@ -15,16 +15,6 @@ def invoke(*args):
     done = CliRunner().invoke(app, [str(a) for a in args])
     assert done.exception is None or isinstance(done.exception, SystemExit), done.exception
     return done
-
-
-@pytest.fixture
-def no_table(monkeypatch):
-    """Fail the test if a command gets as far as the look-up table (building one takes a minute)."""
-    def refuse(*args, **kwargs):
-        raise AssertionError("the command reached the look-up table")
-
-    monkeypatch.setattr("handeye.study.worlds.table_for", refuse)
-    monkeypatch.setattr("handeye.study.rig.table_for", refuse)
 
 
 @pytest.mark.parametrize("command", [
@@ -66,9 +56,9 @@ def test_the_choices_are_the_librarys():
     from handeye.planning import METHODS
     from handeye.study.worlds import KINEMATICS
 
-    assert typing.get_args(cli.Kinematics) == KINEMATICS
-    assert typing.get_args(cli.Fitness) == FORMULAS
-    assert typing.get_args(cli.Method) == tuple(METHODS)
+    assert typing.get_args(common.Kinematics) == KINEMATICS
+    assert typing.get_args(programs.Fitness) == FORMULAS
+    assert typing.get_args(programs.Method) == tuple(METHODS)
 
 
 def test_help_keeps_bracketed_units_and_lists_the_choices():
@@ -134,7 +124,9 @@ def test_no_progress_bar_when_the_table_is_cached(monkeypatch):
 
     for sweeps, bar_shown in ((False, False), (True, True)):
         stream = io.StringIO()
-        monkeypatch.setattr(cli, "err", Console(file=stream, force_terminal=False, width=100))
+        console = Console(file=stream, force_terminal=False, width=100)
+        monkeypatch.setattr(common, "err", console)  # the bar's console
+        monkeypatch.setattr(scenes, "err", console)  # the log's
 
         def table_for(scene, rig, progress=None, log=None, **kwargs):
             log("look-up table from the cache: somewhere")
@@ -143,7 +135,7 @@ def test_no_progress_bar_when_the_table_is_cached(monkeypatch):
             return "table", "path", sweeps
 
         monkeypatch.setattr("handeye.study.rig.table_for", table_for)
-        assert cli._table(load_scene("problem1")) == ("table", "path", sweeps)
+        assert scenes._table(load_scene("problem1")) == ("table", "path", sweeps)
         text = stream.getvalue()
         assert "look-up table from the cache" in text
         assert ("calibrating" in text) == bar_shown, text
@@ -160,7 +152,7 @@ def test_reproduce_stage_bars_appear_when_their_stage_reports():
 
     stream = io.StringIO()
     with Progress(TextColumn("{task.description}"), MofNCompleteColumn(), console=Console(file=stream, force_terminal=False, width=100)) as bar:
-        factory = cli._stage_bars(bar)
+        factory = studies._stage_bars(bar)
         factory("calibrating")  # the table came from the cache: its stage never reports
         runs = factory("problem1 (table): GP runs")
         runs(0, 4)
@@ -176,7 +168,7 @@ def test_effort_of_an_experiment_no_run_solved(tmp_path, monkeypatch):
 
     from cli_helpers import tiny_world
 
-    monkeypatch.setattr("handeye.cli._prepare", lambda *a: SimpleNamespace(name="tiny", world=tiny_world("unsolvable", reachable=False)))
+    monkeypatch.setattr("handeye.cli.studies.prepare_world", lambda *a: SimpleNamespace(name="tiny", world=tiny_world("unsolvable", reachable=False)))
     args = ["experiment", "problem1", "--runs", "2", "--workers", "1", "--population", "20", "--generations", "2"]
     done = invoke(*args, "--out", tmp_path / "a")
     assert done.exit_code == 0, done.output
@@ -242,9 +234,9 @@ def test_the_default_program_file_stays_in_its_folder_whatever_the_scene_is_call
 
     for name, stem in (("problem1", "problem1"), ("../../escape", "_.._escape"), ("/tmp/ABSOLUTE", "_tmp_ABSOLUTE"), ("a b\nc\x00d", "a_b_c_d"),
                        ("é" * 120, "_" * 64), ("...", "scene"), ("v1.2+x", "v1.2+x")):
-        assert cli._file_stem(name) == stem
+        assert programs._file_stem(name) == stem
     ctx = SimpleNamespace(params={"scene": "x.toml", "seed": 0, "output": None, "as_json": False})
-    path = cli._default_program_path(ctx, SimpleNamespace(name="../../escape", world=SimpleNamespace(source_hash="abc")), 0)
+    path = programs._default_program_path(ctx, SimpleNamespace(name="../../escape", world=SimpleNamespace(source_hash="abc")), 0)
     assert path.parent.name == "evolved" and path.name.startswith("_.._escape-seed0-") and ".." not in path.parts
 
 
@@ -262,7 +254,7 @@ def test_program_files_that_are_not_utf8_text_are_refused_and_a_byte_order_mark_
     assert done.exit_code == 2 and "--pool" in done.stderr and "is not a UTF-8 text file" in done.stderr, done.stderr
     marked = tmp_path / "bom.sexp"
     marked.write_bytes(b"\xef\xbb\xbf(if-not see? s- e+)\n")
-    assert cli._read_program(str(marked)).tolist() == cli._read_program("(if-not see? s- e+)").tolist()
+    assert programs._read_program(str(marked)).tolist() == programs._read_program("(if-not see? s- e+)").tolist()
 
 
 def test_a_terminal_is_a_program_even_where_a_file_has_its_name(tmp_path, monkeypatch):
@@ -272,9 +264,9 @@ def test_a_terminal_is_a_program_even_where_a_file_has_its_name(tmp_path, monkey
     monkeypatch.chdir(tmp_path)
     (tmp_path / "see?").write_text("(if-and hit? see? s+ s-)")
     (tmp_path / "prog").write_text("(if-and hit? see? s+ s-)")
-    assert cli._read_program("see?").tolist() == parse("see?").tolist()
-    assert cli._read_program(" s+ ").tolist() == parse("s+").tolist()
-    assert cli._read_program("prog").tolist() == parse("(if-and hit? see? s+ s-)").tolist()  # a file by any other name is read
+    assert programs._read_program("see?").tolist() == parse("see?").tolist()
+    assert programs._read_program(" s+ ").tolist() == parse("s+").tolist()
+    assert programs._read_program("prog").tolist() == parse("(if-and hit? see? s+ s-)").tolist()  # a file by any other name is read
     done = invoke("run", str(tmp_path), "problem1")
     assert done.exit_code == 2 and "is a folder" in done.stderr, done.stderr
 
@@ -401,7 +393,7 @@ def test_one_scene_file_spelled_two_ways_is_one_experiment(tmp_path, monkeypatch
     assert scene_key("s.toml") != key  # another file of the same name
     monkeypatch.chdir(tmp_path)
     assert scene_key("problem1") == "problem1" and scene_key("no-such.toml") == "no-such.toml"
-    monkeypatch.setattr("handeye.cli._prepare", lambda *a: SimpleNamespace(name="tiny", world=tiny_world("reachable")))
+    monkeypatch.setattr("handeye.cli.studies.prepare_world", lambda *a: SimpleNamespace(name="tiny", world=tiny_world("reachable")))
     common = ["--workers", "1", "--population", "20", "--generations", "2", "--out", "res", "--json"]
     assert invoke("experiment", "./s.toml", "--runs", "2", *common).exit_code == 0
     import handeye.study.experiment as experiment
@@ -427,7 +419,7 @@ def test_an_interrupted_experiment_under_json_answers_on_stdout(tmp_path, monkey
     def interrupted(*a, **k):
         raise Interrupted(3, 10)
 
-    monkeypatch.setattr("handeye.cli._prepare", lambda *a: SimpleNamespace(name="tiny", world=tiny_world()))
+    monkeypatch.setattr("handeye.cli.studies.prepare_world", lambda *a: SimpleNamespace(name="tiny", world=tiny_world()))
     monkeypatch.setattr("handeye.study.experiment.run_experiment", interrupted)
     done = invoke("experiment", "problem1", "--runs", "10", "--out", tmp_path / "res", "--json")
     assert done.exit_code == 130 and "3 of 10 runs saved" in done.stderr
@@ -520,7 +512,7 @@ def test_ablate_refuses_a_scene_given_twice(tmp_path, no_table, monkeypatch):
 
     done = invoke("ablate", "problem1", "problem1", "--runs", "1", "--out", tmp_path / "abl")
     assert done.exit_code == 2 and "given twice" in done.stderr and not (tmp_path / "abl").exists()
-    monkeypatch.setattr("handeye.cli._prepare", lambda *a: SimpleNamespace(name="tiny", world=tiny_world()))
+    monkeypatch.setattr("handeye.cli.studies.prepare_world", lambda *a: SimpleNamespace(name="tiny", world=tiny_world()))
     done = invoke("ablate", "a.toml", "b.toml", "--runs", "1", "--out", tmp_path / "abl2")
     assert done.exit_code == 2 and "named 'tiny', as another scene given is" in done.stderr, done.stderr
 
@@ -565,7 +557,7 @@ def test_an_interrupted_ablation_counts_the_runs_of_the_whole_ablation(tmp_path,
             raise Interrupted(2, runs)
         return [{"solved_generation": 0, "elite_sizes": [40]} for _ in range(runs)]
 
-    monkeypatch.setattr("handeye.cli._prepare", lambda *a: SimpleNamespace(name="tiny", world=tiny_world()))
+    monkeypatch.setattr("handeye.cli.studies.prepare_world", lambda *a: SimpleNamespace(name="tiny", world=tiny_world()))
     monkeypatch.setattr(ablation, "run_experiment", experiment)
     done = invoke("ablate", "problem1", "--runs", "5", "--workers", "1", "--out", tmp_path / "abl", "--json")
     randoms = len({ablation.random_semantics(s) for s in VARIANTS.values()})

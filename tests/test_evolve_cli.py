@@ -26,7 +26,7 @@ def tiny(monkeypatch, tmp_path):
         prepared.append(scene)
         return SimpleNamespace(name="tiny", world=tiny_world(f"tiny-{kinematics}"))
 
-    monkeypatch.setattr("handeye.cli._prepare", prepare)
+    monkeypatch.setattr("handeye.cli.programs.prepare_world", prepare)
     return prepared
 
 

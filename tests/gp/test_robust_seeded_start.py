@@ -153,7 +153,7 @@ def test_beyond_refuses_bad_pool_draws_and_defaults_to_a_seeded_start():
 
     import inspect
 
-    from handeye.cli import reproduce_command
+    from handeye.cli.studies import reproduce_command
 
     assert Beyond().pool_draws == 100 and Beyond(pool_draws=0).pool_draws == 0
     assert inspect.signature(reproduce_command).parameters["pool_draws"].default.default == Beyond().pool_draws  # reproduce --pool-draws

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from handeye.lab.arm import ServoParams
-from handeye.lab.camera import Camera
+from handeye.lab.camera import Camera, CameraParams
 from handeye.lab.robot import LabRobot, RobotError
 from handeye.lab.scene import Scene, free_poses, lattice_poses
 from handeye.vision import VisionError, locate_joints
@@ -108,3 +108,10 @@ def kinematics_error(predicted: np.ndarray, known: np.ndarray, truth: np.ndarray
 
 def lattice_truth(scene: Scene, camera: Camera, servo: ServoParams) -> np.ndarray:
     return expected_pixels(scene, camera, servo, lattice_poses(scene.arm))
+
+
+def truth_errors(scene: Scene, camera: CameraParams, servo: ServoParams, known: np.ndarray, predictions: list) -> list[dict | None]:
+    """:func:`kinematics_error` of each prediction (all poses' joints, a table's or a model's; None stays None)
+    against the lab's ground truth on ``scene``'s arm, seen by ``camera``."""
+    truth = lattice_truth(scene, Camera(camera), servo)
+    return [None if p is None else kinematics_error(p, known, truth, camera.width, camera.height) for p in predictions]

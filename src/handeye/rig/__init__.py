@@ -5,7 +5,7 @@
 - :mod:`handeye.rig.camera`: the webcam through ``cv2.VideoCapture``;
 - :mod:`handeye.rig.robot`: :class:`RigRobot`, the :class:`handeye.robot.Robot` they make;
 - :mod:`handeye.rig.record`: recording a session and replaying it;
-- :mod:`handeye.rig.cli`: ``handeye rig`` (emulate, check, jog, record).
+- the commands ``handeye rig`` (emulate, check, jog, record) live in :mod:`handeye.cli.rig`.
 
 The driver imports the Robot interface and vision, never the lab; the
 emulator that stands in for the hardware in the tests is the lab's

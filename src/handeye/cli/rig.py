@@ -18,6 +18,8 @@ from typing import Optional
 
 import typer
 
+from handeye.cli.common import EXIT_FAILED, check_folder, check_output, err, fail, open_scene, out, write_png
+
 rig_app = typer.Typer(no_args_is_help=True, help="A real arm: emulate one, check it, jog it, record and replay a session.")
 
 JOINT_WORDS = ("shoulder", "elbow", "wrist")
@@ -25,7 +27,6 @@ JOINT_WORDS = ("shoulder", "elbow", "wrist")
 
 def _say(text) -> None:
     """A line on stdout: no markup (rig files hold brackets), no wrapping."""
-    from handeye.cli import out
 
     if isinstance(text, str):
         out.print(text, markup=False, highlight=False, soft_wrap=True)
@@ -45,7 +46,6 @@ def _terminate(signum, frame):
 def rig_session(spec: str, *, calibrating: bool = False, quiet: bool = False):
     """:func:`handeye.study.rig.open_rig` for a command: a bad rig file exits 2, a rig that fails exits 1,
     and the servos are released however the command ends (an error, Ctrl-C, SIGTERM, or done)."""
-    from handeye.cli import EXIT_FAILED, err, fail
     from handeye.rig.errors import RigError, RigFileError
     from handeye.robot import RobotError
     from handeye.study.rig import open_rig
@@ -70,7 +70,6 @@ def rig_session(spec: str, *, calibrating: bool = False, quiet: bool = False):
 
 def _rigfile(spec: str):
     """The rig file (and the recording, for ``replay:``) of a spec; bad input exits 2."""
-    from handeye.cli import fail
     from handeye.rig.config import load_rig
     from handeye.rig.errors import RigFileError
     from handeye.rig.record import Recording
@@ -95,13 +94,12 @@ def emulate_command(
     settle_ms: int = typer.Option(0, "--settle-ms", min=0, help="settle_ms written into the rig file for every joint."),
 ) -> None:
     """Emulate an SSC-32 on a pseudo-terminal driving the lab's arm in SCENE, with a camera filming it into a video file; runs until stopped."""
-    from handeye.cli import _check_folder, _check_output, _load_scene
-    from handeye.lab.emulator import EmulatedSSC32
+    from handeye.study.bench import EmulatedSSC32
 
-    loaded = _load_scene(scene)
+    loaded = open_scene(scene)
     bench = loaded.cleared() if clear_bench else loaded
-    rig_out = _check_output(rig_out, (".toml",), "the rig file")  # before the emulator starts
-    where = _check_folder(folder or rig_out.parent / f"{rig_out.stem}-emulator")
+    rig_out = check_output(rig_out, (".toml",), "the rig file")  # before the emulator starts
+    where = check_folder(folder or rig_out.parent / f"{rig_out.stem}-emulator")
     emulator = EmulatedSSC32(bench, where, seed=seed, time_scale=time_scale)
     stop = threading.Event()
 
@@ -131,7 +129,6 @@ def check_command(
     import cv2
     import numpy as np
 
-    from handeye.cli import EXIT_FAILED, _check_output, _write_png, fail
     from handeye.rig.camera import Webcam
     from handeye.rig.errors import RigError
     from handeye.rig.record import open_io
@@ -141,7 +138,7 @@ def check_command(
 
     rigfile, recording = _rigfile(rig)
     if overlay is not None:
-        _check_output(overlay, (".png", ".jpg", ".jpeg"), "the overlay")  # before the port is opened
+        check_output(overlay, (".png", ".jpg", ".jpeg"), "the overlay")  # before the port is opened
     report: dict = {"rig": rigfile.source, "port": rigfile.servo.port, "protocol": rigfile.servo.protocol, "camera": rigfile.camera.device}
     link = camera = None
     try:
@@ -168,7 +165,7 @@ def check_command(
         if overlay is not None:
             picture = cv2.resize(frame, None, fx=2, fy=2, interpolation=cv2.INTER_NEAREST)
             cv2.putText(picture, f"vision: {exc}"[:70], (6, 16), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (0, 0, 255), 1, cv2.LINE_AA)
-            _write_png(overlay, picture)
+            write_png(overlay, picture)
         raise fail(f"{rig}: vision cannot read the camera's frame: {exc}" + (f" (the frame is in {overlay})" if overlay else ""), EXIT_FAILED)
     report["vision"] = seen.to_json()
     regions = int(cv2.connectedComponents(seen.obstacle_mask.astype(np.uint8), connectivity=8)[0]) - 1
@@ -179,7 +176,7 @@ def check_command(
     ok = all(abs((angles[j] - initial[j] + 180) % 360 - 180) <= limit for j in (1, 2))
     report["start"] = {"elbow_seen": round(float(angles[1]), 1), "wrist_seen": round(float(angles[2]), 1), "initial": list(initial), "ok": ok}
     if overlay is not None:
-        _write_png(overlay, draw_overlay(frame, seen))
+        write_png(overlay, draw_overlay(frame, seen))
         report["overlay"] = str(overlay)
     if as_json:
         print(json.dumps(report, indent=2))
@@ -206,7 +203,6 @@ def jog_command(
     """One step of one joint from the initial pose, with the camera's frame before and after."""
     import numpy as np
 
-    from handeye.cli import _check_folder, _write_png, fail
     from handeye.robot import apply_motion
 
     if joint not in JOINT_WORDS:
@@ -214,7 +210,7 @@ def jog_command(
     if direction not in ("+", "-"):
         raise fail(f"direction must be + or -, got {direction!r}")
     command = joint[0] + direction
-    _check_folder(out_dir)  # before the arm moves
+    check_folder(out_dir)  # before the arm moves
     with rig_session(rig, quiet=as_json) as session:
         robot = session.robot()
         before = robot.capture()
@@ -224,7 +220,7 @@ def jog_command(
         seen_after = robot.last_joints()
     paths = (out_dir / "jog-before.png", out_dir / "jog-after.png")
     for path, image in zip(paths, (before, after)):
-        _write_png(path, image)
+        write_png(path, image)
     moved_px = None if seen_before is None or seen_after is None else float(np.hypot(*(seen_after[3] - seen_before[3])))
     data = {"command": command, "moved": result.moved, "at_limit": result.at_limit, "contacts": [{"link": c.link, "obstacle": c.obstacle} for c in result.contacts],
             "commanded": list(result.commanded), "fingertip_moved_px": moved_px, "before": str(paths[0]), "after": str(paths[1])}
@@ -245,20 +241,19 @@ def record_command(
     """Record a session: every command sent, every reply, every frame, timestamped. After `--`, the handeye command to run
     (it gets --rig RIG; default: `rig check`), e.g. `handeye rig record rig.toml -o rec.npz -- show prog.sexp bench --robot`.
     Replay it with --rig replay:rec.npz."""
-    from handeye.cli import _check_output, app, err, fail
     from handeye.rig import record
 
     if rig.startswith("replay:"):
         raise fail("record needs a rig file, not a replay")
     _rigfile(rig)  # a bad rig file is reported before anything runs
-    output = _check_output(output, (".npz",), "the recording")  # and a recording that could not be written
+    output = check_output(output, (".npz",), "the recording")  # and a recording that could not be written
     command = list(ctx.args) or ["rig", "check"]
     if command[0] == "rig":
         args = command[:2] + [rig] + command[2:]
     else:
         args = command + ["--rig", rig]
     with record.recording(output) as recorder:
-        code = app(args=args, prog_name="handeye", standalone_mode=False)
+        code = ctx.find_root().command.main(args=args, prog_name="handeye", standalone_mode=False)
     code = int(code or 0)
     if not recorder.rig_text:
         raise fail(f"`handeye {' '.join(args)}` opened no rig session: nothing recorded" + (f" ({output} is left as it was)" if output.exists() else ""), code or 2)

@@ -1,0 +1,5 @@
+"""``python -m handeye.cli``."""
+
+from handeye.cli import main
+
+main()
