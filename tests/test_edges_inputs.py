@@ -27,8 +27,9 @@ from typer.testing import CliRunner
 
 from handeye.cli import app
 from handeye.lab.scene import SceneError, load_scene, parse_scene
-from handeye.rig.config import load_rig, parse_rig
+from handeye.rig.config import BAUD_MAX, SPEED_MAX, load_rig, parse_rig
 from handeye.rig.errors import RigFileError
+from handeye.values import MAX_MAGNITUDE, number
 from handeye.vision import MAX_FRAME_SIDE, read_image
 
 REPO = Path(__file__).resolve().parents[1]
@@ -320,7 +321,77 @@ def problem(error):
 reals = st.one_of(st.integers(-10**30, 10**30), st.floats(allow_nan=True, allow_infinity=True), st.booleans(), st.text(max_size=3), st.none())
 
 
+@settings(max_examples=300, deadline=None)
+@given(value=reals)
+def test_number_is_finite_real_and_capped(value):
+    def error(source, key, text):
+        return ValueError(f"{source}: {key}: {text}")
+
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        with pytest.raises(ValueError, match="f: k: must be a number"):
+            number(error, "f", "k", value)
+    elif isinstance(value, float) and not math.isfinite(value):
+        with pytest.raises(ValueError, match="f: k: must be finite"):
+            number(error, "f", "k", value)
+    elif abs(value) > MAX_MAGNITUDE:
+        with pytest.raises(ValueError, match="f: k: .* is too large"):
+            number(error, "f", "k", value)
+    else:
+        assert number(error, "f", "k", value) == float(value)
+
+
 SCENE = 'name = "s"\ninitial = [90.0, -45.0, -45.0]\n[target]\ncenter = [250.0, 60.0]\nradius = {value}\n'
+
+
+@settings(max_examples=40, deadline=None)
+@given(value=st.sampled_from(["true", '"12"', "inf", "nan", "-inf", "1e10", "99999999999999999999", "-1e300", "[1]"]))
+def test_scenes_and_rig_files_refuse_a_bad_number_alike(value):
+    """The same value gets the same words from both files (only whose numbers are capped differs)."""
+    with pytest.raises(SceneError) as in_scene:
+        parse_scene(SCENE.format(value=value), "s.toml")
+    with pytest.raises(RigFileError) as in_rig:
+        parse_rig(RIG + f"[safety]\nmax_speed = {value}\n", "r.toml")
+    assert in_scene.value.key == "target.radius" and in_rig.value.key == "safety.max_speed"
+    assert in_scene.value.problem.replace("a scene's", "a rig file's") == in_rig.value.problem
+
+
+def test_an_integer_past_a_floats_range_in_a_rig_file_is_too_large_not_an_overflow():
+    with pytest.raises(RigFileError, match=r"safety.max_speed: 10{400} is too large"):
+        parse_rig(RIG + "[safety]\nmax_speed = 1" + "0" * 400 + "\n", "r.toml")
+
+
+@pytest.mark.parametrize("edit, key, words", [
+    (("baud = 115200", "baud = 99999999999999"), "servo.baud", f"must be at most {BAUD_MAX}, got 99999999999999"),
+    (("baud = 115200", f"baud = {BAUD_MAX + 1}"), "servo.baud", f"must be at most {BAUD_MAX}"),
+    (("[scene]", "[safety]\nmax_speed = 1e12\n[scene]"), "safety.max_speed", "is too large"),
+    (("[scene]", "[safety]\nmax_speed = 5000\n[scene]"), "safety.max_speed", f"faster than any hobby servo turns; at most {SPEED_MAX:g}"),
+    (("[scene]", "[safety]\nstart_tolerance = 720\n[scene]"), "safety.start_tolerance", "more than a whole turn"),
+    (("[scene]", "[vision]\nmin_marker_area = 100000\n[scene]"), "vision.min_marker_area", "more than the camera's whole 320 x 240 frame (76,800 px)"),
+    (("pulse_at = [[0, 600], [90, 1500], [180, 2400]]", "pulse_at = [[0, 600], [90, 1500], [1800, 2400]]"), "shoulder.pulse_at", "beyond a whole turn"),
+])
+def test_rig_settings_have_sane_upper_bounds(tmp_path, edit, key, words):
+    """`baud = 99999999999999` was OverflowError in the serial driver, `max_speed = 1e12` accepted."""
+    path = tmp_path / "rig.toml"
+    path.write_text(RIG.replace(*edit))
+    with pytest.raises(RigFileError) as info:
+        load_rig(path)
+    assert info.value.key == key and words in info.value.problem, str(info.value)
+    one_line_error(invoke("rig", "check", path), f"{path}: {key}: ", words)
+
+
+def test_settings_at_their_bounds_load():
+    rig = parse_rig(RIG.replace("baud = 115200", f"baud = {BAUD_MAX}") + f"[safety]\nmax_speed = {SPEED_MAX}\nstart_tolerance = 360\n"
+                    "[vision]\nmin_marker_area = 76800\n", "r.toml")
+    assert rig.servo.baud == BAUD_MAX and rig.safety.max_speed == SPEED_MAX and rig.vision.min_marker_area == 76800
+
+
+def test_the_shipped_and_documented_rig_files_load(tmp_path):
+    """The README's and the docs' example rig files load as before (the emulator's is loaded by tests/rig)."""
+    readme = (REPO / "README.md").read_text() + "".join(p.read_text() for p in sorted((REPO / "docs").glob("*.md")))
+    blocks = [b for b in re.findall(r"```toml\n(.*?)```", readme, re.S) if "[servo]" in b]
+    assert blocks, "no rig file in the README or docs"
+    for block in blocks:
+        parse_rig(block, "README")
 
 
 # -- text that is not UTF-8, pictures that are not scenes, replays that are not recordings ----------------

@@ -9,7 +9,6 @@ relative to the previous link.
 from __future__ import annotations
 
 import functools
-import math
 import tomllib
 from dataclasses import dataclass, field, replace
 from importlib import resources
@@ -26,6 +25,7 @@ from handeye.lab import world
 from handeye.lab.arm import ArmParams, ServoParams, servo_envelope
 from handeye.robot import STEP_DEGREES
 from handeye.tomlkeys import checked_table, required
+from handeye.values import MAX_MAGNITUDE, number
 
 #: The region every camera of the lab must see (issue 2), [mm]; ``tests/lab/test_camera.py``
 #: holds the lab's camera to it, so a target disc inside it is wholly imaged.
@@ -42,7 +42,7 @@ MAX_POINTS = 10_000
 #: further is cut by the view anyway, and its edges are drawn in 1-mm steps (a point at 1e10 mm would need
 #: gigabytes of them). Every number of a scene is also at most MAX_NUMBER in size.
 MAX_REACH = 10_000.0
-MAX_NUMBER = 1e9
+MAX_NUMBER = MAX_MAGNITUDE
 
 
 class SceneError(ValueError):
@@ -167,13 +167,7 @@ def _picture_kind(path: Path) -> str | None:
 
 
 def _number(source: str, key: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise SceneError(source, key, f"must be a number, got {type(value).__name__} {value!r}")
-    if isinstance(value, float) and not math.isfinite(value):  # an integer is finite, however large
-        raise SceneError(source, key, f"must be finite, got {value!r}")
-    if abs(value) > MAX_NUMBER:
-        raise SceneError(source, key, f"{value!r} is too large: a scene's numbers are at most {MAX_NUMBER:g} in size")
-    return float(value)
+    return number(SceneError, source, key, value, "a scene's numbers", MAX_NUMBER)
 
 
 def _vector(source: str, key: str, value: Any, length: int) -> tuple[float, ...]:

@@ -55,13 +55,20 @@ import numpy as np
 from handeye.files import InputError, check_input_file, utf8_problem
 from handeye.rig.errors import RigFileError
 from handeye.robot import STEP_DEGREES
-from handeye.vision import VisionParams
 from handeye.tomlkeys import checked_table, required
+from handeye.values import number
+from handeye.vision import MAX_FRAME_SIDE, VisionParams
 
 JOINT_KEYS = ("shoulder", "elbow", "wrist")
 PROTOCOLS = ("ssc32",)  # handeye.rig.servo.PROTOCOLS implements each; room for others (e.g. the Pololu Maestro's compact protocol)
 PULSE_LIMITS = (500, 2500)  # [us] the SSC-32's normal pulse range
 CAMERA_MODES = ("auto", "stream", "file")
+
+# the upper bounds of the settings that had none (a number past them is a typo, and some overflowed the serial driver)
+BAUD_MAX = 4_000_000  # [baud] the fastest rate Linux's termios names (B4000000); the SSC-32 itself runs at 115,200 at most
+ANGLE_MAX = 360.0  # [deg] a pulse_at angle either way from zero: no hobby servo turns through more than a whole turn
+SPEED_MAX = 2_000.0  # [deg/s] safety.max_speed: the fastest hobby servos turn 60 degrees in about 0.04 s unloaded (1,500 deg/s)
+START_TOLERANCE_MAX = 360.0  # [deg] safety.start_tolerance: a joint a whole turn off is as far off as one can be
 
 _TOP = {"servo", "shoulder", "elbow", "wrist", "camera", "vision", "scene", "safety"}
 _SERVO = {"port", "baud", "protocol", "timeout_ms"}
@@ -161,11 +168,7 @@ class RigFile:
 
 # -- checking ---------------------------------------------------------------------
 def _number(source: str, key: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise RigFileError(source, key, f"must be a number, got {type(value).__name__} {value!r}")
-    if not math.isfinite(value):
-        raise RigFileError(source, key, f"must be finite, got {value!r}")
-    return float(value)
+    return number(RigFileError, source, key, value, "a rig file's numbers")
 
 
 def _integer(source: str, key: str, value: Any, low: int | None = None, high: int | None = None) -> int:
@@ -199,6 +202,9 @@ def _joint(source: str, name: str, raw: Any) -> JointSettings:
     if not isinstance(raw_pulses, list) or len(raw_pulses) < 2:
         raise RigFileError(source, f"{name}.pulse_at", "must list two or more [angle, pulse] pairs")
     pairs = sorted(_pair(source, f"{name}.pulse_at[{i}]", p) for i, p in enumerate(raw_pulses))
+    for angle, _ in pairs:
+        if abs(angle) > ANGLE_MAX:
+            raise RigFileError(source, f"{name}.pulse_at", f"angle {angle:g} deg is beyond a whole turn either way (at most {ANGLE_MAX:g} in size)")
     for i, (angle, pulse) in enumerate(pairs):
         if not PULSE_LIMITS[0] <= pulse <= PULSE_LIMITS[1]:
             raise RigFileError(source, f"{name}.pulse_at", f"pulse {pulse:g} us is outside the controller's {PULSE_LIMITS[0]} to {PULSE_LIMITS[1]} us")
@@ -217,7 +223,7 @@ def _joint(source: str, name: str, raw: Any) -> JointSettings:
         raise RigFileError(source, f"{name}.range", f"must span a whole number of {STEP_DEGREES:g}-degree steps, got [{low:g}, {high:g}]")
     if low < angles[0] or high > angles[-1]:
         raise RigFileError(source, f"{name}.range", f"[{low:g}, {high:g}] reaches beyond pulse_at's angles [{angles[0]:g}, {angles[-1]:g}] (no extrapolation)")
-    settle = _integer(source, f"{name}.settle_ms", table.get("settle_ms", 300), 0, 60_000)
+    settle = _integer(source, f"{name}.settle_ms", table.get("settle_ms", 300), 0, 60_000)  # a minute: no servo takes longer to come to rest
     return JointSettings(name=name, channel=channel, pulse_at=tuple(pairs), range=(low, high), settle_ms=settle)
 
 
@@ -247,11 +253,11 @@ def parse_rig(text: str, source: str = "<string>") -> RigFile:
     port = _required(source, servo_t, "port", "servo.port")
     if not isinstance(port, str) or not port.strip():
         raise RigFileError(source, "servo.port", "must be a device path or a pyserial URL")
-    baud = _integer(source, "servo.baud", _required(source, servo_t, "baud", "servo.baud"), 1)
+    baud = _integer(source, "servo.baud", _required(source, servo_t, "baud", "servo.baud"), 1, BAUD_MAX)
     protocol = servo_t.get("protocol", "ssc32")
     if protocol not in PROTOCOLS:
         raise RigFileError(source, "servo.protocol", f"unknown protocol {protocol!r} (known: {', '.join(PROTOCOLS)})")
-    timeout = _integer(source, "servo.timeout_ms", servo_t.get("timeout_ms", 500), 1, 60_000)
+    timeout = _integer(source, "servo.timeout_ms", servo_t.get("timeout_ms", 500), 1, 60_000)  # a controller silent for a minute is gone
     servo = ServoSettings(port=port.strip(), baud=baud, protocol=protocol, timeout_ms=timeout)
 
     joints = tuple(_joint(source, name, _required(source, data, name, name)) for name in JOINT_KEYS)
@@ -273,11 +279,11 @@ def parse_rig(text: str, source: str = "<string>") -> RigFile:
         device = str(candidate) if candidate.exists() else device
     camera = CameraSettings(
         device=device.strip() if isinstance(device, str) else device,
-        width=_integer(source, "camera.width", _required(source, cam_t, "width", "camera.width"), 16, 8192),
-        height=_integer(source, "camera.height", _required(source, cam_t, "height", "camera.height"), 16, 8192),
-        warmup_frames=_integer(source, "camera.warmup_frames", cam_t.get("warmup_frames", 5), 0, 1000),
-        frames_per_capture=_integer(source, "camera.frames_per_capture", cam_t.get("frames_per_capture", 3), 1, 31),
-        flush_frames=_integer(source, "camera.flush_frames", cam_t.get("flush_frames", 2), 0, 100),
+        width=_integer(source, "camera.width", _required(source, cam_t, "width", "camera.width"), 16, MAX_FRAME_SIDE),  # an 8K camera's frame; the reader's limit
+        height=_integer(source, "camera.height", _required(source, cam_t, "height", "camera.height"), 16, MAX_FRAME_SIDE),
+        warmup_frames=_integer(source, "camera.warmup_frames", cam_t.get("warmup_frames", 5), 0, 1000),  # half a minute at 30 frames a second
+        frames_per_capture=_integer(source, "camera.frames_per_capture", cam_t.get("frames_per_capture", 3), 1, 31),  # an odd median's worth, a second's frames
+        flush_frames=_integer(source, "camera.flush_frames", cam_t.get("flush_frames", 2), 0, 100),  # far past any driver's buffer (a few frames)
         mode=mode,
     )
 
@@ -293,6 +299,9 @@ def parse_rig(text: str, source: str = "<string>") -> RigFile:
                 value = _number(source, f"vision.{key}", vt[key])
                 if value <= 0:
                     raise RigFileError(source, f"vision.{key}", f"must be positive, got {value:g}")
+                frame = camera.width * camera.height  # no blob is larger than the frame it is in
+                if value > frame:
+                    raise RigFileError(source, f"vision.{key}", f"{value:g} px is more than the camera's whole {camera.width} x {camera.height} frame ({frame:,} px)")
                 changes[key] = value
         if "dark_threshold" in vt:
             changes["dark_threshold"] = _integer(source, "vision.dark_threshold", vt["dark_threshold"], 1, 255)
@@ -324,6 +333,10 @@ def parse_rig(text: str, source: str = "<string>") -> RigFile:
                 if value <= 0:
                     raise RigFileError(source, f"safety.{key}", f"must be positive, got {value:g}")
                 values[key] = value
+        if values.get("max_speed", 0) > SPEED_MAX:
+            raise RigFileError(source, "safety.max_speed", f"{values['max_speed']:g} deg/s is faster than any hobby servo turns; at most {SPEED_MAX:g}")
+        if values.get("start_tolerance", 0) > START_TOLERANCE_MAX:
+            raise RigFileError(source, "safety.start_tolerance", f"{values['start_tolerance']:g} deg is more than a whole turn; at most {START_TOLERANCE_MAX:g}")
         if values.get("contact_tolerance", 0) >= STEP_DEGREES:
             raise RigFileError(source, "safety.contact_tolerance", f"must be below one step ({STEP_DEGREES:g} deg), or no step could count as moved")
         safety = SafetySettings(**values)
