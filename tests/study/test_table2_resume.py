@@ -15,11 +15,11 @@ from small_report_options import SMALL_OPTIONS
 SCRIPT = """
 import sys
 from pathlib import Path
-from handeye.study.reproduce import reproduce
+from handeye.study.reproduce import ReproduceSettings, reproduce
 
 if __name__ == "__main__":
-    reproduce(Path(sys.argv[1]), problems=("problem1",), runs_scale=1.0, scale_runs=20, beyond=None, table2_trials=10, workers=2,
-              status=lambda m: print(m, file=sys.stderr, flush=True))
+    settings = ReproduceSettings(problems=("problem1",), runs_scale=1.0, scale_runs=20, beyond=None, table2_trials=10, workers=2)
+    reproduce(Path(sys.argv[1]), settings, status=lambda m: print(m, file=sys.stderr, flush=True))
 """
 
 

@@ -121,10 +121,10 @@ def test_table2_trials_0_is_refused(tmp_path, monkeypatch):
     done = CliRunner().invoke(app, ["reproduce", "--out", str(tmp_path / "r"), "--table2-trials", "0"])
     assert done.exit_code == 2 and "--table2-trials" in done.stderr
     assert not (tmp_path / "r").exists()
-    from handeye.study.reproduce import ReproduceError, reproduce
+    from handeye.study.reproduce import ReproduceError, ReproduceSettings
 
     with pytest.raises(ReproduceError, match="table2_trials"):
-        reproduce(tmp_path / "s", table2_trials=0)
+        ReproduceSettings(table2_trials=0)
     with pytest.raises(ValueError, match="trials"):
         transfer(load_scene("problem1"), PROGRAMS, trials=0)
 

@@ -152,10 +152,8 @@ def reproduce_command(
     """Reproduce the paper end to end: table, GP runs, statistics, transfer to the robot, report; then the studies beyond it."""
     from handeye.kinematics.table import TableError
     from handeye.study.database import DatabaseError
-    from handeye.study.reproduce import ReproduceError, check_folder, reproduce
-
     from handeye.study.experiment import Interrupted
-    from handeye.study.reproduce import Beyond
+    from handeye.study.reproduce import Beyond, ReproduceError, ReproduceSettings, check_folder, reproduce
 
     semantics = semantics_of(semantics_text)
     if ablation_file is not None and not ablation_file.is_file():
@@ -164,6 +162,8 @@ def reproduce_command(
     try:
         check_folder(out_dir)
         beyond = None if paper_only else Beyond(perturbation=replace(Beyond().perturbation, episodes=episodes), trials=trials, robust_trials=robust_trials, programs=robust_programs, online_seeds=online_seeds, pool_draws=pool_draws)
+        settings = ReproduceSettings(seed=seed, runs_scale=runs_scale, scale_runs=scale_runs, semantics=semantics, table2_trials=table2_trials, beyond=beyond, ablation_path=ablation_file,
+                                     workers=workers, dask=dask)
     except (ReproduceError, ValueError) as exc:
         raise fail(str(exc))
     _open_results(out_dir).close()
@@ -172,13 +172,12 @@ def reproduce_command(
     with Progress(TextColumn("{task.description:36s}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), console=err) as bar:
         factory = _stage_bars(bar)
         try:
-            options = dict(seed=seed, runs_scale=runs_scale, workers=workers, dask=dask, status=lambda m: bar.console.print(m, highlight=False), progress_factory=factory, beyond=beyond,
-                           scale_runs=scale_runs, semantics=semantics, ablation_path=ablation_file, table2_trials=table2_trials)
+            hooks = dict(status=lambda m: bar.console.print(m, highlight=False), progress_factory=factory)
             if rig_spec is not None:
                 with rig_session(rig_spec) as real:
-                    results = reproduce(out_dir, rig=real, problems=(real.name,), **options)
+                    results = reproduce(out_dir, replace(settings, problems=(real.name,)), rig=real, **hooks)
             else:
-                results = reproduce(out_dir, **options)
+                results = reproduce(out_dir, settings, **hooks)
         except Interrupted as exc:
             raise _interrupted(exc)
         except (DatabaseError, TableError, ReproduceError) as exc:

@@ -327,6 +327,20 @@ def _ablation_html(ablation: dict | None) -> str:
             + "".join(rows) + "</table>")
 
 
+def _settings_html(settings: dict | None) -> str:
+    """The run's settings (results.json ``settings``) as a table; nothing for a results file without them."""
+    if not settings:
+        return ""
+    def cell(v) -> str:
+        if isinstance(v, dict):
+            return ", ".join(f"{k} {cell(x)}" for k, x in v.items())
+        if isinstance(v, list):
+            return ", ".join(cell(x) for x in v)
+        return "-" if v is None else str(v)
+    rows = "".join(f"<tr><td>{html.escape(k)}</td><td style='text-align:left'>{html.escape(cell(v))}</td></tr>" for k, v in settings.items())
+    return f"<details><summary>Settings of this run</summary><table>{rows}</table></details>"
+
+
 def write_report(out_dir: Path, results: dict, figures: dict[str, Path], viewer: list[dict] | None = None) -> Path:
     """results.json and a self-contained report.html (figures and, given its data, the viewer embedded)."""
     table1, table2 = tables(results)
@@ -380,6 +394,7 @@ figcaption{{font-size:90%;color:#555}}code{{background:#f4f4f4;padding:1px 3px}}
 Seed {results['seed']}, runs x {results['runs_scale']}, {results['seconds']:.0f} s in all. Scenes, semantics and every choice where the paper is silent:
 the project's README and docs/semantics.md.</p>
 <p>The paper's ambiguous readings (docs/semantics.md, "Readings"): <b>{html.escape(results.get('semantics_name', '-'))}</b> ({semantics_text}).</p>
+{_settings_html(results.get('settings'))}
 <h2>Findings</h2>{findings}
 <h2>Table 1: size of the solutions and the effort</h2>
 <p>Size: the mean number of symbols of the best 40 programs of the final generation, over the runs that found a solution.

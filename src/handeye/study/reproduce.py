@@ -18,7 +18,6 @@ import numpy as np
 
 from handeye import __version__
 from handeye.gp.evolve import GPConfig
-from handeye.lab.camera import Camera
 from handeye.lab.scene import load_scene
 from handeye.program import parse
 from handeye.simulator.execute import Simulator
@@ -83,6 +82,61 @@ class Beyond:
             raise ValueError(f"robust_generations ({self.robust_generations}) must exceed the perturbation's exact_generations ({self.perturbation.exact_generations})")
         if self.plan_time_limit <= 0:
             raise ValueError(f"plan_time_limit must be positive, got {self.plan_time_limit}")
+
+@dataclass(frozen=True)
+class ReproduceSettings:
+    """Every setting of a reproduce run, checked when made (the command line makes it from its options), passed
+    whole, stored in results.json (``settings``) and shown in the report. ``workers`` and ``dask`` say where the
+    runs go, never what they give."""
+
+    seed: int = 0
+    runs_scale: float = 1.0  # the paper's run counts (20, 20, 40) multiplied
+    scale_runs: int = SCALE_RUNS  # Table 1 at scale: runs per problem, the paper's the first of them
+    problems: tuple[str, ...] = ("problem1", "problem2", "problem3")
+    semantics: Semantics = DEFAULT
+    table2_trials: int = TRIALS  # robot trials per program of Table 2, each on a fresh robot
+    beyond: Beyond | None = Beyond()  # None: the paper only
+    ablation_path: Path | None = None  # an ablation.json to show (default: the output folder's)
+    workers: int = 2
+    dask: str | None = None
+
+    def __post_init__(self):
+        if self.table2_trials < 1:
+            raise ReproduceError(f"table2_trials must be at least 1, got {self.table2_trials}")
+        if not self.problems:
+            raise ReproduceError("problems: give at least one scene")
+        object.__setattr__(self, "problems", tuple(self.problems))
+
+    def to_json(self) -> dict:
+        beyond = None if self.beyond is None else {"perturbation": self.beyond.perturbation.to_json(), **{k: v for k, v in asdict(self.beyond).items() if k != "perturbation"}}
+        return {"seed": self.seed, "runs_scale": self.runs_scale, "scale_runs": int(self.scale_runs), "problems": list(self.problems), "semantics": self.semantics.label(),
+                "table2_trials": self.table2_trials, "beyond": beyond, "ablation_path": None if self.ablation_path is None else str(self.ablation_path),
+                "workers": self.workers, "dask": self.dask}
+
+
+@dataclass
+class _Run:
+    """What the stages of one reproduce run share: its settings, the results database, the rig and its table,
+    the worlds, the pool of worker processes, and where status, progress and timings go."""
+
+    settings: ReproduceSettings
+    out_dir: Path
+    results_db: Results
+    rig: object
+    table: object
+    built: bool
+    config: GPConfig
+    prepared_worlds: dict
+    pool: RunPool | None
+    status: Callable[[str], None]
+    progress_factory: Callable | None
+    clock: "_Clock"
+    started: float
+
+    def bar(self, description: str):
+        return self.progress_factory(description) if self.progress_factory else None
+
+
 OWN_FILES = {"ablation.json", "results.sqlite", "results.sqlite-wal", "results.sqlite-shm", "results.json", "report.html", "fig5.png", "fig6.png", "fig7.png", "fig8.png"}
 
 
@@ -109,57 +163,39 @@ def _typical(records: list[dict]) -> dict:
     return later[len(later) // 2]
 
 
-def reproduce(
-    out_dir: Path,
-    *,
-    seed: int = 0,
-    runs_scale: float = 1.0,
-    workers: int = 2,
-    dask: str | None = None,
-    problems=("problem1", "problem2", "problem3"),
-    status: Callable[[str], None] = lambda m: None,
-    progress_factory=None,
-    beyond: Beyond | None = Beyond(),
-    scale_runs: int = SCALE_RUNS,
-    semantics: Semantics = DEFAULT,
-    ablation_path: Path | None = None,
-    rig=None,
-    table2_trials: int = TRIALS,
-) -> dict:
-    """The paper end to end into ``out_dir``; with ``beyond`` (the default) also
+def reproduce(out_dir: Path, settings: ReproduceSettings = ReproduceSettings(), *, rig=None, status: Callable[[str], None] = lambda m: None, progress_factory=None) -> dict:
+    """The paper end to end into ``out_dir``; with ``settings.beyond`` (the default) also
     the studies past the paper: robust evolution and its transfer from
     perturbed starts, learning online on the robot, and the planners.
 
     Table 1 comes twice: from the paper's protocol (20, 20, 40 runs) and at
     scale (``scale_runs`` runs per problem, of which the paper's are the
     first), each beside random search at GP's cost on the same number of
-    runs. ``semantics``: the readings of the paper the runs use.
+    runs. ``settings.semantics``: the readings of the paper the runs use.
     ``rig``: the lab's (the default) or a real one (:class:`handeye.study.rig.RealRig`),
     which has no ground truth: Table 2 is then graded by the robot's own
     vision and the studies beyond the paper, which grade by ground truth, are skipped.
-    ``table2_trials``: robot trials per program of Table 2 (each on a fresh robot).
 
     Every stage resumes from the results database: the GP runs, Table 2's and the robust study's robot trials (a chunk
     at a time), and the studies beyond the paper (each stored whole when finished; the online seeds one by one), so that ``reproduce`` started again on a finished
     folder only redraws the figures and the report."""
-    if table2_trials < 1:
-        raise ReproduceError(f"table2_trials must be at least 1, got {table2_trials}")
     started = time.perf_counter()
     clock = _Clock(status)
     rig = Rig() if rig is None else rig
     if not rig.ground_truth:
-        beyond = None
+        settings = replace(settings, beyond=None)
+    problems, workers = settings.problems, settings.workers
     out_dir.mkdir(parents=True, exist_ok=True)
     results_db = Results(out_dir / "results.sqlite")
     bar = progress_factory("calibrating") if progress_factory else None
     table, _, built = table_for(rig.scene(problems[0]), rig, workers=workers, progress=bar, log=status)
     clock.lap("look-up table" + (" (swept)" if built else " (from the cache)"))
-    config = GPConfig()
     prepared_worlds = {(name, k): prepare(name, kinematics=k, rig=rig, log=lambda m: None) for name in problems for k in ("table", "model")}
     clock.lap("simulated worlds")
-    pool = RunPool([p.world for p in prepared_worlds.values()], workers) if workers > 1 and dask is None else None
+    pool = RunPool([p.world for p in prepared_worlds.values()], workers) if workers > 1 and settings.dask is None else None
+    run = _Run(settings, out_dir, results_db, rig, table, built, GPConfig(), prepared_worlds, pool, status, progress_factory, clock, started)
     try:
-        return _reproduce(out_dir, results_db, rig, table, built, config, problems, prepared_worlds, pool, seed, runs_scale, workers, dask, status, progress_factory, beyond, scale_runs, semantics, clock, started, ablation_path, table2_trials)
+        return _reproduce(run)
     except BaseException:
         if pool is not None:
             pool.stop()
@@ -230,8 +266,11 @@ def _timed(fn: Callable, args, kwargs) -> tuple[object, float]:
     return value, round(time.perf_counter() - started, 2)
 
 
-def _reproduce(out_dir, results_db, rig, table, built, config, problems, prepared_worlds, pool, seed, runs_scale, workers, dask, status, progress_factory, beyond, scale_runs, semantics, clock, started, ablation_path=None,
-               table2_trials=TRIALS) -> dict:
+def _reproduce(run: _Run) -> dict:
+    s = run.settings
+    out_dir, results_db, rig, table, built, config, prepared_worlds, pool = run.out_dir, run.results_db, run.rig, run.table, run.built, run.config, run.prepared_worlds, run.pool
+    problems, seed, runs_scale, workers, dask, beyond, scale_runs, semantics = s.problems, s.seed, s.runs_scale, s.workers, s.dask, s.beyond, s.scale_runs, s.semantics
+    status, progress_factory, clock, started = run.status, run.progress_factory, run.clock, run.started
     problems_out = {}
     beside = _Beside(results_db, pool, clock)
     viewer = []
@@ -253,13 +292,13 @@ def _reproduce(out_dir, results_db, rig, table, built, config, problems, prepare
         summary = summarise(records, config)
         scale = _scale_table(all_records, random_records, config, seed, runs)
         scene = rig.scene(name)
-        status(f"{name}: running the best programs on the robot, {table2_trials} trials each")
+        status(f"{name}: running the best programs on the robot, {s.table2_trials} trials each")
         transfers, gap_programs = {}, {}
         for kinematics, (_, recs, _) in per.items():
             chosen = select_programs(recs, PAPER_COUNTS.get(name, 20))
             gap_programs.update((text, None) for _, text in chosen)
             bar = progress_factory(f"{name} ({kinematics}): robot trials") if progress_factory else None
-            transfers[kinematics] = transfer(scene, chosen, rig, seed=seed, semantics=semantics, trials=table2_trials, results=results_db, workers=workers, pool=pool, progress=bar)
+            transfers[kinematics] = transfer(scene, chosen, rig, seed=seed, semantics=semantics, trials=s.table2_trials, results=results_db, workers=workers, pool=pool, progress=bar)
         clock.lap(f"{name}: Table 2 on the robot")
         if rig.ground_truth and gap_programs:  # the reality gap the table and the model leave: Table 2's programs on the ideal robot against each simulator
             status(f"{name}: Table 2's programs on the ideal robot against the simulator (beside the next stages)")
@@ -278,8 +317,7 @@ def _reproduce(out_dir, results_db, rig, table, built, config, problems, prepare
             "ideal_gap": None,  # filled in when it is collected
         }
         if beyond is not None:
-            problems_out[name]["beyond"] = _beyond(name, prepared, records, results_db, runs, seed, config, workers, dask, rig, beyond, status, progress_factory, semantics, pool, clock,
-                                                   scale_records=all_records, beside=beside)
+            problems_out[name]["beyond"] = _beyond(run, name, prepared, records, runs, scale_records=all_records, beside=beside)
         filmed = [p["first"] | {"run": p["run"], "program": p["program"], "film": p["film"]} for p in transfers["table"]["per_program"]]  # trial 0 of each program
         viewer.append(problem_data(name, prepared.world, prepared.image, prepared.table.all_joints(), records, filmed, summary["statistics"]))
         for t in transfers.values():  # the films live in the viewer, not in results.json
@@ -320,7 +358,7 @@ def _reproduce(out_dir, results_db, rig, table, built, config, problems, prepare
     distortion = distortion_figure(table, bench.capture(), figures["fig8"])
 
     clock.lap("figures 5 to 8")
-    ablation = _load_ablation(ablation_path or out_dir / "ablation.json")
+    ablation = _load_ablation(s.ablation_path or out_dir / "ablation.json")
     findings = verdicts.findings(problems_out, prepared_worlds, semantics, seed)
     for p in problems_out.values():  # the programs behind the Fig. 7 verdict live in the database, not in results.json
         p["scale"].pop("best_solutions", None)
@@ -360,7 +398,8 @@ def _reproduce(out_dir, results_db, rig, table, built, config, problems, prepare
         "ablation": ablation,
         "timings": clock.timings,
         "timings_beside": beside.seconds,
-        "beyond": None if beyond is None else {"perturbation": beyond.perturbation.to_json(), **{k: v for k, v in asdict(beyond).items() if k != "perturbation"}},
+        "beyond": s.to_json()["beyond"],
+        "settings": s.to_json(),
     }
     report.write_report(out_dir, results, figures, viewer)
     clock.lap("report")
@@ -401,13 +440,15 @@ def _load_ablation(path: Path) -> dict | None:
         return None
 
 
-def _beyond(name, prepared, records, results_db, runs, seed, config, workers, dask, rig, beyond: Beyond, status, progress_factory, semantics, pool, clock, scale_records=None,
-            beside: "_Beside | None" = None) -> dict:
+def _beyond(run: _Run, name, prepared, records, runs, scale_records=None, beside: "_Beside | None" = None) -> dict:
     """Robust evolution and transfer from perturbed starts, online learning, and the planners, on one problem.
     ``scale_records``: the paper-style runs at scale, whose distinct best solutions are a seeded start's pool
     (``beyond.pool_draws``); by default ``records``. ``beside``: where the planners and the online learner's
     seeds run (on the workers, beside the other stages, collected at the end: the returned ``planners`` and
     ``online`` are None until then); without one they run here."""
+    s = run.settings
+    results_db, seed, config, workers, dask, rig, beyond, status, progress_factory, semantics, pool, clock = (
+        run.results_db, s.seed, run.config, s.workers, s.dask, run.rig, s.beyond, run.status, run.progress_factory, s.semantics, run.pool, run.clock)
     # each robot-side stage reloaded from the results database when it finished before (see _stored)
     trial_programs = _stored(results_db, "robust transfer", _robust_trials)
     trial_margins = _stored(results_db, "robust transfer", _robust_trial_margins)
