@@ -14,11 +14,13 @@ Every finding reads "holds", "does not hold" or "inconclusive":
 - Table 2's "the table transfers better than the model", by Newcombe's
   interval for the difference of the two shares of reliable programs
   (those that succeed in at least 95% of their robot trials);
-- issue 7's robust target (at least 95% of robot trials), by the Wilson
-  interval's bounds.
+- the robust programs' targets (at least 95% of robot trials from perturbed
+  starts; on problem 3 at least 5 programs at 90%), by the Wilson interval's bounds.
 """
 
 from __future__ import annotations
+
+import re
 
 import numpy as np
 
@@ -68,9 +70,23 @@ def findings(problems: dict, worlds: dict, semantics, seed: int = 0) -> list[dic
     return out + robust_findings(problems)
 
 
+ROBUST_CLAIM = "The robust programs' target"
+PROBLEM3_CLAIM = "Problem 3's robust goal"
+#: the robust targets' claims by what they say, whatever name a results file of release 0.1.0 gave them
+_CLAIMS = ((re.compile(r"^[^:]*: (robust programs succeed in at least 95% of robot trials)"), ROBUST_CLAIM),
+           (re.compile(r"^[^:]*: (at least \d+ robust programs, succeeding in at least 90% of robot trials)"), PROBLEM3_CLAIM))
+
+
+def named(text: str) -> str:
+    """A finding's text with a robust target named by what it is (release 0.1.0's results files named them otherwise)."""
+    for pattern, name in _CLAIMS:
+        text = pattern.sub(lambda m: f"{name}: {m.group(1)}", text, count=1)
+    return text
+
+
 def robust_findings(problems: dict) -> list[dict]:
-    """The robust study's targets, each decided on its Wilson interval: issue 7's (at least 95% on problems 1
-    and 2) and issue 13's goal for problem 3 (at least :data:`GOAL_PROGRAMS` programs, at least 90%)."""
+    """The robust study's targets, each decided on its Wilson interval: robust programs at least 95% on problems 1
+    and 2, and on problem 3 at least :data:`GOAL_PROGRAMS` programs at least 90%."""
     out = []
     rates = {n: p["beyond"]["robust"] for n, p in problems.items() if p.get("beyond")}
     for n in ("problem1", "problem2"):
@@ -78,16 +94,16 @@ def robust_findings(problems: dict) -> list[dict]:
             continue
         t = rates[n]["robust"]["transfer"]
         if not t["trials"]:
-            out.append(_finding(f"Issue 7's target: robust programs succeed in at least 95% of robot trials from perturbed starts ({n}).", "no robust program", INCONCLUSIVE, "no trials"))
+            out.append(_finding(f"{ROBUST_CLAIM}: robust programs succeed in at least 95% of robot trials from perturbed starts ({n}).", "no robust program", INCONCLUSIVE, "no trials"))
             continue
         lo, hi = wilson_interval(t["successes"], t["trials"])
         verdict = HOLDS if lo >= 0.95 else (DOES_NOT_HOLD if hi < 0.95 else INCONCLUSIVE)
-        out.append(_finding(f"Issue 7's target: robust programs succeed in at least 95% of robot trials from perturbed starts ({n}).",
+        out.append(_finding(f"{ROBUST_CLAIM}: robust programs succeed in at least 95% of robot trials from perturbed starts ({n}).",
                             f"{t['successes']} of {t['trials']} ({100 * t['successes'] / t['trials']:.0f}%, 95% interval {100 * lo:.1f} to {100 * hi:.1f}%)",
                             verdict, "Wilson score interval, 95%: holds when its lower bound is at least 95%"))
-    if "problem3" in rates:  # issue 13's goal: problem 3's robust column on at least 5 programs, at least 90% on the robot
+    if "problem3" in rates:  # problem 3's robust column on at least 5 programs, at least 90% on the robot
         t = rates["problem3"]["robust"]["transfer"]
-        claim = f"Issue 13's goal: at least {GOAL_PROGRAMS} robust programs, succeeding in at least 90% of robot trials from perturbed starts (problem3)."
+        claim = f"{PROBLEM3_CLAIM}: at least {GOAL_PROGRAMS} robust programs, succeeding in at least 90% of robot trials from perturbed starts (problem3)."
         if not t["trials"]:
             out.append(_finding(claim, "no robust program", DOES_NOT_HOLD if t["programs"] < GOAL_PROGRAMS else INCONCLUSIVE, "no trials"))
         else:
@@ -98,7 +114,7 @@ def robust_findings(problems: dict) -> list[dict]:
     return out
 
 
-GOAL_PROGRAMS = 5  # issue 13: problem 3's robust column stands on at least this many programs
+GOAL_PROGRAMS = 5  # problem 3's robust column stands on at least this many programs
 
 
 def _path_finding(name: str, scale: dict, world, semantics, seed: int) -> dict:

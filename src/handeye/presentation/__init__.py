@@ -1,2 +1,2 @@
-"""Presentation: the report, the README's generated blocks, the figures, the viewer and the GIF playback,
+"""Presentation: the report, the generated Markdown blocks of the README and the docs, the figures, the viewer and the GIF playback,
 drawn from results and verdicts."""

@@ -13,7 +13,7 @@ from __future__ import annotations
 import re
 
 from handeye.presentation.report import PAPER_TABLE1, PAPER_TABLE2, gap_table
-from handeye.grading.verdicts import target_verdict
+from handeye.grading.verdicts import named, target_verdict
 
 
 def _n(v) -> str:
@@ -120,7 +120,7 @@ def blocks(results: dict) -> dict[str, str]:
                                     r["model_why"], f"{r['robot_reached']} / {r['table_reached']} / {r['model_reached']}"] for r in gap])
     verdicts = results.get("verdicts") or []
     if verdicts:
-        out["verdicts"] = _table(["finding", "ours", "verdict", "test"], [[v["claim"], v["ours"], f"**{v['verdict']}**", v["test"]] for v in verdicts])
+        out["verdicts"] = _table(["finding", "ours", "verdict", "test"], [[named(v["claim"]), v["ours"], f"**{v['verdict']}**", v["test"]] for v in verdicts])
     ablation = results.get("ablation")
     if ablation:
         rows = []
@@ -159,7 +159,7 @@ def blocks(results: dict) -> dict[str, str]:
 def _online(rows: list[dict]) -> str:
     """The online study's table: moves to the first reach the robot saw and to the learner's acceptance, the shares
     ground truth confirms afterwards (95% Wilson), the learning's time at the paper's second a move against the sweep's."""
-    if rows and "accepted_moves_median" not in rows[0]:  # a results.json from before issue 13 (the learner stopped on a ground-truth check)
+    if rows and "accepted_moves_median" not in rows[0]:  # a results.json of release 0.1.0 (the learner stopped on a ground-truth check)
         rows = [[t["problem"], f"{t['transferred']} / {t['seeds']}", f"{_n(t['moves_median'])} ({_n(t['moves_min'])} to {_n(t['moves_max'])})", _n(t["first_reach_moves_median"]),
                  f"{t['first_reach_transfers']} / {t['first_reaches']}", _n(t["sweep_moves"])] for t in rows]
         return _table(["learning on the robot", "seeds with a transferring program", "robot moves until it (median, range)", "moves to the first reach seen", "first reaches that transfer", "full sweep"], rows)

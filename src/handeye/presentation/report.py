@@ -17,7 +17,7 @@ import numpy as np  # noqa: E402
 
 from handeye.files import write_atomic  # noqa: E402
 from handeye.presentation import viewer as viewer_section  # noqa: E402
-from handeye.grading.verdicts import gains, target_verdict  # noqa: E402
+from handeye.grading.verdicts import gains, named, target_verdict  # noqa: E402
 
 PAPER_TABLE1 = {"problem1": {"size": 42, "effort": 16000}, "problem2": {"size": 36, "effort": 2800}, "problem3": {"size": 66, "effort": 72000}}
 PAPER_TABLE2 = {"problem1": {"ref15": 0.80, "paper": 0.90}, "problem2": {"ref15": 0.70, "paper": 0.90}, "problem3": {"ref15": 0.83, "paper": 0.80}}
@@ -377,9 +377,9 @@ def write_report(out_dir: Path, results: dict, figures: dict[str, Path], viewer:
         f"<td>{t['random_solved']} / {t['scale_runs']}</td><td>{_fmt(t['random_effort'])}</td><td>{_interval(t['random_ci']['bootstrap'])}</td><td>{_fmt(t['scale_ratio'])}</td></tr>"
         for t in table1 if "scale_runs" in t)
     verdict_rows = "".join(
-        f"<tr><td>{html.escape(v['claim'])}</td><td>{html.escape(v['ours'])}</td><td><b>{html.escape(v['verdict'])}</b></td><td>{html.escape(v['test'])}</td></tr>"
+        f"<tr><td>{html.escape(named(v['claim']))}</td><td>{html.escape(v['ours'])}</td><td><b>{html.escape(v['verdict'])}</b></td><td>{html.escape(v['test'])}</td></tr>"
         for v in results.get("verdicts", []))
-    findings = f"<table><tr><th>the paper's finding</th><th>ours</th><th>verdict</th><th>test (95%)</th></tr>{verdict_rows}</table>" if verdict_rows else "<ul>" + "".join(f"<li>{html.escape(f)}</li>" for f in results["findings"]) + "</ul>"
+    findings = f"<table><tr><th>the paper's finding</th><th>ours</th><th>verdict</th><th>test (95%)</th></tr>{verdict_rows}</table>" if verdict_rows else "<ul>" + "".join(f"<li>{html.escape(named(f))}</li>" for f in results["findings"]) + "</ul>"
     timing_rows = "".join(f"<tr><td>{html.escape(k)}</td><td>{v:.1f}</td></tr>" for k, v in (results.get("timings") or {}).items())
     timing_rows += "".join(f"<tr><td>{html.escape(k)} (beside: on a worker, not in the sum)</td><td>{v:.1f}</td></tr>" for k, v in (results.get("timings_beside") or {}).items())
     semantics = results.get("semantics") or {}
@@ -392,7 +392,7 @@ figcaption{{font-size:90%;color:#555}}code{{background:#f4f4f4;padding:1px 3px}}
 <h1>Learning a Visual Task by Genetic Programming: our reproduction</h1>
 <p>Chongstitvatana and Polvichai's hand-eye system rebuilt on a simulated lab (handeye {html.escape(results['version'])}).
 Seed {results['seed']}, runs x {results['runs_scale']}, {results['seconds']:.0f} s in all. Scenes, semantics and every choice where the paper is silent:
-the project's README and docs/semantics.md.</p>
+the project's documentation (docs/semantics.md).</p>
 <p>The paper's ambiguous readings (docs/semantics.md, "Readings"): <b>{html.escape(results.get('semantics_name', '-'))}</b> ({semantics_text}).</p>
 {_settings_html(results.get('settings'))}
 <h2>Findings</h2>{findings}

@@ -1,8 +1,8 @@
-"""The README's vision and look-up-table figures, measured inside ``handeye reproduce``.
+"""The vision and look-up-table figures of the documentation, measured inside ``handeye reproduce``.
 
 What ``handeye eye-test problemN`` and ``handeye calibrate --json`` print,
 gathered into one JSON block of results.json (``accuracy``) so that the
-README's tables of both are printed from the release's results snapshot
+documentation's tables of both are printed from the release's results snapshot
 (:mod:`handeye.presentation.markdown`) and cannot drift from the code:
 
 - ``vision[problem]``: the eye test (:func:`handeye.grading.groundtruth.eye_test`),
@@ -25,7 +25,7 @@ from handeye.lab.camera import Camera
 from handeye.grading.groundtruth import eye_test, kinematics_error, lattice_truth
 from handeye.study.rig import Rig
 
-EYE_TEST_POSES = 2000  # what the README's table has always used
+EYE_TEST_POSES = 2000  # the eye test's poses, as `handeye eye-test` takes by default
 
 
 def accuracy(problems, table: LookupTable, rig: Rig = Rig(), *, poses: int = EYE_TEST_POSES, seed: int = 0) -> dict:

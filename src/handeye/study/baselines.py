@@ -1,4 +1,4 @@
-"""GP against the planners a roboticist would use instead (issue 7, part 3).
+"""GP against the planners a roboticist would use instead on the same worlds.
 
 On the same simulated world the GP evolved in: the lattice's breadth-first
 search (the optimum: no program reaches the target in fewer 5-degree moves),

@@ -159,7 +159,7 @@ class RunPool:
         the pool's result pipe, and the manager thread, woken by the first
         half, then waits in ``recv`` for the rest for ever (Python 3.11;
         seen once in a loaded test run, the process still waiting 20 minutes
-        after its Ctrl-C; issue 15 met it about once in 15 tries). So once every
+        after its Ctrl-C). So once every
         worker is gone, the parent's own end of that pipe's writer is closed
         too: with no writer left, the manager reads end-of-file, takes the
         pool for broken and ends."""

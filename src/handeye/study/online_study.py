@@ -1,4 +1,4 @@
-"""The online learner on the lab's robot, against the full sweep (issue 7, part 2; issue 13, section 4).
+"""The online learner on the lab's robot, against the full sweep graded by ground truth.
 
 :mod:`handeye.online` learns from an empty table on a robot and decides by
 itself, from the robot's own vision and contact reports, when it is done (its
@@ -29,7 +29,7 @@ Choices:
 - **The headline**: ``accepted_moves``, the robot moves until the learner
   accepted a program (babbling, runs, checks and resets), against the full
   sweep's, in hours at the paper's pace, one second a move
-  (:data:`SECONDS_PER_MOVE`; 331,778 moves are 92 hours, the README's
+  (:data:`SECONDS_PER_MOVE`; 331,778 moves are 92 hours, the documentation's
   "Calibrate" figure).
 - The sweep's cost is the ``moves`` of the cached 3-repeat table of the
   scene's arm and camera when one is cached; otherwise the serpentine plan's

@@ -43,7 +43,7 @@ from handeye.presentation.viewer import problem_data
 from handeye.study.worlds import prepare
 
 PAPER_RUNS = {"problem1": 20, "problem2": 20, "problem3": 40}
-SCALE_RUNS = 1000  # issue 12: Table 1 from at least 1,000 runs per problem
+SCALE_RUNS = 1000  # Table 1 at scale: at least 1,000 runs per problem, enough to decide its verdicts
 NO_GROUND_TRUTH = ("A real rig has no ground truth: Table 2's successes are runs in which the robot's own vision saw the fingertip on the target "
                    "(the lab's are graded by where the fingertip really ended), and the studies beyond the paper, which grade by ground truth, were skipped.")
 
@@ -53,17 +53,17 @@ class Beyond:
     """The settings of the studies past the paper."""
 
     # robust evolution: a paper-style start (10 exact generations), then 20 on episodes, ranked by episodes solved
-    # (docs/semantics.md, "Selection"); the first rule was Perturbation(ranking="cost") over robust_generations=10
+    # (docs/semantics.md, "Selection")
     perturbation: Perturbation = Perturbation(exact_generations=10)
     trials: int = 50  # perturbed starts per program on the robot
     # trials per robust program (None: twice ``trials``): their rates lie near the targets (90%, 95%), where 5 programs
-    # of 50 trials left the verdicts open (the snapshot of d21cc8d: problem 3's 234 of 250, Wilson 89.9 to 96.0%); the first
+    # of 50 trials leave the verdicts open (e.g. 234 of 250 trials: Wilson 89.9 to 96.0%); the first
     # ``trials`` of them are the trials paired with the control's (the same starts and robots)
     robust_trials: int | None = None
     programs: int = 5  # programs per problem and style taken to the robot
     robust_generations: int = 30  # robust evolution's generations, the exact ones included
     # a seeded start (docs/semantics.md, "A seeded start"): each robust run's first generation on episodes takes this many
-    # programs, drawn by the run's seed, from the distinct best solutions of the paper-style runs at scale; 0, none (the earlier rule)
+    # programs, drawn by the run's seed, from the distinct best solutions of the paper-style runs at scale; 0, none (a paper-style start alone)
     pool_draws: int = 100
     online_seeds: int = 3
     online_cycles: int = 20
@@ -327,7 +327,7 @@ def _reproduce(run: _Run) -> dict:
 
     # figures
     clock.lap("other")
-    if rig.ground_truth:  # the README's vision and table figures (ground truth: the lab's only), beside the figures and verdicts
+    if rig.ground_truth:  # the vision and table figures (ground truth: the lab's only), beside the figures and verdicts
         for name in problems:
             beside.start(f"vision accuracy, {name}", "vision accuracy", vision_accuracy, name, rig)
         beside.start("table accuracy", "table accuracy", table_accuracy, problems[0], table, rig)

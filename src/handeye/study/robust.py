@@ -1,4 +1,4 @@
-"""Robust transfer (issue 7, part 1): programs that survive the robot.
+"""Robust transfer: programs that survive the robot.
 
 The paper: "Although the result is satisfactory, it is not robust. The
 initial condition must be exactly the same as in the simulation, even a small
@@ -19,7 +19,7 @@ trial jobs (:func:`robust_jobs`), chunked over
 the workers and, given a results database, stored one by one (study
 :data:`STUDY`) and reloaded when run again.
 
-Three styles go to the robot (issue 13): paper-style programs under the
+Three styles go to the robot: paper-style programs under the
 paper's reach rule (``"paper"``: stop when vision sees the fingertip on the
 target), the same programs under the robust reach margin (``"control"``:
 stop only when vision sees it ``reach_margin`` px inside the rim), and robust

@@ -38,7 +38,7 @@ def select_programs(records: list[dict], count: int) -> list[tuple[int, str]]:
     return chosen[:count]
 
 
-TRIALS = 20  # robot trials per program (issue 13)
+TRIALS = 20  # robot trials per program of Table 2, each on a fresh robot
 
 
 def table2_jobs(programs: list[tuple[int, str]], trials: int = TRIALS, seed: int = 0) -> list[TrialJob]:
