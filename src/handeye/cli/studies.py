@@ -15,6 +15,25 @@ from handeye.cli.rig import rig_session
 
 commands = typer.Typer(rich_markup_mode=None)
 
+MAX_RUNS = 100_000  # runs per experiment: 100 times the ablation's 1,000, about half an hour a problem on two cores
+MAX_GENERATIONS = 1000  # 100 times the paper's 10
+MAX_TRIALS = 10_000  # robot trials per program: 500 times Table 2's 20
+
+
+def _between(low: float, high: float):
+    """A float option's check: a finite number (NaN is refused as not a number, never by a range) within [low, high]."""
+    import math
+
+    def check(value: float) -> float:
+        if value is not None:
+            if not math.isfinite(value):
+                raise typer.BadParameter(f"{value} is not a finite number")
+            if not low <= value <= high:
+                raise typer.BadParameter(f"{value:g} is not within {low:g} to {high:g}")
+        return value
+
+    return check
+
 
 def _check_dask(address: str | None) -> None:
     """``--dask``: a scheduler address Dask can parse (``tcp://host:8786``, ``host:8786``), checked before any work."""
@@ -68,12 +87,12 @@ def _open_results(out_dir: Path):
 @commands.command("experiment")
 def experiment_command(
     scene: str = typer.Argument(..., help="A built-in scene, a TOML file, or a picture."),
-    runs: int = typer.Option(20, "--runs", min=1, help="Seeded GP runs."),
+    runs: int = typer.Option(20, "--runs", min=1, max=MAX_RUNS, help="Seeded GP runs, at most 100,000."),
     seed: int = typer.Option(0, "--seed", min=0, max=SEED_MAX, help="Run k is seeded by (seed, k)."),
     workers: int = typer.Option(2, "--workers", min=1, help="Worker processes (the results do not depend on it)."),
     out_dir: Path = typer.Option(Path("results"), "--out", help="Folder of the results database; an interrupted experiment started again on it goes on where it stopped."),
     population: int = typer.Option(400, "--population", min=10, max=100_000, help="Programs per generation, at most 100,000."),
-    generations: int = typer.Option(10, "--generations", min=1),
+    generations: int = typer.Option(10, "--generations", min=1, max=MAX_GENERATIONS, help="Generations after the initial one, at most 1,000."),
     kinematics: Kinematics = typer.Option("table", "--kinematics", help="table or model."),
     table: Optional[Path] = typer.Option(None, "--table", help="A look-up table file."),
     dask: Optional[str] = typer.Option(None, "--dask", help="Send the runs to an existing Dask cluster (scheduler address, e.g. tcp://host:8786)."),
@@ -133,18 +152,18 @@ def _print_summary(scene: str, summary: dict) -> None:
 def reproduce_command(
     out_dir: Path = typer.Option(Path("report"), "--out", help="Folder for report.html, results.json, the figures and the results database."),
     workers: int = typer.Option(2, "--workers", min=1, help="Worker processes (the results do not depend on it)."),
-    runs_scale: float = typer.Option(1.0, "--runs-scale", min=0.01, help="Multiply the paper's run counts (20, 20, 40)."),
+    runs_scale: float = typer.Option(1.0, "--runs-scale", callback=_between(0.01, 100.0), help="Multiply the paper's run counts (20, 20, 40), at most 100 times."),
     seed: int = typer.Option(0, "--seed", min=0, max=SEED_MAX, help="The base seed of the GP runs, robot trials and studies."),
     dask: Optional[str] = typer.Option(None, "--dask", help="Send the GP runs to an existing Dask cluster (scheduler address)."),
     paper_only: bool = typer.Option(False, "--paper-only", help="Only the paper: skip robust evolution, online learning and the planners."),
     episodes: int = typer.Option(16, "--episodes", min=1, max=1000, help="Robust evolution: episodes per program and generation, at most 1,000."),
-    trials: int = typer.Option(50, "--trials", min=1, help="Robot trials from perturbed starts per program."),
-    robust_trials: Optional[int] = typer.Option(None, "--robust-trials", min=1, help="Robot trials from perturbed starts per robust program (default: twice --trials; the first --trials of them paired with the control's)."),
-    table2_trials: int = typer.Option(20, "--table2-trials", min=1, help="Table 2: robot trials per program, each on a fresh robot from the scene's start."),
-    robust_programs: int = typer.Option(5, "--robust-programs", min=1, help="Programs per problem and style taken to the robot from perturbed starts."),
-    online_seeds: int = typer.Option(3, "--online-seeds", min=1, help="Seeds of the online learner per problem."),
-    pool_draws: int = typer.Option(100, "--pool-draws", min=0, help="Robust evolution's seeded start: programs each robust run draws from the distinct solutions of the paper-style runs at scale (0: none, a paper-style start alone)."),
-    scale_runs: int = typer.Option(1000, "--scale-runs", min=1, help="Table 1 at scale: GP and random-search runs per problem under the default reading (the paper's runs are the first of them)."),
+    trials: int = typer.Option(50, "--trials", min=1, max=MAX_TRIALS, help="Robot trials from perturbed starts per program."),
+    robust_trials: Optional[int] = typer.Option(None, "--robust-trials", min=1, max=MAX_TRIALS, help="Robot trials from perturbed starts per robust program (default: twice --trials; the first --trials of them paired with the control's)."),
+    table2_trials: int = typer.Option(20, "--table2-trials", min=1, max=MAX_TRIALS, help="Table 2: robot trials per program, each on a fresh robot from the scene's start."),
+    robust_programs: int = typer.Option(5, "--robust-programs", min=1, max=1000, help="Programs per problem and style taken to the robot from perturbed starts."),
+    online_seeds: int = typer.Option(3, "--online-seeds", min=1, max=1000, help="Seeds of the online learner per problem."),
+    pool_draws: int = typer.Option(100, "--pool-draws", min=0, max=360, help="Robust evolution's seeded start: programs each robust run draws from the distinct solutions of the paper-style runs at scale (0: none, a paper-style start alone; at most 360, the population less its elite)."),
+    scale_runs: int = typer.Option(1000, "--scale-runs", min=1, max=MAX_RUNS, help="Table 1 at scale: GP and random-search runs per problem under the default reading (the paper's runs are the first of them)."),
     semantics_text: str = typer.Option("default", "--semantics", help=SEMANTICS_HELP),
     ablation_file: Optional[Path] = typer.Option(None, "--ablation", help="An ablation.json of `handeye ablate` to show in the report (default: OUT/ablation.json if `ablate --out OUT` ran there)."),
     rig_spec: Optional[str] = typer.Option(None, "--rig", help="On a real arm (its rig file, or replay:recording.npz): its one bench instead of the lab's three problems; its table must be swept first (calibrate --rig)."),
@@ -153,11 +172,17 @@ def reproduce_command(
     from handeye.kinematics.table import TableError
     from handeye.study.database import DatabaseError
     from handeye.study.experiment import Interrupted
-    from handeye.study.reproduce import Beyond, ReproduceError, ReproduceSettings, check_folder, reproduce
+    from handeye.study.reproduce import Beyond, ReproduceError, ReproduceSettings, check_folder, read_ablation, reproduce
 
     semantics = semantics_of(semantics_text)
     if ablation_file is not None and not ablation_file.is_file():
         raise fail(f"--ablation {ablation_file}: no such file (an ablation.json written by `handeye ablate`)")
+    shown = ablation_file or out_dir / "ablation.json"  # the report shows it: a file that is not an ablation is refused now, not after the runs
+    if shown.is_file():
+        try:
+            read_ablation(shown)
+        except ReproduceError as exc:
+            raise fail(f"--ablation {exc}" if ablation_file else str(exc))
     _check_dask(dask)
     try:
         check_folder(out_dir)
@@ -269,7 +294,7 @@ def results_command(
 @commands.command("ablate")
 def ablate_command(
     scenes: Optional[list[str]] = typer.Argument(None, help="Scenes (default: the three problems)."),
-    runs: int = typer.Option(1000, "--runs", min=1, help="Runs of GP and of random search per variant and problem."),
+    runs: int = typer.Option(1000, "--runs", min=1, max=MAX_RUNS, help="Runs of GP and of random search per variant and problem, at most 100,000."),
     workers: int = typer.Option(2, "--workers", min=1, help="Worker processes (the results do not depend on it)."),
     seed: int = typer.Option(0, "--seed", min=0, max=SEED_MAX, help="Run k is seeded by (seed, k)."),
     out_dir: Path = typer.Option(Path("ablation"), "--out", help="Folder of the results database and ablation.json; started again on it, the ablation goes on where it stopped."),
@@ -285,6 +310,9 @@ def ablate_command(
 
     if out_dir.exists() and not out_dir.is_dir():
         raise fail(f"{out_dir}: is a file, not a folder")
+    twice = sorted({n for n in variant_names or [] if variant_names.count(n) > 1})
+    if twice:
+        raise fail(f"--variant {twice[0]}: is given twice; each variant is ablated once")
     try:
         chosen = {n: variant(n) for n in variant_names} if variant_names else dict(VARIANTS)
     except SemanticsError as exc:

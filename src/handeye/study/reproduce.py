@@ -427,17 +427,25 @@ def _scale_table(records: list[dict], random_records: list[dict], config: GPConf
     }
 
 
-def _load_ablation(path: Path) -> dict | None:
-    """An ``ablation.json`` of ``handeye ablate`` (by default the one in the output folder), if there is one."""
+def read_ablation(path: Path) -> dict:
+    """An ``ablation.json`` of ``handeye ablate``; :class:`ReproduceError` naming the file when it is not one."""
     import json
 
     path = Path(path)
-    if not path.is_file():
-        return None
     try:
-        return json.loads(path.read_text())
-    except (OSError, ValueError):
-        return None
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise ReproduceError(f"{path}: cannot read it: {exc.strerror or exc}") from None
+    except (UnicodeDecodeError, ValueError) as exc:
+        raise ReproduceError(f"{path}: is not JSON ({exc}); give an ablation.json written by `handeye ablate`") from None
+    if not isinstance(data, dict) or not isinstance(data.get("variants"), list):
+        raise ReproduceError(f"{path}: is JSON but not an ablation (no list of variants); give an ablation.json written by `handeye ablate`")
+    return data
+
+
+def _load_ablation(path: Path) -> dict | None:
+    """The ablation to show (by default the output folder's ``ablation.json``), if there is one."""
+    return read_ablation(path) if Path(path).is_file() else None
 
 
 def _beyond(run: _Run, name, prepared, records, runs, scale_records=None, beside: "_Beside | None" = None) -> dict:
