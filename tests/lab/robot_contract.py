@@ -5,7 +5,7 @@ members only (no ground truth), so it can be pointed at the simulated lab
 today and at a real arm and webcam later. It raises AssertionError naming the
 clause that failed, and leaves the robot at the pose it found it in.
 
-The clauses (README "The Robot interface", handeye/robot.py):
+The clauses (docs/lab.md "The Robot interface", handeye/robot.py):
 
 * ``isinstance(robot, handeye.robot.Robot)``;
 * ``joint_ranges`` is three ``(low, high)`` pairs, ``low < high``, spanning

@@ -1,4 +1,4 @@
-"""The paper's three problems, checked on the 5-degree lattice against ground truth (README "The paper's three problems")."""
+"""The paper's three problems, checked on the 5-degree lattice against ground truth (docs/lab.md, "The paper's three problems")."""
 
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ from handeye.lattice import distances, shortest_path
 from handeye.robot import Joint
 from lab_helpers import fingertip_distance
 
-# README: shortest lattice path lengths and where a greedy descent of the fingertip distance stalls.
+# docs/lab.md: shortest lattice path lengths and where a greedy descent of the fingertip distance stalls.
 SHORTEST = {"problem1": 36, "problem2": 16, "problem3": 25}
 GREEDY_STALL_MM = {"problem1": 135, "problem3": 171}
 
@@ -83,7 +83,7 @@ def test_path_steps_are_single_motor_steps_through_free_poses(scenes, solved, na
 
 @pytest.mark.parametrize("name", BUILTIN)
 def test_shortest_path_length(solved, name):
-    """The shortest path has the README's length (36, 16, 25 steps) and BFS agrees it is the minimum."""
+    """The shortest path has the documented length (36, 16, 25 steps) and BFS agrees it is the minimum."""
     free, goal, start, path = solved[name]
     assert len(path) - 1 == SHORTEST[name]
     dist = distances(free, start)
@@ -92,7 +92,7 @@ def test_shortest_path_length(solved, name):
 
 @pytest.mark.parametrize("name", ["problem1", "problem3"])
 def test_greedy_descent_stalls(scenes, free_grids, name):
-    """Greedy descent of the fingertip distance does not solve problems 1 and 3; it stalls where the README says."""
+    """Greedy descent of the fingertip distance does not solve problems 1 and 3; it stalls where docs/lab.md says."""
     scene = scenes[name]
     end = greedy_descent(scene, free_grids[name])
     stall = fingertip_distance(scene)[end]
@@ -172,6 +172,6 @@ def test_problem_has_a_path_with_clearance_the_lab_arm_follows(scenes, name):
 
 
 def test_target_radii(scenes):
-    """The targets are 12, 12 and 16 mm in radius (README, docs/geometry.md: problem3's was enlarged so that GP solves it;
+    """The targets are 12, 12 and 16 mm in radius (docs/lab.md, docs/geometry.md: problem3's was enlarged so that GP solves it;
     measured over 1,000 runs its random initial population still solves only 0.2% of runs)."""
     assert {name: s.target.radius for name, s in scenes.items()} == {"problem1": 12.0, "problem2": 12.0, "problem3": 16.0}

@@ -1,6 +1,6 @@
 """The imperfect servos: bias, backlash by approach side, Gaussian settling noise; and the ideal arm.
 
-Model (README, handeye/lab/arm.py): reached = commanded + bias - backlash/2 x
+Model (docs/lab.md, handeye/lab/arm.py): reached = commanded + bias - backlash/2 x
 (+1 after an anticlockwise approach, -1 after a clockwise one) + N(0, noise).
 Tolerances are 5 standard errors, so a correct lab fails them with
 probability below 1e-6 per check; the seeds are fixed anyway.
@@ -22,7 +22,7 @@ SIGMAS = 5.0
 
 
 def test_default_servo_params_are_the_documented_ones():
-    """The default servos are the README's: bias (0.4, -0.3, 0.5), backlash (0.6, 0.6, 0.8), noise (0.15, 0.15, 0.2) degrees."""
+    """The default servos are the documented ones (docs/lab.md): bias (0.4, -0.3, 0.5), backlash (0.6, 0.6, 0.8), noise (0.15, 0.15, 0.2) degrees."""
     p = ServoParams()
     assert p.bias == (0.4, -0.3, 0.5)
     assert p.backlash == (0.6, 0.6, 0.8)

@@ -362,10 +362,10 @@ def ablate_command(
 @commands.command("report")
 def report_command(
     results_file: Path = typer.Argument(..., help="A results.json written by `handeye reproduce`."),
-    markdown: bool = typer.Option(False, "--markdown", help="Print the README's figure tables as Markdown, each between its markers."),
-    update: Optional[Path] = typer.Option(None, "--update", help="Rewrite the marked figure blocks of this README from RESULTS instead of printing them."),
+    markdown: bool = typer.Option(False, "--markdown", help="Print the figure tables of the README and the docs as Markdown, each between its markers."),
+    update: Optional[Path] = typer.Option(None, "--update", help="Rewrite the marked figure blocks of this Markdown file (the README, a docs page) from RESULTS instead of printing them."),
 ) -> None:
-    """The README's figure tables from a results file (the figures the README shows, printed from data)."""
+    """The figure tables of the README and the docs from a results file (the figures they show, printed from data)."""
     from handeye.presentation import markdown as md
 
     if not markdown and update is None:
