@@ -29,7 +29,7 @@ from handeye.cli import app
 from handeye.lab.scene import SceneError, load_scene, parse_scene
 from handeye.rig.config import BAUD_MAX, SPEED_MAX, load_rig, parse_rig
 from handeye.rig.errors import RigFileError
-from handeye.values import MAX_MAGNITUDE, number
+from handeye.values import MAX_DEPTH, MAX_MAGNITUDE, nesting, number, toml_data
 from handeye.vision import MAX_FRAME_SIDE, read_image
 
 REPO = Path(__file__).resolve().parents[1]
@@ -304,6 +304,27 @@ def deep(depth: int, key: str = "x") -> str:
     return f"{key} = " + "[" * depth + "]" * depth + "\n"
 
 
+def test_a_scene_or_rig_file_nested_500_deep_is_refused_by_its_depth(tmp_path):
+    """RecursionError (and 6 to 8 s of traceback) before; now the line and the depth, before the TOML reader runs."""
+    scene, rig = tmp_path / "deep.toml", tmp_path / "deeprig.toml"
+    scene.write_text(deep(500))
+    rig.write_text(RIG + deep(500, "extra"))
+    with pytest.raises(SceneError, match=f"deep.toml: line 1: arrays and inline tables nest 500 deep; a scene may nest them at most {MAX_DEPTH} deep"):
+        load_scene(scene)
+    line = RIG.count("\n") + 1
+    with pytest.raises(RigFileError, match=f"deeprig.toml: line {line}: arrays and inline tables nest 500 deep; a rig file may nest them at most {MAX_DEPTH}"):
+        load_rig(rig)
+    one_line_error(invoke("scene", "show", scene), "nest 500 deep")
+    one_line_error(invoke("rig", "check", rig), "nest 500 deep")
+
+
+def test_nesting_up_to_the_limit_is_read_as_toml():
+    """No false refusal: MAX_DEPTH deep is read (and refused later for its key), one more is not."""
+    assert toml_data(RigFileError, "s", deep(MAX_DEPTH))["x"] is not None
+    with pytest.raises(RigFileError, match=f"nest {MAX_DEPTH + 1} deep"):
+        toml_data(RigFileError, "s", deep(MAX_DEPTH + 1))
+
+
 leaves = st.one_of(st.integers(-10**6, 10**6), st.text(st.sampled_from("[]{}#'\"\\ab\n"), max_size=8), st.booleans())
 arrays = st.recursive(leaves, lambda inner: st.lists(inner, max_size=3), max_leaves=30)
 keys = st.sampled_from(["x", "y", "a b", "[k]"])  # a quoted key may hold brackets too
@@ -311,6 +332,25 @@ keys = st.sampled_from(["x", "y", "a b", "[k]"])  # a quoted key may hold bracke
 
 def depth_of(value) -> int:
     return 1 + max((depth_of(v) for v in value), default=0) if isinstance(value, list) else 0
+
+
+@settings(max_examples=200, deadline=None)
+@given(top=st.dictionaries(keys, arrays, max_size=3), tables=st.dictionaries(st.sampled_from(["t", "u.v"]), st.dictionaries(keys, arrays, max_size=2), max_size=2))
+def test_nesting_counts_what_tomllib_reads(top, tables):
+    """The scanner's depth is the depth of the arrays tomli_w wrote (a [table] header counting 1), whatever brackets,
+    quotes and hashes its strings and keys hold; and such text is read back the same."""
+    import handeye.values
+
+    value = {**top, **tables}
+    text = tomli_w.dumps(value)
+    want = max([depth_of(v) for v in top.values()] + [depth_of(v) for t in tables.values() for v in t.values()] + [1 if tables else 0])
+    old, handeye.values.MAX_DEPTH = handeye.values.MAX_DEPTH, -1  # scan every text, however few its brackets
+    try:
+        got, _ = nesting(text)
+    finally:
+        handeye.values.MAX_DEPTH = old
+    assert got == want, text
+    assert toml_data(RigFileError, "s", text) == value
 
 
 # -- numbers: one validator for scenes and rig files --------------------------------------
@@ -405,6 +445,19 @@ def test_a_utf16_scene_or_rig_file_is_named_as_not_utf8_toml(tmp_path):
         with pytest.raises(error, match="not UTF-8 TOML text: byte 0xe9 at line 1, column 12 is not UTF-8$"):
             loader(path)
         assert "codec" not in one_line_error(invoke("scene" if error is SceneError else "rig", "show" if error is SceneError else "check", path))
+
+
+def test_utf16_without_a_byte_order_mark_is_named_too(tmp_path):
+    """ASCII text in UTF-16 without a byte-order mark is valid UTF-8, a zero byte every other character: "is not valid
+    TOML: Expected '=' after a key" before."""
+    for name, loader, error in (("s.toml", load_scene, SceneError), ("r.toml", load_rig, RigFileError)):
+        path = tmp_path / name
+        for encoding in ("utf-16-le", "utf-16-be"):
+            path.write_bytes('name = "x"\n'.encode(encoding))
+            with pytest.raises(error, match=f"{name}: cannot be read: not UTF-8 TOML text: it looks like UTF-16 \\(every other byte zero\\); save it as UTF-8$"):
+                loader(path)
+    with pytest.raises(SceneError, match="it holds zero bytes"):
+        parse_scene('name = "x\x00"\n', "s.toml")
 
 
 def test_a_gif_where_a_scene_goes_is_named_as_a_gif(tmp_path, no_table):

@@ -9,7 +9,6 @@ relative to the previous link.
 from __future__ import annotations
 
 import functools
-import tomllib
 from dataclasses import dataclass, field, replace
 from importlib import resources
 from pathlib import Path
@@ -25,7 +24,7 @@ from handeye.lab import world
 from handeye.lab.arm import ArmParams, ServoParams, servo_envelope
 from handeye.robot import STEP_DEGREES
 from handeye.tomlkeys import checked_table, required
-from handeye.values import MAX_MAGNITUDE, number
+from handeye.values import MAX_MAGNITUDE, number, toml_data
 
 #: The region every camera of the lab must see (issue 2), [mm]; ``tests/lab/test_camera.py``
 #: holds the lab's camera to it, so a target disc inside it is wholly imaged.
@@ -191,10 +190,7 @@ def parse_scene(text: str, source: str = "<string>") -> Scene:
     size = len(text.encode("utf-8"))
     if size > MAX_SCENE_BYTES:
         raise SceneError(source, "", f"is {size:,} bytes; a scene may be at most {MAX_SCENE_BYTES:,} bytes (1 MB)")
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise SceneError(source, "", f"is not valid TOML: {exc}") from None
+    data = toml_data(SceneError, source, text, "a scene")
     _table(source, "", data, _TOP_KEYS)
 
     name = _required(source, data, "name", "name")

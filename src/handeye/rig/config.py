@@ -45,7 +45,6 @@ as in the paper. :func:`load_rig` checks everything and raises
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -56,7 +55,7 @@ from handeye.files import InputError, check_input_file, utf8_problem
 from handeye.rig.errors import RigFileError
 from handeye.robot import STEP_DEGREES
 from handeye.tomlkeys import checked_table, required
-from handeye.values import number
+from handeye.values import number, toml_data
 from handeye.vision import MAX_FRAME_SIDE, VisionParams
 
 JOINT_KEYS = ("shoulder", "elbow", "wrist")
@@ -243,10 +242,7 @@ def _hsv(source: str, key: str, value: Any):
 
 def parse_rig(text: str, source: str = "<string>") -> RigFile:
     """Read and check a rig file from TOML text."""
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise RigFileError(source, "", f"is not valid TOML: {exc}") from None
+    data = toml_data(RigFileError, source, text, "a rig file")
     _table(source, "", data, _TOP)
 
     servo_t = _table(source, "servo", _required(source, data, "servo", "servo"), _SERVO)
