@@ -146,6 +146,11 @@ def _check_convention(convention: object) -> Convention:
     return convention  # type: ignore[return-value]
 
 
+def _checked(population: object, generations: object, z: object, confidence: object, convention: object) -> tuple[int, int, float, float, Convention]:
+    """The settings every effort interval takes, checked once at the public function a caller reached."""
+    return _check_population(population), _check_generations(generations), _check_open_unit("z", z), _check_open_unit("confidence", confidence), _check_convention(convention)
+
+
 def _first_solved_array(first_solved: Sequence[int | None], generations: int) -> np.ndarray:
     """Validate run outcomes; return them as int64 with ``generations + 1`` for "never"."""
     if isinstance(first_solved, (str, bytes)) or not isinstance(first_solved, (Sequence, np.ndarray)):
@@ -485,14 +490,10 @@ def wilson_effort_interval(
     ValueError
         For any invalid input (see :func:`effort_report`).
     """
-    population = _check_population(population)
-    generations = _check_generations(generations)
-    z = _check_open_unit("z", z)
-    confidence = _check_open_unit("confidence", confidence)
-    convention = _check_convention(convention)
+    population, generations, z, confidence, convention = _checked(population, generations, z, confidence, convention)
     solved = _first_solved_array(first_solved, generations)
     p = _p_curve(solved, generations)
-    _, star = minimum_effort(individuals_to_process(p, population, z, convention))
+    _, star = minimum_effort(_individuals(_runs_required_array(p, z)[np.newaxis, :], population, convention)[0])
     if star is None:
         return None
     return _wilson_at(solved, star, population, z, confidence, convention)
@@ -622,11 +623,7 @@ def bootstrap_effort_interval(
         For any invalid input, ``resamples < 1`` or a seed that is neither
         a non-negative int nor a ``Generator``.
     """
-    population = _check_population(population)
-    generations = _check_generations(generations)
-    z = _check_open_unit("z", z)
-    confidence = _check_open_unit("confidence", confidence)
-    convention = _check_convention(convention)
+    population, generations, z, confidence, convention = _checked(population, generations, z, confidence, convention)
     if not _is_int(resamples) or resamples < 1:
         raise ValueError(f"resamples must be an integer >= 1, got {resamples!r}")
     if isinstance(seed, np.random.Generator):
@@ -810,10 +807,7 @@ def effort_report(
     >>> rep.effort_paper.effort, rep.effort_koza.effort
     (14000, 16800)
     """
-    population = _check_population(population)
-    generations = _check_generations(generations)
-    z = _check_open_unit("z", z)
-    confidence = _check_open_unit("confidence", confidence)
+    population, generations, z, confidence, _ = _checked(population, generations, z, confidence, "koza")
     solved = _first_solved_array(first_solved, generations)
     runs = int(solved.size)
     p = _p_curve(solved, generations)
