@@ -483,8 +483,19 @@ def test_a_replay_file_that_is_no_recording_says_so(tmp_path):
 
 
 # -- dead code, and what comments cite --------------------------------------------------
+def test_replay_has_no_unused_sleep():
+    import handeye.rig.record as record
+
+    assert not hasattr(record, "no_sleep")  # a replay's waits are ReplayClock.sleep's
 
 
 OWN = ["files.py", "values.py", "vision.py", "lab/scene.py", "rig/config.py", "rig/record.py"]
 
 
+@pytest.mark.parametrize("name", OWN)
+def test_comments_cite_no_issue_commit_or_date(name):
+    """What a comment or docstring says stands on its own: no issue number, commit hash or date to look up."""
+    text = (REPO / "src" / "handeye" / name).read_text()
+    for pattern in (r"(?i)\bissue\s*#?\d+", r"#\d{1,5}\b", r"\b[0-9a-f]{7,40}\b", r"\b20\d\d-\d\d-\d\d\b"):  # a commit's hash is lower-case hex
+        found = [m.group() for m in re.finditer(pattern, text) if not re.fullmatch(r"\d+", m.group())]
+        assert not found, (name, pattern, found)

@@ -26,8 +26,8 @@ from handeye.robot import STEP_DEGREES
 from handeye.tomlkeys import checked_table, required
 from handeye.values import MAX_MAGNITUDE, number, toml_data
 
-#: The region every camera of the lab must see (issue 2), [mm]; ``tests/lab/test_camera.py``
-#: holds the lab's camera to it, so a target disc inside it is wholly imaged.
+#: The region every camera of the lab must see, [mm]: a scene's target and its arm's start lie in it (check_scene);
+#: ``tests/lab/test_camera.py`` holds the lab's camera to it, so a target disc inside it is wholly imaged.
 VIEW_X = (-60.0, 380.0)
 VIEW_Y = (-40.0, 290.0)
 

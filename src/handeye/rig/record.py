@@ -263,10 +263,6 @@ class ReplaySource:
         # a release the recording does not have (the replay ended sooner) is harmless
 
 
-def no_sleep(seconds: float) -> None:
-    """A replay's waits take no time."""
-
-
 class ReplayClock:
     """The time a replay pretends it is: advanced only by the driver's own waits."""
 
