@@ -36,7 +36,7 @@ def _finding(claim: str, ours: str, verdict: str, test: str) -> dict:
     return {"claim": claim, "ours": ours, "verdict": verdict, "test": test, "text": f"{claim} Ours: {ours}: {verdict} ({test})."}
 
 
-def _fmt(v) -> str:
+def _count_text(v) -> str:
     return "none" if v is None else f"{v:,}"
 
 
@@ -47,7 +47,7 @@ def findings(problems: dict, worlds: dict, semantics, seed: int = 0) -> list[dic
     if {"problem1", "problem2", "problem3"} <= set(names):
         order = ["problem2", "problem1", "problem3"]
         o = effort_ordering({n: scale[n]["first_solved"] for n in order}, order, POPULATION, GENERATIONS, seed=seed)
-        efforts = ", ".join(f"{n[-1]}: {_fmt(scale[n]['effort'])}" for n in ("problem1", "problem2", "problem3"))
+        efforts = ", ".join(f"{n[-1]}: {_count_text(scale[n]['effort'])}" for n in ("problem1", "problem2", "problem3"))
         out.append(_finding("Paper: problem 2 is the easiest and problem 3 the hardest (effort P2 < P1 < P3).",
                             f"efforts (Koza, {scale['problem1']['runs']} runs each) P{efforts}; bootstrap probability of the ordering {o['p_order']:.3f}",
                             o["verdict"], o["test"]))
@@ -61,7 +61,7 @@ def findings(problems: dict, worlds: dict, semantics, seed: int = 0) -> list[dic
         o = effort_ordering({"gp": s["first_solved"], "random": s["random_first_solved"]}, ["gp", "random"], POPULATION, GENERATIONS, seed=seed)
         ratio = "-" if s["effort_ratio"] is None else f"{s['effort_ratio']:.2f}"
         out.append(_finding(f"Paper: the genetic programming process improves the population ({n}: GP needs less effort than random search at equal cost).",
-                            f"GP {_fmt(s['effort'])} against random search {_fmt(s['random']['effort'])} (ratio {ratio}; {s['runs']} runs each)",
+                            f"GP {_count_text(s['effort'])} against random search {_count_text(s['random']['effort'])} (ratio {ratio}; {s['runs']} runs each)",
                             o["verdict"], o["test"]))
     first = names[0] if names else None
     if first is not None:

@@ -208,10 +208,10 @@ def _beyond_html(tables: dict, results: dict) -> str:
     pert = results["beyond"]["perturbation"]
     pct = lambda v: "-" if v is None else f"{100 * v:.0f}%"
     rows_r = "".join(
-        f"<tr><td>{t['problem']}</td><td>{t['style']}</td><td>{t['solved']} / {t['runs']}</td><td>{_fmt(t['effort_koza'])}</td><td>{t['programs']}</td>"
+        f"<tr><td>{t['problem']}</td><td>{t['style']}</td><td>{t['solved']} / {t['runs']}</td><td>{_cell(t['effort_koza'])}</td><td>{t['programs']}</td>"
         f"<td>{t['starts']}</td><td>{t['successes']} / {t['trials']}</td><td>{pct(t['rate'])}</td>"
         f"<td>{'-' if not t['interval'] or t['interval'][0] is None else pct(t['interval'][0]) + ' to ' + pct(t['interval'][1])}</td>"
-        f"<td>{t.get('at_least_95') or target_verdict(t['successes'], t['trials'])}</td><td>{_fmt(t['rim_misses'])}</td></tr>"
+        f"<td>{t.get('at_least_95') or target_verdict(t['successes'], t['trials'])}</td><td>{_cell(t['rim_misses'])}</td></tr>"
         for t in tables["robust"])
     minutes = lambda h: "-" if h is None else f"{60 * h:.0f} min"
     points = lambda g: "-" if g is None or g["difference"] is None else (f"{100 * g['difference']:+.0f} points ({100 * g['interval'][0]:+.0f} to {100 * g['interval'][1]:+.0f}); "
@@ -223,19 +223,19 @@ def _beyond_html(tables: dict, results: dict) -> str:
                   f"<table><tr><th>problem</th><th>reach margin's gain</th><th>robust evolution's gain</th></tr>{rows_g}</table>") if rows_g else ""
     rows_o = "".join(
         f"<tr><td>{t['problem']}</td><td>{t['accepted']} / {t['seeds']}</td>"
-        f"<td>{_fmt(t['first_seen_moves_median'], 0)} ({_fmt(t['first_seen_moves_min'])} to {_fmt(t['first_seen_moves_max'])})</td>"
+        f"<td>{_cell(t['first_seen_moves_median'], 0)} ({_cell(t['first_seen_moves_min'])} to {_cell(t['first_seen_moves_max'])})</td>"
         f"<td>{t['first_seen_confirmed']} / {t['first_seen_graded']}</td><td>{_interval(t['first_seen_ci'])}</td>"
-        f"<td>{_fmt(t['accepted_moves_median'], 0)} ({_fmt(t['accepted_moves_min'])} to {_fmt(t['accepted_moves_max'])})</td>"
+        f"<td>{_cell(t['accepted_moves_median'], 0)} ({_cell(t['accepted_moves_min'])} to {_cell(t['accepted_moves_max'])})</td>"
         f"<td>{t['accepted_confirmed']} / {t['accepted_graded']}</td><td>{_interval(t['accepted_ci'])}</td>"
-        f"<td>{minutes(t['accepted_hours_median'])}</td><td>{_fmt(t['sweep_moves'])} ({_fmt(t['sweep_hours'], 0)} h)</td>"
-        f"<td>{_fmt(t['sweep_moves_one_repeat'])}</td><td>{_fmt(t['seconds_median'], 1)}</td></tr>"
+        f"<td>{minutes(t['accepted_hours_median'])}</td><td>{_cell(t['sweep_moves'])} ({_cell(t['sweep_hours'], 0)} h)</td>"
+        f"<td>{_cell(t['sweep_moves_one_repeat'])}</td><td>{_cell(t['seconds_median'], 1)}</td></tr>"
         for t in tables["online"])
     online_checks = next((t["checks"] for t in tables["online"] if t.get("checks") is not None), "-")
     rows_p = "".join(
-        f"<tr><td>{t['problem']}</td><td>{_fmt(t['bfs_steps'])}</td><td>{_fmt(t['bfs_seconds'], 3)}</td>"
-        f"<td>{t['gp_solutions']} / {t['gp_runs']}</td><td>{_fmt(t['gp_moves_median'], 0)} ({_fmt(t['gp_moves_min'])})</td><td>{_fmt(t['gp_over_optimum_median'])}</td><td>{_fmt(t['gp_seconds_per_run_median'], 2)}</td>"
-        f"<td>{t['rrtconnect_found']} / {t['rrtconnect_runs']}</td><td>{_fmt(t['rrtconnect_path_steps_median'], 1)}</td><td>{_fmt(t['rrtconnect_seconds_median'], 3)}</td>"
-        f"<td>{t['prm_found']} / {t['prm_runs']}</td><td>{_fmt(t['prm_path_steps_median'], 1)}</td><td>{_fmt(t['prm_seconds_median'], 3)}</td></tr>"
+        f"<tr><td>{t['problem']}</td><td>{_cell(t['bfs_steps'])}</td><td>{_cell(t['bfs_seconds'], 3)}</td>"
+        f"<td>{t['gp_solutions']} / {t['gp_runs']}</td><td>{_cell(t['gp_moves_median'], 0)} ({_cell(t['gp_moves_min'])})</td><td>{_cell(t['gp_over_optimum_median'])}</td><td>{_cell(t['gp_seconds_per_run_median'], 2)}</td>"
+        f"<td>{t['rrtconnect_found']} / {t['rrtconnect_runs']}</td><td>{_cell(t['rrtconnect_path_steps_median'], 1)}</td><td>{_cell(t['rrtconnect_seconds_median'], 3)}</td>"
+        f"<td>{t['prm_found']} / {t['prm_runs']}</td><td>{_cell(t['prm_path_steps_median'], 1)}</td><td>{_cell(t['prm_seconds_median'], 3)}</td></tr>"
         for t in tables["planners"])
     return f"""<h2>Beyond the paper</h2>
 <h3>Robust transfer: programs from perturbed starts</h3>
@@ -281,7 +281,7 @@ def _seeded_text(beyond: dict) -> str:
             "of the paper-style runs at scale (Table 1 at scale's), so the robust runs share one pool and are not independent: their effort is not comparable to Table 1's")
 
 
-def _fmt(v, digits=2):
+def _cell(v, digits=2):
     if v is None:
         return "-"
     if isinstance(v, float):
@@ -315,9 +315,9 @@ def _ablation_html(ablation: dict | None) -> str:
     rows = []
     for v in ablation["variants"]:
         for p, d in v["problems"].items():
-            rows.append(f"<tr><td>{html.escape(v['name'])}</td><td>{p}</td><td>{d['solved']} / {d['runs']}</td><td>{_fmt(d['p0'], 3)}</td><td>{_fmt(d['effort'])}</td>"
-                        f"<td>{_interval(d['effort_ci']['wilson'])}</td><td>{_interval(d['effort_ci']['bootstrap'])}</td><td>{_fmt(d['random_effort'])}</td><td>{_fmt(d['effort_ratio'])}</td>"
-                        f"<td>{_fmt(d['size'], 0)}</td></tr>")
+            rows.append(f"<tr><td>{html.escape(v['name'])}</td><td>{p}</td><td>{d['solved']} / {d['runs']}</td><td>{_cell(d['p0'], 3)}</td><td>{_cell(d['effort'])}</td>"
+                        f"<td>{_interval(d['effort_ci']['wilson'])}</td><td>{_interval(d['effort_ci']['bootstrap'])}</td><td>{_cell(d['random_effort'])}</td><td>{_cell(d['effort_ratio'])}</td>"
+                        f"<td>{_cell(d['size'], 0)}</td></tr>")
         order = v.get("order")
         if order:
             rows.append(f"<tr><td colspan='10'>{html.escape(v['name'])}: E(P2) &lt; E(P1) &lt; E(P3): <b>{order['verdict']}</b> (bootstrap probability {v['p_order']:.3f}; {html.escape(order['test'])})</td></tr>")
@@ -349,10 +349,10 @@ def write_report(out_dir: Path, results: dict, figures: dict[str, Path], viewer:
     write_atomic(out_dir / "results.json", json.dumps(results, indent=2, default=float).encode())
     img = {k: base64.b64encode(p.read_bytes()).decode() for k, p in figures.items()}
     rows1 = "".join(
-        f"<tr><td>{t['problem']}</td><td>{_fmt(t['size'], 1)}</td><td>{_fmt(t['paper_size'])}</td><td>{_fmt(t['size_ratio'])}</td>"
-        f"<td>{_fmt(t['effort_koza'])}</td><td>{_fmt(t['effort_paper_formula'])}</td><td>{_fmt(t['paper_effort'])}</td><td>{_fmt(t['effort_ratio'])}</td>"
+        f"<tr><td>{t['problem']}</td><td>{_cell(t['size'], 1)}</td><td>{_cell(t['paper_size'])}</td><td>{_cell(t['size_ratio'])}</td>"
+        f"<td>{_cell(t['effort_koza'])}</td><td>{_cell(t['effort_paper_formula'])}</td><td>{_cell(t['paper_effort'])}</td><td>{_cell(t['effort_ratio'])}</td>"
         f"<td>{t['solved']} / {t['runs']}</td><td>{'-' if not t['interval'] else str(t['interval']['effort_lower']) + ' to ' + str(t['interval']['effort_upper'])}</td>"
-        f"<td>{_fmt(t.get('random_effort_protocol'))}</td><td>{_fmt(t.get('ratio_protocol'))}</td></tr>"
+        f"<td>{_cell(t.get('random_effort_protocol'))}</td><td>{_cell(t.get('ratio_protocol'))}</td></tr>"
         for t in table1)
     rows2 = "".join(
         f"<tr><td>{t['problem']}</td>"
@@ -361,20 +361,20 @@ def write_report(out_dir: Path, results: dict, figures: dict[str, Path], viewer:
         + "</tr>"
         for t in table2)
     per_program = "".join(
-        f"<tr><td>{name}</td><td>{k}</td><td>{p['run']}</td><td>{p['successes']} / {p['trials']}</td><td>{_interval(p['interval'])}</td><td>{'yes' if p['reliable'] else 'no'}</td><td>{_fmt(p.get('contacts_mean'), 1)}</td></tr>"
+        f"<tr><td>{name}</td><td>{k}</td><td>{p['run']}</td><td>{p['successes']} / {p['trials']}</td><td>{_interval(p['interval'])}</td><td>{'yes' if p['reliable'] else 'no'}</td><td>{_cell(p.get('contacts_mean'), 1)}</td></tr>"
         for name, r in results["problems"].items() for k in ("table", "model") for p in r["transfer"][k].get("per_program", []))
     gap_rows = "".join(
         f"<tr><td>{r['problem']}</td><td>{r['programs']}</td>"
-        + "".join(f"<td>{r[f'{k}_parted']} ({_interval(r[f'{k}_ci'])})</td><td>{html.escape(r[f'{k}_why'])}</td><td>{_fmt(r[f'{k}_move'], 0)}</td>" for k in ("table", "model"))
+        + "".join(f"<td>{r[f'{k}_parted']} ({_interval(r[f'{k}_ci'])})</td><td>{html.escape(r[f'{k}_why'])}</td><td>{_cell(r[f'{k}_move'], 0)}</td>" for k in ("table", "model"))
         + f"<td>{r['robot_reached']} / {r['table_reached']} / {r['model_reached']}</td></tr>"
         for r in gap_table(results))
     trials_k = table2[0].get("trials_per_program") if table2 else None
     need = table2[0].get("reliable_threshold") if table2 else None
     rows1s = "".join(
-        f"<tr><td>{t['problem']}</td><td>{t['scale_solved']} / {t['scale_runs']}</td><td>{_fmt(t['scale_p0'], 3)}</td><td>{_fmt(t['scale_size'], 1)}</td><td>{_fmt(t['scale_effort'])}</td>"
+        f"<tr><td>{t['problem']}</td><td>{t['scale_solved']} / {t['scale_runs']}</td><td>{_cell(t['scale_p0'], 3)}</td><td>{_cell(t['scale_size'], 1)}</td><td>{_cell(t['scale_effort'])}</td>"
         f"<td>{_interval(t['scale_ci']['wilson'])}</td><td>{_interval(t['scale_ci']['bootstrap'])}</td>"
         f"<td>{_half_width(t)}</td>"
-        f"<td>{t['random_solved']} / {t['scale_runs']}</td><td>{_fmt(t['random_effort'])}</td><td>{_interval(t['random_ci']['bootstrap'])}</td><td>{_fmt(t['scale_ratio'])}</td></tr>"
+        f"<td>{t['random_solved']} / {t['scale_runs']}</td><td>{_cell(t['random_effort'])}</td><td>{_interval(t['random_ci']['bootstrap'])}</td><td>{_cell(t['scale_ratio'])}</td></tr>"
         for t in table1 if "scale_runs" in t)
     verdict_rows = "".join(
         f"<tr><td>{html.escape(named(v['claim']))}</td><td>{html.escape(v['ours'])}</td><td><b>{html.escape(v['verdict'])}</b></td><td>{html.escape(v['test'])}</td></tr>"

@@ -508,7 +508,7 @@ def _online_rows(rows: list[dict]) -> list[dict]:
     return rows
 
 
-def _plain(value):
+def _json_default(value):
     """numpy's scalars and arrays as JSON's."""
     if isinstance(value, np.generic):
         return value.item()
@@ -572,7 +572,7 @@ def _settings_of(value):
     if isinstance(value, dict):
         return {str(k): _settings_of(v) for k, v in value.items()}
     if isinstance(value, (np.generic, np.ndarray)):
-        return _plain(value)
+        return _json_default(value)
     if hasattr(value, "to_toml"):
         return value.to_toml()
     if hasattr(value, "to_json"):
@@ -599,7 +599,7 @@ def _stage_key(settings: dict) -> dict:
 def _store_stage(results_db: Results, name: str, key: dict, value):
     import json
 
-    value = json.loads(json.dumps(value, default=_plain))  # as results.json will hold it, so a reloaded stage equals a computed one
+    value = json.loads(json.dumps(value, default=_json_default))  # as results.json will hold it, so a reloaded stage equals a computed one
     results_db.add_stage(name, key, {"value": value})
     return value
 

@@ -30,7 +30,7 @@ def as_program(program, label: str = "program") -> np.ndarray:
     return codes.astype(np.int8)
 
 
-def _plain(value):
+def _state_value(value):
     if isinstance(value, (np.bool_, bool)):
         return bool(value)
     if isinstance(value, (np.integer,)):
@@ -38,7 +38,7 @@ def _plain(value):
     if isinstance(value, (np.floating,)):
         return float(value)
     if isinstance(value, tuple):
-        return [_plain(v) for v in value]
+        return [_state_value(v) for v in value]
     return value
 
 
@@ -60,10 +60,10 @@ def compare(harness: Harness, program, semantics: Semantics = DEFAULT, limits: R
         if k >= len(sim_states) or k >= len(run.states):
             a = sim_states[k] if k < len(sim_states) else None
             b = run.states[k] if k < len(run.states) else None
-            return {"equal": False, "divergence": {"evaluation": k, "field": "state", "simulator": _plain(a), "robot": _plain(b)}}
+            return {"equal": False, "divergence": {"evaluation": k, "field": "state", "simulator": _state_value(a), "robot": _state_value(b)}}
         for name, a, b in zip(STATE_FIELDS, sim_states[k], run.states[k]):
             if a != b:
-                return {"equal": False, "divergence": {"evaluation": k, "field": name, "simulator": _plain(a), "robot": _plain(b)}}
+                return {"equal": False, "divergence": {"evaluation": k, "field": name, "simulator": _state_value(a), "robot": _state_value(b)}}
     pairs = (
         ("reached", outcome.reached, run.reached), ("dead", outcome.dead, run.dead), ("evaluations", outcome.evaluations, run.evaluations),
         ("moves", outcome.moves, run.moves), ("contacts", outcome.contacts, run.contacts), ("pain", outcome.pain, run.pain),
@@ -74,8 +74,8 @@ def compare(harness: Harness, program, semantics: Semantics = DEFAULT, limits: R
         if a != b:
             if name == "trajectory":
                 k = next((i for i, (p, q) in enumerate(zip(a, b)) if p != q), min(len(a), len(b)))
-                return {"equal": False, "divergence": {"evaluation": None, "field": f"trajectory[{k}]", "simulator": _plain(a[k]) if k < len(a) else None, "robot": _plain(b[k]) if k < len(b) else None}}
-            return {"equal": False, "divergence": {"evaluation": None, "field": name, "simulator": _plain(a), "robot": _plain(b)}}
+                return {"equal": False, "divergence": {"evaluation": None, "field": f"trajectory[{k}]", "simulator": _state_value(a[k]) if k < len(a) else None, "robot": _state_value(b[k]) if k < len(b) else None}}
+            return {"equal": False, "divergence": {"evaluation": None, "field": name, "simulator": _state_value(a), "robot": _state_value(b)}}
     return {"equal": True, "divergence": None}
 
 
