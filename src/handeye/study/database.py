@@ -42,6 +42,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 import sqlite3
 from pathlib import Path
 
@@ -75,6 +76,9 @@ CREATE TABLE IF NOT EXISTS trials (study TEXT NOT NULL, key TEXT NOT NULL, recor
 
 _RUN_COLUMNS = "run, seed, solved_generation, best_program, best_cost, first_solution, best_solution, elite_sizes, seconds"
 
+#: each table's key columns, which name a damaged row
+_KEYS = {"experiments": ("id",), "runs": ("experiment", "run"), "generations": ("experiment", "run", "generation"), "trials": ("study", "key"), "meta": ("key",)}
+
 
 class DatabaseError(ValueError):
     """A database that is not ours, of another version, or corrupt."""
@@ -95,15 +99,21 @@ class Results:
     def __init__(self, path: str | Path, read_only: bool = False):
         """Open (or make) the database at ``path``. ``read_only``: open an existing one for reading alone
         (``handeye results``): nothing in the file is changed, not even a missing table made or the schema
-        migrated; an empty file or one without the tables of this version is refused."""
+        migrated; an empty file or one without the tables of this version is refused. A file that is
+        refused is left as it was: nothing is written before it is known to be ours."""
         self.path = Path(path)
         try:
-            if read_only:
-                self.db = sqlite3.connect(f"{self.path.resolve().as_uri()}?mode=ro", uri=True, timeout=30)
-            else:
-                self.db = sqlite3.connect(self.path, timeout=30)
-                self.db.execute("PRAGMA journal_mode=WAL")
-                self.db.execute("PRAGMA synchronous=NORMAL")  # WAL: a commit survives a crash of the program, not of the machine
+            self._open(read_only)
+        except BaseException:
+            if hasattr(self, "db"):
+                self.db.close()
+            raise
+
+    def _open(self, read_only: bool) -> None:
+        if not read_only:
+            self._check_writable()
+        try:
+            self.db = self._connect_read_only() if read_only else sqlite3.connect(self.path, timeout=30)
             tables = {row[0] for row in self.db.execute("SELECT name FROM sqlite_master WHERE type='table'")}
             if tables:
                 check = self.db.execute("PRAGMA quick_check").fetchall()
@@ -115,30 +125,98 @@ class Results:
             raise DatabaseError(f"{self.path}: a SQLite database, but not a handeye results database (tables: {', '.join(sorted(tables))})")
         if read_only and not tables:
             raise DatabaseError(f"{self.path}: an empty database: no experiment has been written to it")
+        version = None
         if "meta" in tables:
-            row = self.db.execute("SELECT value FROM meta WHERE key='schema'").fetchone()
-            version = str(row[0]) if row else "unknown"
+            rows = self._fetch("meta", "SELECT value FROM meta WHERE key='schema'")
+            version = str(rows[0][0]) if rows else "unknown"
             if version == "3" and read_only:
                 raise DatabaseError(f"{self.path}: a schema-3 database (release 0.1); run an experiment on its folder once to migrate it, its runs kept")
-            if version == "3":
-                self._migrate_from_3()
-            elif version != str(SCHEMA_VERSION):
+            if version not in ("3", str(SCHEMA_VERSION)):
                 raise DatabaseError(f"{self.path}: results database of schema {version}, this version reads 3 and {SCHEMA_VERSION}; use another folder")
         if read_only:
             missing = sorted({"meta", "experiments", "runs", "generations", "trials"} - tables)
             if missing:
                 raise DatabaseError(f"{self.path}: a damaged results database: its table(s) {', '.join(missing)} are missing; restore it from a copy or start a new folder")
             return
-        with self.db:
-            self.db.executescript(_SCHEMA)
-            self.db.execute("INSERT OR IGNORE INTO meta VALUES ('schema', ?)", (str(SCHEMA_VERSION),))
-            self.db.execute("INSERT OR REPLACE INTO meta VALUES ('handeye', ?)", (__version__,))
+        try:  # ours, or a new file: only now is anything written
+            self.db.execute("PRAGMA journal_mode=WAL")
+            self.db.execute("PRAGMA synchronous=NORMAL")  # WAL: a commit survives a crash of the program, not of the machine
+            if version == "3":
+                self._migrate_from_3()
+            with self.db:
+                self.db.executescript(_SCHEMA)
+                self.db.execute("INSERT OR IGNORE INTO meta VALUES ('schema', ?)", (str(SCHEMA_VERSION),))
+                self.db.execute("INSERT OR IGNORE INTO meta VALUES ('handeye', ?)", (__version__,))
+                self.db.execute("UPDATE meta SET value=? WHERE key='handeye' AND value IS NOT ?", (__version__, __version__))  # no write when it holds this version
+        except sqlite3.OperationalError as exc:
+            if "readonly" not in str(exc):
+                raise
+            raise DatabaseError(f"{self.path} is read-only: runs cannot be added to it; make it writable or use another folder") from None
+
+    def _check_writable(self) -> None:
+        """Refuse a database this process cannot write before SQLite opens it (SQLite would open it for
+        reading and fail at the first write)."""
+        folder = self.path.parent
+        if self.path.is_file() and not os.access(self.path, os.W_OK):
+            raise DatabaseError(f"{self.path} is read-only: runs cannot be added to it (`handeye results` still reads it); make it writable or use another folder")
+        if folder.is_dir() and not os.access(folder, os.W_OK):
+            raise DatabaseError(f"{self.path}: its folder {folder} is read-only, and SQLite writes its journal beside the database; make the folder writable or use another folder")
+
+    def _connect_read_only(self) -> sqlite3.Connection:
+        """A connection that reads the file and never writes it. A WAL database in a folder this process cannot
+        write has no shared-memory file SQLite can make there; with no write-ahead log beside it, the file holds
+        every commit and is read as unchanging (``immutable=1``)."""
+        if self.path.is_file() and not os.access(self.path, os.R_OK):
+            raise DatabaseError(f"{self.path} cannot be read (permission denied)")
+        uri = self.path.resolve().as_uri()
+        db = sqlite3.connect(f"{uri}?mode=ro", uri=True, timeout=30)
+        try:
+            db.execute("SELECT count(*) FROM sqlite_master").fetchone()
+            return db
+        except sqlite3.DatabaseError as exc:
+            db.close()
+            if not isinstance(exc, sqlite3.OperationalError) or os.access(self.path.parent, os.W_OK):
+                raise
+        wal = self.path.with_name(self.path.name + "-wal")
+        if wal.is_file() and wal.stat().st_size > 0:
+            raise DatabaseError(f"{self.path} is read-only, in a read-only folder, beside a write-ahead log ({wal.name}) SQLite cannot read there; make the folder writable, or copy the folder elsewhere to read it")
+        return sqlite3.connect(f"{uri}?mode=ro&immutable=1", uri=True, timeout=30)
+
+    def _fetch(self, table: str, query: str, params=()) -> list:
+        """The rows of a query that reads ``table``. Text that is not UTF-8 passes SQLite's integrity check but
+        cannot be read: it is reported as damage, naming its row."""
+        try:
+            return self.db.execute(query, params).fetchall()
+        except sqlite3.OperationalError as exc:
+            if "Could not decode to UTF-8" not in str(exc):
+                raise
+            raise self._not_text(table) from None
+
+    def _not_text(self, table: str) -> DatabaseError:
+        """The damage behind a decoding error: the first stored text that is not UTF-8, in ``table`` first, by its row's key."""
+        order = [table] + [t for t in _KEYS if t != table]
+        columns = {t: [row[1] for row in self.db.execute(f"PRAGMA table_info({t})")] for t in order}
+        shown = lambda value: repr(value.decode("utf-8", "backslashreplace")) if isinstance(value, bytes) else str(value)  # noqa: E731
+        self.db.text_factory = bytes
+        try:
+            for name in order:
+                keys = _KEYS[name]
+                for column in columns[name]:
+                    for row in self.db.execute(f"SELECT {', '.join(keys)}, {column} FROM {name} WHERE typeof({column}) = 'text'"):
+                        try:
+                            row[-1].decode("utf-8")
+                        except UnicodeDecodeError:
+                            where = ", ".join(f"{'experiment' if key == 'id' else key} {shown(value)}" for key, value in zip(keys, row))
+                            return DatabaseError(f"{self.path}: the database is damaged: table {name}, {where}: its {column} is not UTF-8 text; restore it from a copy or start a new folder")
+        finally:
+            self.db.text_factory = str
+        return DatabaseError(f"{self.path}: the database is damaged: a stored text is not UTF-8; restore it from a copy or start a new folder")
 
     def _migrate_from_3(self) -> None:
         """Schema 3 -> 4 in one transaction: the experiments get a method, the
         semantics they ran under (release 0.1's), their perturbation out of
         the config, and a digest; runs and generations are kept as they are."""
-        rows = self.db.execute("SELECT id, name, scene, kinematics, config, seed, world FROM experiments").fetchall()
+        rows = self._fetch("experiments", "SELECT id, name, scene, kinematics, config, seed, world FROM experiments")
         try:
             with self.db:
                 self.db.execute("ALTER TABLE experiments RENAME TO experiments_v3")
@@ -167,7 +245,8 @@ class Results:
         naming it."""
         semantics = DEFAULT.to_json() if semantics is None else semantics
         digest = settings_digest(scene, kinematics, method, config, semantics, perturbation, seed)
-        row = self.db.execute("SELECT id, world FROM experiments WHERE digest=?", (digest,)).fetchone()
+        rows = self._fetch("experiments", "SELECT id, world FROM experiments WHERE digest=?", (digest,))
+        row = rows[0] if rows else None
         if row is not None:
             if row[1] != world:
                 raise DatabaseError(
@@ -184,21 +263,21 @@ class Results:
 
     def experiments(self) -> list[dict]:
         """Every experiment, in id order, with its run and solution counts."""
-        out = []
-        for row in self.db.execute(
+        rows = self._fetch(
+            "experiments",
             "SELECT e.id, e.name, e.scene, e.kinematics, e.method, e.config, e.semantics, e.perturbation, e.seed, e.world, e.digest, "
-            "count(r.run), sum(r.solved_generation IS NOT NULL) FROM experiments e LEFT JOIN runs r ON r.experiment = e.id GROUP BY e.id ORDER BY e.id"
-        ):
-            out.append(self._experiment_row(row))
-        return out
+            "count(r.run), sum(r.solved_generation IS NOT NULL) FROM experiments e LEFT JOIN runs r ON r.experiment = e.id GROUP BY e.id ORDER BY e.id",
+        )
+        return [self._experiment_row(row) for row in rows]
 
     def experiment_info(self, experiment: int) -> dict | None:
-        row = self.db.execute(
+        rows = self._fetch(
+            "experiments",
             "SELECT e.id, e.name, e.scene, e.kinematics, e.method, e.config, e.semantics, e.perturbation, e.seed, e.world, e.digest, "
             "count(r.run), sum(r.solved_generation IS NOT NULL) FROM experiments e LEFT JOIN runs r ON r.experiment = e.id WHERE e.id=? GROUP BY e.id",
             (experiment,),
-        ).fetchone()
-        return None if row is None else self._experiment_row(row)
+        )
+        return self._experiment_row(rows[0]) if rows else None
 
     def _experiment_row(self, row) -> dict:
         decoded = {}
@@ -217,7 +296,7 @@ class Results:
 
     # -- runs ---------------------------------------------------------------
     def finished_runs(self, experiment: int) -> set[int]:
-        return {int(r[0]) for r in self.db.execute("SELECT run FROM runs WHERE experiment=?", (experiment,))}
+        return {int(r[0]) for r in self._fetch("runs", "SELECT run FROM runs WHERE experiment=?", (experiment,))}
 
     def add_run(self, experiment: int, run: int, record: dict) -> None:
         """Write one finished run and its generations in one transaction."""
@@ -249,11 +328,11 @@ class Results:
         """Every finished run of an experiment (the first ``limit`` by index), in
         run order, with its generations; every stored program is checked."""
         query = f"SELECT {_RUN_COLUMNS} FROM runs WHERE experiment=? " + ("AND run < ? " if limit is not None else "") + "ORDER BY run"
-        rows = self.db.execute(query, (experiment,) if limit is None else (experiment, limit)).fetchall()
+        rows = self._fetch("runs", query, (experiment,) if limit is None else (experiment, limit))
         per_run: dict[int, list] = {}
         if generations:
             gquery = "SELECT run, generation, best_cost, mean_cost_top, best_size, mean_size_top, solved, solutions, best_program FROM generations WHERE experiment=? ORDER BY run, generation"
-            for g in self.db.execute(gquery, (experiment,)):
+            for g in self._fetch("generations", gquery, (experiment,)):
                 per_run.setdefault(g[0], []).append(
                     {"generation": g[1], "best_cost": g[2], "mean_cost_top": g[3], "best_size": g[4], "mean_size_top": g[5], "solved": bool(g[6]), "solutions": g[7], "best_program": g[8]}
                 )
@@ -277,8 +356,8 @@ class Results:
 
     # -- other studies' records --------------------------------------------
     def trial(self, study: str, key: dict) -> dict | None:
-        row = self.db.execute("SELECT record FROM trials WHERE study=? AND key=?", (study, json.dumps(key, sort_keys=True))).fetchone()
-        return None if row is None else json.loads(row[0])
+        rows = self._fetch("trials", "SELECT record FROM trials WHERE study=? AND key=?", (study, json.dumps(key, sort_keys=True)))
+        return json.loads(rows[0][0]) if rows else None
 
     def add_trial(self, study: str, key: dict, record: dict) -> None:
         with self.db:
@@ -286,7 +365,7 @@ class Results:
 
     def trials(self, study: str) -> dict[str, dict]:
         """Every record of a study, by its key (the key's JSON text)."""
-        return {key: json.loads(record) for key, record in self.db.execute("SELECT key, record FROM trials WHERE study=?", (study,))}
+        return {key: json.loads(record) for key, record in self._fetch("trials", "SELECT key, record FROM trials WHERE study=?", (study,))}
 
     def add_trials(self, study: str, items: list[tuple[str, dict]]) -> None:
         """Records (key JSON text, record) of a study in one transaction: a chunk of robot trials is all there or not at all."""
