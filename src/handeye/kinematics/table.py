@@ -30,7 +30,7 @@ from typing import Callable, Iterator
 
 import numpy as np
 
-from handeye.files import write_atomic
+from handeye.files import OutputError, check_output_folder, write_atomic
 from handeye.geometry import lattice_axes
 from handeye.processes import spawn_context
 from handeye.robot import STEP_DEGREES, Joint, Robot, RobotError
@@ -42,6 +42,10 @@ POINTS = ("elbow", "wrist", "fingertip")
 
 class TableError(ValueError):
     """A table file that cannot be used (corrupt, stale or of another format)."""
+
+
+class CacheError(TableError):
+    """A table cache that cannot hold a table: a file where its folder should be, or a folder that cannot be written."""
 
 
 @dataclass(frozen=True)
@@ -334,6 +338,16 @@ def cache_dir() -> Path:
     return Path(root) if root else Path.home() / ".cache" / "handeye"
 
 
+def check_cache(folder: Path) -> Path:
+    """``folder`` (of the cache), made if need be, once a file can be written in it; :class:`CacheError` naming it
+    otherwise. Asked before a sweep, which would else run to its end and then fail to save its table."""
+    try:
+        return check_output_folder(folder)
+    except OutputError as exc:
+        where = f"HANDEYE_CACHE={os.environ['HANDEYE_CACHE']}" if os.environ.get("HANDEYE_CACHE") else f"the default {cache_dir()}"
+        raise CacheError(f"the table cache ({where}) cannot hold a table: {exc}; point HANDEYE_CACHE at a folder that can be written") from None
+
+
 def rig_key(rig: dict, ranges, step: float, repeats: int) -> str:
     """The cache key of a table: what the arm and camera are, and how it was swept."""
     blob = json.dumps({"rig": rig, "ranges": [list(map(float, r)) for r in ranges], "step": step, "repeats": repeats, "format": FORMAT_VERSION}, sort_keys=True)
@@ -341,7 +355,12 @@ def rig_key(rig: dict, ranges, step: float, repeats: int) -> str:
 
 
 def cached_path(rig: dict, ranges, step: float, repeats: int) -> Path:
-    return cache_dir() / "tables" / f"table-{rig_key(rig, ranges, step, repeats)}.npz"
+    """Where the table of this rig and sweep is cached. Where none is cached yet (so a sweep will save one), the
+    cache folder is checked first (:func:`check_cache`); a cache that already holds the table is only read."""
+    path = cache_dir() / "tables" / f"table-{rig_key(rig, ranges, step, repeats)}.npz"
+    if not path.is_file():
+        check_cache(path.parent)
+    return path
 
 
 def load_cached(path: Path, rig: dict, ranges, step: float, repeats: int) -> tuple[LookupTable | None, str]:
