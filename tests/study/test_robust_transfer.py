@@ -185,10 +185,12 @@ def test_the_control_runs_the_paper_programs_under_the_robust_margin(monkeypatch
 
     beyond = reproduce.Beyond(online_seeds=1)
     scale = paper + [{"run": 1, "solved_generation": None, "best_solution": None}, {"run": 2, "solved_generation": 5, "best_solution": "w+"}, {"run": 3, "solved_generation": 1, "best_solution": "s+"}]
-    out = reproduce._beyond("problem1", Prepared(), paper, None, 1, 5, reproduce.GPConfig(), 1, None, None, beyond, lambda m: None, None, reproduce.DEFAULT, None, Clock(), scale_records=scale)
+    run = reproduce._Run(reproduce.ReproduceSettings(seed=5, workers=1, beyond=beyond), out_dir=None, results_db=None, rig=None, table=None, built=False, config=reproduce.GPConfig(),
+                         prepared_worlds={}, pool=None, status=lambda m: None, progress_factory=None, clock=Clock(), started=0.0)
+    out = reproduce._beyond(run, "problem1", Prepared(), paper, 1, scale_records=scale)
     assert experiments[0][3:] == (["s+", "w+"], beyond.pool_draws)  # the seeded start's pool: the distinct solutions at scale, in run order
-    reproduce._beyond("problem1", Prepared(), paper, None, 1, 5, reproduce.GPConfig(), 1, None, None, replace(beyond, pool_draws=0), lambda m: None, None, reproduce.DEFAULT, None, Clock(), scale_records=scale)
-    assert experiments[-1][3:] == ([], 0)  # the earlier rule: no pool
+    reproduce._beyond(replace(run, settings=replace(run.settings, beyond=replace(beyond, pool_draws=0))), "problem1", Prepared(), paper, 1, scale_records=scale)
+    assert experiments[-1][3:] == ([], 0)  # no seeded start: no pool
     del calls[2:]
     assert list(out["robust"]) == ["paper", "control", "robust"]
     margin = beyond.perturbation.reach_margin

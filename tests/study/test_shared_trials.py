@@ -139,7 +139,9 @@ def test_the_reproduce_robust_stage_gives_the_transfers_and_gains_of_the_styles_
 
     beyond = reproduce.Beyond(trials=4, programs=2, online_seeds=1)
     db = Results(tmp_path / "r.sqlite")
-    stage = lambda: reproduce._beyond("problem1", Prepared(), paper, db, 1, 0, reproduce.GPConfig(), 1, None, Rig(), beyond, lambda m: None, None, DEFAULT, None, Clock())
+    run = reproduce._Run(reproduce.ReproduceSettings(seed=0, workers=1, beyond=beyond, semantics=DEFAULT), out_dir=None, results_db=db, rig=Rig(), table=None, built=False,
+                         config=reproduce.GPConfig(), prepared_worlds={}, pool=None, status=lambda m: None, progress_factory=None, clock=Clock(), started=0.0)
+    stage = lambda: reproduce._beyond(run, "problem1", Prepared(), paper, 1)
     out = stage()["robust"]
     scene, margin = load_scene("problem1"), beyond.perturbation.reach_margin
     programs = {"paper": [(3, EVOLVED[0][1]), (5, STILL[1])], "robust": [(13, EVOLVED[2][1])]}
