@@ -499,3 +499,18 @@ def test_comments_cite_no_issue_commit_or_date(name):
     for pattern in (r"(?i)\bissue\s*#?\d+", r"#\d{1,5}\b", r"\b[0-9a-f]{7,40}\b", r"\b20\d\d-\d\d-\d\d\b"):  # a commit's hash is lower-case hex
         found = [m.group() for m in re.finditer(pattern, text) if not re.fullmatch(r"\d+", m.group())]
         assert not found, (name, pattern, found)
+
+
+def test_a_table_that_is_a_fifo_is_named_not_waited_on(tmp_path):
+    """`LookupTable.load` of a FIFO: a TableError naming it, at once (the zip test would wait on it for a writer)."""
+    from handeye.kinematics.table import LookupTable, TableError
+
+    fifo = tmp_path / "table.npz"
+    os.mkfifo(fifo)
+    feeder = Feeder(fifo)  # a reader that opened it would get junk and an end of file, not wait
+    try:
+        with pytest.raises(TableError, match="FIFO"):
+            LookupTable.load(fifo)
+    finally:
+        feeder.stop()
+    assert not feeder.fed

@@ -30,7 +30,7 @@ from typing import Callable, Iterator
 
 import numpy as np
 
-from handeye.files import OutputError, check_output_folder, write_atomic
+from handeye.files import InputError, OutputError, check_input_file, check_output_folder, write_atomic
 from handeye.geometry import lattice_axes
 from handeye.processes import spawn_context
 from handeye.robot import STEP_DEGREES, Joint, Robot, RobotError
@@ -133,6 +133,11 @@ class LookupTable:
         not_ours = f"{path}: not a handeye look-up table (one is an .npz file written by `handeye calibrate -o FILE`)"
         if path.is_dir():
             raise TableError(f"{path}: is a folder, not a look-up table file")
+        if path.exists() or path.is_symlink():  # a FIFO would hang the zip test below; a device, a dangling link: named
+            try:
+                check_input_file(path)
+            except InputError as exc:
+                raise TableError(str(exc)) from None
         if path.exists() and not zipfile.is_zipfile(path):  # np.load would try to unpickle it, and say so
             try:
                 with open(path, "rb") as handle:

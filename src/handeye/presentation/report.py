@@ -23,6 +23,15 @@ PAPER_TABLE1 = {"problem1": {"size": 42, "effort": 16000}, "problem2": {"size": 
 PAPER_TABLE2 = {"problem1": {"ref15": 0.80, "paper": 0.90}, "problem2": {"ref15": 0.70, "paper": 0.90}, "problem3": {"ref15": 0.83, "paper": 0.80}}
 
 
+def _save(fig, path: Path) -> None:
+    """A figure written atomically to ``path`` (a PNG), through the same check of special files as every output."""
+    import io
+
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png")
+    write_atomic(path, buffer.getvalue())
+
+
 def performance_figure(stats: dict, path: Path) -> None:
     """Fig. 5: P(M,i) and I(M,i,z) (both conventions) per problem."""
     names = list(stats)
@@ -44,7 +53,7 @@ def performance_figure(stats: dict, path: Path) -> None:
         labels = ax.get_legend_handles_labels()[1] + twin.get_legend_handles_labels()[1]
         ax.legend(lines, labels, fontsize=7, loc="center right")
     fig.tight_layout()
-    fig.savefig(path)
+    _save(fig, path)
     plt.close(fig)
 
 
@@ -62,7 +71,7 @@ def learning_figure(record: dict, name: str, path: Path) -> None:
     ax.set_title(f"Learning curve, {name}, run {record['run']}")
     ax.legend()
     fig.tight_layout()
-    fig.savefig(path)
+    _save(fig, path)
     plt.close(fig)
 
 
@@ -78,7 +87,7 @@ def trajectory_figure(image: np.ndarray, first: np.ndarray, final: np.ndarray, n
     ax.legend(fontsize=7, loc="lower right")
     ax.set_axis_off()
     fig.tight_layout()
-    fig.savefig(path)
+    _save(fig, path)
     plt.close(fig)
 
 

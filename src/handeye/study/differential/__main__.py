@@ -68,9 +68,13 @@ def main(argv=None) -> int:
         print(f"{problem}: {row['seconds']} s", file=sys.stderr, flush=True)
     text = json.dumps(report, indent=1, default=str)
     if args.out:
-        from pathlib import Path
+        from handeye.files import OutputError, check_output_file, write_atomic
 
-        Path(args.out).write_text(text)
+        try:
+            write_atomic(check_output_file(args.out, (".json",), "--out"), text.encode())
+        except (OutputError, OSError) as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return 2
     else:
         print(text)
     return 0
