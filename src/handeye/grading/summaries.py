@@ -8,7 +8,7 @@ import numpy as np
 from handeye.grading.statistics import wilson_interval
 
 
-SECONDS_PER_MOVE = 1.0  # the paper's pace: "one second a move" (331,778 moves, 92 hours; README, "Calibrate")
+SECONDS_PER_MOVE = 1.0  # the paper's pace: "one second a move" (331,778 moves, 92 hours; docs/rig.md, "Calibrate")
 
 
 def hours(moves: int | float | None) -> float | None:
