@@ -26,16 +26,6 @@ def invoke(*args):
     return done
 
 
-@pytest.fixture
-def no_table(monkeypatch):
-    """Fail the test if a command gets as far as the look-up table (building one takes a minute)."""
-    def refuse(*args, **kwargs):
-        raise AssertionError("the command reached the look-up table")
-
-    monkeypatch.setattr("handeye.study.worlds.table_for", refuse)
-    monkeypatch.setattr("handeye.study.rig.table_for", refuse)
-
-
 def _fifo(path: Path) -> Path:
     os.mkfifo(path)
     return path

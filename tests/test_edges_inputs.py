@@ -75,16 +75,6 @@ def run_cli(*args):
     return subprocess.run([sys.executable, "-m", "handeye.cli", *map(str, args)], capture_output=True, text=True)
 
 
-@pytest.fixture
-def no_table(monkeypatch):
-    """Fail the test if a command gets as far as the look-up table (building one takes a minute)."""
-    def refuse(*args, **kwargs):
-        raise AssertionError("the command reached the look-up table")
-
-    monkeypatch.setattr("handeye.study.worlds.table_for", refuse)
-    monkeypatch.setattr("handeye.study.rig.table_for", refuse)
-
-
 def png_header(path: Path, width: int, height: int) -> Path:
     """A PNG whose header claims ``width`` x ``height`` RGB pixels, with one small (wrong) data chunk."""
     def chunk(kind: bytes, data: bytes) -> bytes:
