@@ -175,22 +175,45 @@ def test_bad_arguments(open_scene):
         plan("rrtconnect", world, joints, observation, time_limit=0.0)
 
 
-@pytest.mark.parametrize("method, longest", [("rrtconnect", 1.5), ("prm", 3.5)])
-def test_ctrl_c_while_ompl_plans_is_a_keyboard_interrupt_after_it_stops(closed_scene, method, longest):
-    """A SIGINT 0.5 s into a 3 s plan that cannot succeed: KeyboardInterrupt once OMPL has stopped (RRT-Connect at
-    once, PRM at its time limit), not a Ctrl-C inside OMPL's callbacks, which aborted the process from PRM's roadmap
-    thread ("terminate called without an active exception"). SIGINT's handler is Python's own again after."""
+@pytest.mark.parametrize("method, time_limit", [("rrtconnect", 60.0), ("prm", 1.0)])
+def test_ctrl_c_while_ompl_plans_is_a_keyboard_interrupt_after_it_stops(closed_scene, method, time_limit, monkeypatch, capsys):
+    """A SIGINT while a plan that cannot succeed is under way: KeyboardInterrupt once OMPL has stopped (RRT-Connect at
+    once, long before its time limit; PRM at its time limit, saying so), not a Ctrl-C inside OMPL's callbacks, which
+    aborted the process from PRM's roadmap thread ("terminate called without an active exception"). SIGINT's handler
+    is Python's own again after.
+
+    The SIGINT is sent from OMPL's first validity check made once the planner's handler is in place (the planner's
+    own call, not a timer's guess of when planning starts, which a loaded machine made wrong), so the test waits on
+    that event, not on the clock; the only times measured are the ones the planners promise: stopping before the
+    time limit, or not before it."""
     import os
     import signal
     import threading
 
+    from handeye.planning import sampling
+
     world, joints, observation, _ = closed_scene
     before = signal.getsignal(signal.SIGINT)
-    timer = threading.Timer(0.5, os.kill, (os.getpid(), signal.SIGINT))
+    sent = threading.Event()
+    sent_at = []
+    real = sampling._pose_valid
+
+    def checked(*args):  # OMPL's state validity check (PRM calls it from its roadmap thread)
+        if not sent.is_set() and signal.getsignal(signal.SIGINT) is not before:  # the planner's handler is in place: planning
+            sent.set()
+            sent_at.append(time.perf_counter())
+            os.kill(os.getpid(), signal.SIGINT)
+        return real(*args)
+
+    monkeypatch.setattr(sampling, "_pose_valid", checked)
     started = time.perf_counter()
-    timer.start()
     with pytest.raises(KeyboardInterrupt):
-        plan(method, world, joints, observation, time_limit=3.0, seed=3)
-    elapsed = time.perf_counter() - started
-    assert 0.5 <= elapsed < longest
+        plan(method, world, joints, observation, time_limit=time_limit, seed=3)
+    ended = time.perf_counter()
+    assert sent.is_set()  # the interrupt came while OMPL planned
+    if method == "prm":
+        assert ended - started >= time_limit  # PRM plans to its time limit before it can stop
+        assert "PRM plans to its time limit" in capsys.readouterr().err
+    else:
+        assert ended - sent_at[0] < time_limit  # RRT-Connect stops at once: its 60 s limit is never reached
     assert signal.getsignal(signal.SIGINT) is before
