@@ -55,8 +55,10 @@ def scene_show(scene: str = typer.Argument(..., help="A built-in scene name or a
         return
     from rich.markup import escape
 
-    out.print(f"[bold]{escape(loaded.name)}[/]  ({escape(loaded.source)})")
-    out.print(loaded.description)
+    out.print(f"[bold]{escape(loaded.name)}[/]  ({escape(loaded.source)})", soft_wrap=True)
+    # the scene's own words as they are: no markup, and no word wrapping (rich's wrapping of one long word took
+    # time quadratic in its length: a minute and a half for 100,000 characters)
+    out.print(loaded.description, markup=False, highlight=False, soft_wrap=True)
     out.print(f"initial pose: shoulder {loaded.initial[0]:g}, elbow {loaded.initial[1]:g}, wrist {loaded.initial[2]:g} \\[deg]")
     out.print(f"target: centre ({loaded.target.center[0]:g}, {loaded.target.center[1]:g}) mm, radius {loaded.target.radius:g} mm")
     for k, polygon in enumerate(loaded.obstacles):
