@@ -42,6 +42,43 @@ def no_emulator(monkeypatch):
     monkeypatch.setattr("handeye.study.bench.EmulatedSSC32", refuse)
 
 
+# -- evolve --fitness and --semantics -----------------------------------------------------------------------------------------
+@pytest.fixture
+def tiny(monkeypatch, tmp_path):
+    """`evolve` on the semantics tests' 5 x 5 x 5 world whatever the scene (no table); the working folder the test's."""
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr("handeye.cli.programs.prepare_world", lambda scene, kinematics, table, quiet: SimpleNamespace(name="tiny", world=tiny_world(f"tiny-{kinematics}")))
+
+
+def evolve_json(*args) -> dict:
+    done = invoke("evolve", "problem1", "--population", "20", "--generations", "2", "--json", *args)
+    assert done.exit_code == 0, done.output
+    return json.loads(done.stdout)
+
+
+def test_fitness_printed_by_either_option_is_one_run_saved_to_one_file(tiny):
+    """`--semantics fitness=printed` was overridden by --fitness's default (text): its run was the default's, saved under
+    another name. Now either option gives the printed fitness, the same run, the same file; the default run's file
+    is the one `--fitness text` or `--semantics default` names."""
+    by_option = evolve_json("--fitness", "printed")
+    by_reading = evolve_json("--semantics", "fitness=printed")
+    both = evolve_json("--fitness", "printed", "--semantics", "fitness=printed")
+    assert by_option["semantics"]["fitness"] == by_reading["semantics"]["fitness"] == "printed"
+    assert by_option["saved"] == by_reading["saved"] == both["saved"]
+    assert by_option["generations"] == by_reading["generations"]
+    default = evolve_json()
+    assert default["semantics"]["fitness"] == "text" and default["saved"] != by_option["saved"]
+    assert evolve_json("--fitness", "text")["saved"] == evolve_json("--semantics", "default")["saved"] == default["saved"]
+
+
+@pytest.mark.parametrize("fitness, readings", [("text", "fitness=printed"), ("printed", "fitness=text"), ("text", "termination=move,fitness=printed")])
+def test_fitness_against_the_readings_is_refused_naming_both(tmp_path, monkeypatch, no_table, fitness, readings):
+    monkeypatch.chdir(tmp_path)
+    done = invoke("evolve", "problem1", "--fitness", fitness, "--semantics", readings)
+    refused(done, f"--fitness {fitness}", f"--semantics {readings}")
+    assert list(tmp_path.iterdir()) == []
+
+
 # -- scene show: the scene's own words --------------------------------------------------------------------------------------
 def test_scene_show_prints_a_long_word_whole_and_brackets_as_they_are(tmp_path):
     """A valid scene whose description is one word of 100,000 characters: printed whole on one line (rich's word

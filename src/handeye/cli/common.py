@@ -112,7 +112,15 @@ def prepare_world(scene: str, kinematics: str, table: Optional[Path], quiet: boo
 SEMANTICS_HELP = "The paper's ambiguous readings: a variant (default, v0.1, termination=move, ...) or readings KEY=VALUE joined by commas (docs/semantics.md, 'Readings')."
 
 
+def _names_fitness(text: str) -> bool:
+    """Whether the readings ``text`` name the fitness (``fitness=...``, alone or among others; the variant
+    ``fitness=printed`` is one); ``default`` and ``v0.1`` keep the default's."""
+    return any(part.partition("=")[0].strip().replace("-", "_") == "fitness" for part in text.split(",") if "=" in part)
+
+
 def semantics_of(text: str, fitness: str | None = None, population: int = 0):
+    """``--semantics`` read; ``fitness`` (``--fitness``, None when not given) sets the fitness reading, refused
+    where the readings name another."""
     from dataclasses import replace as _replace
 
     from handeye.gp.operators import check_initial_sizes
@@ -121,9 +129,13 @@ def semantics_of(text: str, fitness: str | None = None, population: int = 0):
     try:
         semantics = parse_semantics(text)
         check_initial_sizes(*semantics.initial_sizes, population)
-        return _replace(semantics, fitness=fitness) if fitness is not None else semantics
     except (SemanticsError, ValueError) as exc:
         raise fail(f"--semantics: {exc}")
+    if fitness is None or fitness == semantics.fitness:
+        return semantics
+    if _names_fitness(text):
+        raise fail(f"--fitness {fitness} and --semantics {text.strip()}: the one asks for the fitness {fitness}, the other for {semantics.fitness}; give one of them")
+    return _replace(semantics, fitness=fitness)
 
 
 def gp_config(population: int, generations: int):

@@ -108,14 +108,22 @@ def _read_pool(path: Path | None, draws: int, robust: bool) -> list:
     return programs
 
 
-def _default_program_path(ctx: typer.Context, prepared, seed: int) -> Path:
+def _default_program_path(ctx: typer.Context, prepared, seed: int, semantics=None) -> Path:
     """evolved/SCENE-seedN-DIGEST.sexp: DIGEST hashes the world (made from the scene's image, the table and the
     kinematics) and every option of the command but -o and --json (population, generations, fitness, the robust
     options, and any option added later), so that runs differing in any of them keep their own files, and the
-    same run writes the same file."""
+    same run writes the same file. ``semantics``: the readings the run has, hashed as the fitness and the other
+    readings' name whichever option set them (``--fitness printed`` and ``--semantics fitness=printed`` are one
+    run, one file; the default run's file is named as it always was)."""
     import hashlib
+    from dataclasses import replace
+
+    from handeye.semantics import DEFAULT
 
     options = {k: v for k, v in ctx.params.items() if k not in ("output", "as_json")}
+    if semantics is not None:
+        options["fitness"] = semantics.fitness
+        options["semantics_text"] = replace(semantics, fitness=DEFAULT.fitness).label()
     if options.get("pool_file") is not None:  # a seeded start's pool by its programs, not by its file's name
         try:
             options["pool_file"] = hashlib.sha256(Path(options["pool_file"]).read_bytes()).hexdigest()
@@ -198,7 +206,7 @@ def evolve_command(
     generations: int = typer.Option(10, "--generations", min=1),
     kinematics: Kinematics = typer.Option("table", "--kinematics", help="table (learned look-up table) or model (fitted mathematical model)."),
     table: Optional[Path] = typer.Option(None, "--table", help="A look-up table file (default: the cached table of the lab's arm and camera)."),
-    fitness: Fitness = typer.Option("text", "--fitness", help="text (the cost as the paper's text reads it) or printed (as the paper prints it)."),
+    fitness: Optional[Fitness] = typer.Option(None, "--fitness", help="text (the cost as the paper's text reads it) or printed (as the paper prints it); default: the fitness --semantics reads, text unless it says fitness=printed. Refused beside a --semantics that names another."),
     output: Optional[Path] = typer.Option(None, "-o", "--output", help="Where to save the best program (default: evolved/SCENE-seedN-DIGEST.sexp, DIGEST a short hash of every setting of the run: the scene's image, the table and every option but -o and --json; a run with other settings never overwrites it). Checked before the run; on Ctrl-C the best program so far is saved there."),
     robust: bool = typer.Option(False, "--robust", help="Robust evolution: every program run on perturbed episodes (start, collision margin, slips, vision noise); solved only if it reaches in all."),
     episodes: int = typer.Option(16, "--episodes", min=1, max=1000, help="With --robust: episodes per program and generation, at most 1,000 (each holds its own world's flags)."),
@@ -220,7 +228,7 @@ def evolve_command(
     from handeye.program import to_sexpr
     from handeye.simulator.execute import Simulator
 
-    if fitness not in FORMULAS:
+    if fitness is not None and fitness not in FORMULAS:
         raise fail(f"--fitness must be one of {', '.join(FORMULAS)}, got {fitness!r}")
     config = gp_config(population, generations)
     semantics = semantics_of(semantics_text, fitness, config.population)
@@ -244,7 +252,7 @@ def evolve_command(
             prepared = prepare_world(scene, kinematics, table, as_json, rig=real)
     else:
         prepared = prepare_world(scene, kinematics, table, as_json)
-    path = output or _default_program_path(ctx, prepared, seed)
+    path = output or _default_program_path(ctx, prepared, seed, semantics)
     if output is None:
         check_output(path, what="the program file")
     simulator = Simulator(prepared.world, semantics=semantics)
