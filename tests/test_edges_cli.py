@@ -79,6 +79,17 @@ def test_fitness_against_the_readings_is_refused_naming_both(tmp_path, monkeypat
     assert list(tmp_path.iterdir()) == []
 
 
+# -- evolve --pool ----------------------------------------------------------------------------------------------------------
+def test_a_pool_without_draws_is_refused(tmp_path, monkeypatch, no_table):
+    """`evolve --robust --pool FILE` without --pool-draws read the pool and drew nothing from it, without a word."""
+    monkeypatch.chdir(tmp_path)
+    pool = tmp_path / "pool.txt"
+    pool.write_text("(if-not see? s- e+)\n")
+    for extra in ((), ("--pool-draws", "0"), ("-o", "new/best.sexp")):
+        refused(invoke("evolve", "problem1", "--robust", "--pool", pool, *extra), f"--pool {pool} needs --pool-draws N")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["pool.txt"]  # no folder made for -o either
+
+
 # -- scene show: the scene's own words --------------------------------------------------------------------------------------
 def test_scene_show_prints_a_long_word_whole_and_brackets_as_they_are(tmp_path):
     """A valid scene whose description is one word of 100,000 characters: printed whole on one line (rich's word

@@ -217,7 +217,7 @@ def evolve_command(
     ranking: str = typer.Option("solved", "--ranking", help="With --robust: solved (rank by episodes solved, then mean cost) or cost (by mean cost alone, the first rule)."),
     exact_generations: int = typer.Option(0, "--exact-generations", min=0, help="With --robust: the first N generations are the paper's exact run (a paper-style start), the rest on episodes."),
     pool_file: Optional[Path] = typer.Option(None, "--pool", help="With --robust: a seeded start's pool, a text file of programs, one S-expression a line (e.g. the solutions of paper-style runs; blank lines and lines starting with # skipped)."),
-    pool_draws: int = typer.Option(0, "--pool-draws", min=0, help="With --pool: programs drawn from the pool by the run's seed into the first generation on episodes, in place of its last ones."),
+    pool_draws: int = typer.Option(0, "--pool-draws", min=0, help="With --pool (which needs it): programs drawn from the pool by the run's seed into the first generation on episodes, in place of its last ones."),
     semantics_text: str = typer.Option("default", "--semantics", help=SEMANTICS_HELP),
     as_json: bool = typer.Option(False, "--json", help="Print one JSON object."),
     rig_spec: Optional[str] = typer.Option(None, "--rig", help="Photograph the bench of a real arm (its rig file, or replay:recording.npz) instead of the lab's; SCENE is then the bench's label (or a picture)."),
@@ -246,6 +246,9 @@ def evolve_command(
             raise fail(f"--pool-draws: {exc}")
     if output is not None:
         _check_program_output(output, {"SCENE": Path(scene), "--table": table, "--pool": pool_file})  # before its folder is made
+    if pool_file is not None and not pool_draws:  # no program drawn: the pool would be read and ignored
+        raise fail(f"--pool {pool_file} needs --pool-draws N (N programs of the pool drawn into the first generation on episodes, at least 1)")
+    if output is not None:
         check_output(output, what="the program file")  # before the run, not after it
     if rig_spec is not None:
         with rig_session(rig_spec, quiet=as_json) as real:
