@@ -90,6 +90,39 @@ def test_a_pool_without_draws_is_refused(tmp_path, monkeypatch, no_table):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["pool.txt"]  # no folder made for -o either
 
 
+# -- a picture and another arm's table --------------------------------------------------------------------------------------
+def _table_file(path, ranges, rig):
+    """A table file of the given joint ranges (every pose unknown) and rig description."""
+    import numpy as np
+
+    from handeye.geometry import lattice_axes
+    from handeye.kinematics.table import LookupTable
+
+    shape = tuple(len(a) for a in lattice_axes(np.asarray(ranges, float), 5.0))
+    LookupTable(points=np.full(shape + (3, 2), np.nan, np.float32), readable=np.zeros(shape, np.uint8), shoulder=np.zeros(2), ranges=ranges,
+                step=5.0, repeats=3, rig=rig).save(path)
+    return path
+
+
+@pytest.mark.parametrize("part, key, value, what", [("arm", "links", [110.0, 90.0, 40.0], "arm"), ("camera", "focal", 400.0, "camera")])
+def test_a_picture_with_another_arms_table_is_refused(tmp_path, monkeypatch, no_table, part, key, value, what):
+    """`evolve PICTURE --table FILE` took a table swept on another arm or camera (a picture's arm matched it within a
+    few pixels, and the world was made of the wrong kinematics): now refused like a scene's, naming the file and what differs."""
+    from handeye.lab.scene import load_scene
+    from handeye.study.rig import Rig
+
+    monkeypatch.chdir(tmp_path)
+    picture = tmp_path / "p1.png"
+    assert invoke("scene", "render", "problem1", "-o", picture).exit_code == 0
+    scene = load_scene("problem1")
+    described = json.loads(json.dumps(Rig().description(scene.cleared())))
+    other = _table_file(tmp_path / "other.npz", scene.arm.ranges, {**described, part: {**described[part], key: value}})
+    for command in (("evolve", picture, "--generations", "1"), ("run", "s+", picture), ("plan", picture)):
+        done = invoke(*command, "--table", other)
+        refused(done, f"--table {other}", f"swept with another {what}", f"(different: {key})", f"{picture} is a picture")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["other.npz", "p1.png"]
+
+
 # -- scene show: the scene's own words --------------------------------------------------------------------------------------
 def test_scene_show_prints_a_long_word_whole_and_brackets_as_they_are(tmp_path):
     """A valid scene whose description is one word of 100,000 characters: printed whole on one line (rich's word
