@@ -140,3 +140,69 @@ def test_scene_show_prints_a_long_word_whole_and_brackets_as_they_are(tmp_path):
     assert word in done.stdout.splitlines()
 
 
+# -- rig emulate: its rig file and folder -----------------------------------------------------------------------------------
+def test_emulate_does_not_write_over_a_hand_written_rig_file_or_the_scene(tmp_path, no_emulator):
+    from importlib.resources import files
+
+    hand = tmp_path / "rig.toml"
+    hand.write_text("# my arm\n[servo]\nport = \"/dev/ttyUSB0\"\n")
+    refused(invoke("rig", "emulate", "problem1", "--rig-out", hand), f"--rig-out {hand}: exists and was not written by `handeye rig emulate`")
+    assert hand.read_text() == "# my arm\n[servo]\nport = \"/dev/ttyUSB0\"\n"
+    scene = tmp_path / "scene.toml"
+    scene.write_text(files("handeye.lab").joinpath("scenes/problem1.toml").read_text(encoding="utf-8"))
+    before = scene.read_bytes()
+    refused(invoke("rig", "emulate", scene, "--rig-out", scene), f"--rig-out {scene}: is the scene file")
+    assert scene.read_bytes() == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["rig.toml", "scene.toml"]
+
+
+class _StubEmulator:
+    """What `rig emulate` uses of an emulator, serving nothing and returning at once."""
+
+    def __init__(self, scene, folder, **kwargs):
+        self.port, self.camera_path, self.scene = "/dev/pts/stub", folder / "camera.avi", scene
+        self.received, self.moves, self.releases = [], [], 0
+        self._stop = SimpleNamespace(set=lambda: None)
+
+    def rig_toml(self, settle_ms=0, name=None):
+        return f'[camera]\ndevice = "{self.camera_path}"\n'
+
+    def serve(self):
+        pass
+
+    def stop(self):
+        pass
+
+
+def test_emulate_writes_over_its_own_rig_file_once_its_emulator_stopped(tmp_path, monkeypatch):
+    monkeypatch.setattr("handeye.study.bench.EmulatedSSC32", _StubEmulator)
+    rig = tmp_path / "rig.toml"
+    for _ in range(2):
+        done = invoke("rig", "emulate", "problem1", "--rig-out", rig)
+        assert done.exit_code == 0, done.output
+        assert rig.read_text().splitlines()[0] == "# written by handeye rig emulate"
+
+
+def test_a_second_emulator_does_not_take_a_running_ones_rig_file_or_folder(tmp_path, no_emulator):
+    """Beside a running emulator, `rig emulate` with its --rig-out repointed its rig file at the second emulator, and with
+    its --dir shared its camera's video file: both refused, naming the running emulator; its files stay as they were."""
+    rig = tmp_path / "first.toml"
+    process = subprocess.Popen([sys.executable, "-m", "handeye.cli", "rig", "emulate", "problem1", "--rig-out", str(rig)],
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        line = process.stdout.readline()  # the emulator says it runs once its rig file is written
+        assert line.startswith("emulating an SSC-32 on "), (line, process.stderr.read() if process.poll() is not None else "")
+        folder = tmp_path / "first-emulator"
+        written = rig.read_bytes()
+        video = (folder / "camera.avi").stat().st_mtime_ns
+        refused(invoke("rig", "emulate", "problem1", "--rig-out", rig, "--dir", tmp_path / "elsewhere"),
+                f"--rig-out {rig}: is the rig file of a running emulator (pid {process.pid}")
+        refused(invoke("rig", "emulate", "problem1", "--rig-out", tmp_path / "second.toml", "--dir", folder),
+                f"--dir {folder}: the folder {folder} is a running emulator's (pid {process.pid})")
+        assert rig.read_bytes() == written and (folder / "camera.avi").stat().st_mtime_ns == video
+        assert not (tmp_path / "second.toml").exists()
+        process.send_signal(signal.SIGTERM)
+        stdout, _ = process.communicate(timeout=60)  # a guard against a hang, not a measure: it stops at once
+    finally:
+        process.kill()
+    assert process.returncode == 0 and "stopped:" in stdout

@@ -83,6 +83,91 @@ def _rigfile(spec: str):
         raise fail(str(exc))
 
 
+#: the first line of every rig file ``rig emulate`` writes: an existing --rig-out is written over only when it has it
+RIG_MARK = "# written by handeye rig emulate"
+
+#: the file in an emulator's folder that a running emulator holds locked (and that names its process)
+LOCK_NAME = "emulator.lock"
+
+
+def _written_here(path: Path) -> bool:
+    """Whether ``path`` is a rig file ``rig emulate`` wrote: its first line is :data:`RIG_MARK`."""
+    try:
+        with open(path, "rb") as handle:
+            first = handle.readline(len(RIG_MARK) + 2)
+    except OSError:
+        return False
+    return first.rstrip(b"\r\n") == RIG_MARK.encode()
+
+
+def _held_by(folder: Path) -> str | None:
+    """The process (its pid, as its lock file says) of a running emulator whose folder is ``folder``; None if none is."""
+    import fcntl
+
+    try:
+        handle = open(folder / LOCK_NAME, "rb")
+    except OSError:  # no lock file: no emulator ever ran there
+        return None
+    with handle:
+        try:
+            fcntl.flock(handle, fcntl.LOCK_SH | fcntl.LOCK_NB)
+        except BlockingIOError:
+            return handle.read(32).decode("ascii", "replace").strip() or "?"
+        except OSError:
+            return None
+        fcntl.flock(handle, fcntl.LOCK_UN)
+        return None
+
+
+def _lock_folder(folder: Path, option: str):
+    """Take ``folder`` for this emulator (its camera's video file is written there), held until the returned file
+    is closed; refused, naming ``option`` and the process, if a running emulator holds it."""
+    import fcntl
+    import os
+
+    try:
+        handle = open(folder / LOCK_NAME, "a+b")
+    except OSError as exc:
+        raise fail(f"{option}: cannot write {folder / LOCK_NAME}: {exc.strerror or exc}")
+    try:
+        fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        handle.seek(0)
+        pid = handle.read(32).decode("ascii", "replace").strip() or "?"
+        handle.close()
+        raise fail(f"{option}: the folder {folder} is a running emulator's (pid {pid}), its camera's video is there; give each emulator its own folder (--dir)")
+    handle.seek(0)
+    handle.truncate()
+    handle.write(f"{os.getpid()}\n".encode())
+    handle.flush()
+    return handle
+
+
+def _check_rig_out(rig_out: Path, scene: str) -> None:
+    """``--rig-out``: not the scene file, and when it exists, a rig file this command wrote whose emulator is not running
+    (a hand-written rig file is not written over, nor is the rig file a running emulator's driver reads)."""
+    import tomllib
+
+    try:
+        same = Path(scene).is_file() and rig_out.exists() and rig_out.samefile(scene)
+    except OSError:
+        same = False
+    if same:
+        raise fail(f"--rig-out {rig_out}: is the scene file {scene}; the rig file would overwrite it: give another name")
+    if not rig_out.exists():
+        return
+    if not _written_here(rig_out):
+        raise fail(f"--rig-out {rig_out}: exists and was not written by `handeye rig emulate` (its first line is not {RIG_MARK!r}); "
+                   "it is not written over: give another name, or remove it")
+    try:
+        device = tomllib.loads(rig_out.read_text(encoding="utf-8"))["camera"]["device"]
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError, KeyError, TypeError):
+        return  # a rig file of ours that points at no camera folder: no emulator to disturb
+    pid = _held_by(Path(device).parent)
+    if pid is not None:
+        raise fail(f"--rig-out {rig_out}: is the rig file of a running emulator (pid {pid}, in {Path(device).parent}); give another --rig-out")
+
+
 @rig_app.command("emulate")
 def emulate_command(
     scene: str = typer.Argument(..., help="A built-in scene or a TOML scene: what the emulated arm stands in."),
@@ -93,29 +178,39 @@ def emulate_command(
     time_scale: float = typer.Option(0.0, "--time-scale", min=0.0, help="Moves take T x this (0: at once, 1: as long as the commands ask)."),
     settle_ms: int = typer.Option(0, "--settle-ms", min=0, help="settle_ms written into the rig file for every joint."),
 ) -> None:
-    """Emulate an SSC-32 on a pseudo-terminal driving the lab's arm in SCENE, with a camera filming it into a video file; runs until stopped."""
+    """Emulate an SSC-32 on a pseudo-terminal driving the lab's arm in SCENE, with a camera filming it into a video file; runs until stopped.
+    An existing --rig-out is written over only if this command wrote it and its emulator is not running; each emulator needs a folder of its own."""
+    from handeye.files import write_atomic
     from handeye.study.bench import EmulatedSSC32
 
     loaded = open_scene(scene)
     bench = loaded.cleared() if clear_bench else loaded
     rig_out = check_output(rig_out, (".toml",), "the rig file")  # before the emulator starts
+    _check_rig_out(rig_out, scene)
     where = check_folder(folder or rig_out.parent / f"{rig_out.stem}-emulator")
-    emulator = EmulatedSSC32(bench, where, seed=seed, time_scale=time_scale)
-    stop = threading.Event()
-
-    def halt(signum, frame):
-        stop.set()
-        emulator._stop.set()
-
-    previous = [signal.signal(sig, halt) for sig in (signal.SIGINT, signal.SIGTERM)]
+    lock = _lock_folder(where, f"--dir {where}" if folder is not None else f"--rig-out {rig_out}")  # before the emulator films into it
     try:
-        emulator.write_rig(rig_out, settle_ms=settle_ms, name=loaded.name)
-        _say(f"emulating an SSC-32 on {emulator.port} (the lab's arm in {bench.name}); camera {emulator.camera_path}; rig file {rig_out}; Ctrl-C to stop")
-        emulator.serve()
+        emulator = EmulatedSSC32(bench, where, seed=seed, time_scale=time_scale)
+        stop = threading.Event()
+
+        def halt(signum, frame):
+            stop.set()
+            emulator._stop.set()
+
+        previous = [signal.signal(sig, halt) for sig in (signal.SIGINT, signal.SIGTERM)]
+        try:
+            try:
+                write_atomic(rig_out, f"{RIG_MARK}\n{emulator.rig_toml(settle_ms=settle_ms, name=loaded.name)}".encode("utf-8"))
+            except OSError as exc:
+                raise fail(f"--rig-out {rig_out}: cannot write: {exc.strerror or exc}", EXIT_FAILED)
+            _say(f"emulating an SSC-32 on {emulator.port} (the lab's arm in {bench.name}); camera {emulator.camera_path}; rig file {rig_out}; Ctrl-C to stop")
+            emulator.serve()
+        finally:
+            for sig, handler in zip((signal.SIGINT, signal.SIGTERM), previous):
+                signal.signal(sig, handler)
+            emulator.stop()
     finally:
-        for sig, handler in zip((signal.SIGINT, signal.SIGTERM), previous):
-            signal.signal(sig, handler)
-        emulator.stop()
+        lock.close()  # the lock file stays: a lock dies with its holder, and a file removed under a waiting emulator would split the lock
     _say(f"stopped: {len(emulator.received)} commands, {len(emulator.moves)} moves, {emulator.releases} pulse-off commands")
 
 
