@@ -79,6 +79,92 @@ def test_fitness_against_the_readings_is_refused_naming_both(tmp_path, monkeypat
     assert list(tmp_path.iterdir()) == []
 
 
+# -- bounds, NaN and infinities -------------------------------------------------------------------------------------------
+#: every float option of the programs', scenes' and rig's commands, with what it needs beside it
+FLOAT_OPTIONS = [
+    (("evolve", "problem1", "--robust"), "--slip"),
+    (("evolve", "problem1", "--robust"), "--margin"),
+    (("evolve", "problem1", "--robust"), "--noise"),
+    (("evolve", "problem1", "--robust"), "--reach-margin"),
+    (("show", "s+", "problem1", "--robot"), "--reach-margin"),
+    (("show", "s+", "problem1"), "--fps"),
+    (("plan", "problem1"), "--time-limit"),
+    (("rig", "emulate", "problem1", "--rig-out", "rig.toml"), "--time-scale"),
+]
+
+
+@pytest.mark.parametrize("command, option", FLOAT_OPTIONS)
+@pytest.mark.parametrize("value, words", [("nan", "nan is not a number"), ("inf", "inf is not finite"), ("-inf", "-inf is not finite"), ("1e999", "is not finite")])
+def test_nan_and_infinities_are_refused_as_such(tmp_path, monkeypatch, no_table, no_emulator, command, option, value, words):
+    """NaN fails every comparison: `plan --time-limit nan` said "less than or equal to 86400", and options without
+    a bound took it. Now NaN is "not a number" and an infinity "not finite", for every float option."""
+    monkeypatch.chdir(tmp_path)
+    refused(invoke(*command, option, value), f"Invalid value for '{option}'", words)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_pose_of_nan_is_refused_as_such(tmp_path, no_table):
+    refused(invoke("scene", "render", "problem1", "-o", tmp_path / "x.png", "--pose", "90", "nan", "-45"), "Invalid value for '--pose'", "nan is not a number")
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("command, option, value", [
+    (("calibrate", "problem1"), "--repeats", "1000000"),
+    (("calibrate", "problem1"), "--workers", "1000000"),
+    (("figure", "distortion", "-o", "fig.png"), "--repeats", "1000000"),
+    (("eye-test", "problem1"), "--poses", "1000000000"),
+    (("evolve", "problem1"), "--generations", "1000000000"),
+    (("evolve", "problem1", "--robust"), "--reach-margin", "1e6"),
+    (("evolve", "problem1", "--robust"), "--noise", "1e9"),
+    (("evolve", "problem1", "--robust"), "--margin", "1e9"),
+    (("evolve", "problem1", "--robust"), "--slip", "2"),
+    (("show", "s+", "problem1", "--robot"), "--reach-margin", "1e6"),
+    (("rig", "emulate", "problem1", "--rig-out", "rig.toml"), "--settle-ms", "100000000"),
+    (("rig", "emulate", "problem1", "--rig-out", "rig.toml"), "--time-scale", "1e6"),
+])
+def test_options_have_upper_bounds(tmp_path, monkeypatch, no_table, no_emulator, command, option, value):
+    """`calibrate --repeats 1000000` was a MemoryError after the sweep began; a reach margin or a noise of a million
+    pixels, larger than any image, was taken; `rig emulate --settle-ms 1e8` wrote a rig file `rig check` refuses."""
+    monkeypatch.chdir(tmp_path)
+    refused(invoke(*command, option, value), f"Invalid value for '{option}'", "less than or equal to")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_the_pixel_bound_is_the_largest_frame_vision_reads():
+    from handeye.vision import MAX_FRAME_SIDE
+
+    assert common.PIXELS_MAX == MAX_FRAME_SIDE
+
+
+def test_the_settle_bound_is_the_rig_files(tmp_path, no_emulator):
+    """The largest --settle-ms makes a rig file the rig loader takes; one more, which the option refuses, it refuses."""
+    from handeye.rig.config import load_rig
+    from handeye.rig.errors import RigFileError
+
+    path = tmp_path / "rig.toml"
+    path.write_text(_rig_text(settle_ms=60_000))
+    assert [j.settle_ms for j in load_rig(str(path)).joints] == [60_000] * 3
+    path.write_text(_rig_text(settle_ms=60_001))
+    with pytest.raises(RigFileError, match="settle_ms"):
+        load_rig(str(path))
+    refused(invoke("rig", "emulate", "problem1", "--rig-out", tmp_path / "x.toml", "--settle-ms", "60001"), "Invalid value for '--settle-ms'")
+    assert not (tmp_path / "x.toml").exists()
+
+
+def _rig_text(settle_ms: int) -> str:
+    """A rig file as `rig emulate` writes it (without an emulator: its port and camera are only names here)."""
+    from handeye.lab.emulator import PULSE_AT
+    from handeye.lab.scene import load_scene
+
+    scene = load_scene("problem1")
+    pair = lambda v: f"[{v[0]:g}, {v[1]:g}]"  # noqa: E731
+    lines = ["[servo]", 'port = "/dev/null"', "baud = 115200", 'protocol = "ssc32"', "timeout_ms = 500"]
+    for j, word in enumerate(("shoulder", "elbow", "wrist")):
+        lines += [f"[{word}]", f"channel = {j}", "pulse_at = [" + ", ".join(pair(p) for p in PULSE_AT[j]) + "]", f"range = {pair(scene.arm.ranges[j])}", f"settle_ms = {settle_ms}"]
+    lines += ["[camera]", 'device = "camera.avi"', "width = 320", "height = 240", "[scene]", 'name = "problem1"', "initial = [90, -45, -45]"]
+    return "\n".join(lines) + "\n"
+
+
 # -- evolve --pool ----------------------------------------------------------------------------------------------------------
 def test_a_pool_without_draws_is_refused(tmp_path, monkeypatch, no_table):
     """`evolve --robust --pool FILE` without --pool-draws read the pool and drew nothing from it, without a word."""

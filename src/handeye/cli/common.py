@@ -3,8 +3,9 @@ the checks of paths and options made before any work, progress bars, and the wor
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
-from typing import Literal, Optional
+from typing import Annotated, Literal, Optional
 
 import typer
 from rich.console import Console
@@ -31,6 +32,42 @@ Kinematics = Literal["table", "model"]
 
 #: the largest --seed: what SQLite's integers and OMPL's seed hold (2**63 - 1)
 SEED_MAX = 2**63 - 1
+
+
+#: the largest distance in pixels an option takes (a collision or reach margin, a noise's sd): the longest side of a
+#: frame vision reads (handeye.vision.MAX_FRAME_SIDE, which a test holds equal); more than the lab camera's whole
+#: 320 x 240 frame and any real camera's, so no margin or noise of a real run is refused
+PIXELS_MAX = 8192.0
+
+
+def _finite(value):
+    """NaN and infinities refused by name, before an option's range is checked (NaN fails every comparison,
+    so its range's message, "at most 86400", was wrong for it)."""
+    from pydantic_core import PydanticCustomError
+
+    try:
+        number = float(value)
+    except (TypeError, ValueError, OverflowError):
+        return value  # not a number at all: the float type's own message
+    if math.isnan(number):
+        raise PydanticCustomError("not_a_number", "{value} is not a number", {"value": str(value)})
+    if math.isinf(number):
+        raise PydanticCustomError("not_finite", "{value} is not finite: give a finite number", {"value": str(value)})
+    return value
+
+
+class _FiniteCheck:
+    """Typer validates an option's value with pydantic: this runs :func:`_finite` before the type and its
+    ``min=``/``max=`` (which --help still shows); pydantic is imported only when a command's options are built."""
+
+    def __get_pydantic_core_schema__(self, source, handler):
+        from pydantic_core import core_schema
+
+        return core_schema.no_info_before_validator_function(_finite, handler(source))
+
+
+#: the type of every float option: ``x: Finite = typer.Option(...)``; NaN is "not a number", inf "not finite"
+Finite = Annotated[float, _FiniteCheck()]
 
 
 def fail(message: str, code: int = EXIT_BAD_INPUT) -> "typer.Exit":

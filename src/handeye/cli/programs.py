@@ -9,7 +9,7 @@ from typing import Literal, Optional
 import typer
 from rich.table import Table
 
-from handeye.cli.common import EXIT_FAILED, Kinematics, SEED_MAX, SEMANTICS_HELP, check_output, err, fail, gp_config, open_scene, out, prepare_world, semantics_of
+from handeye.cli.common import EXIT_FAILED, PIXELS_MAX, Finite, Kinematics, SEED_MAX, SEMANTICS_HELP, check_output, err, fail, gp_config, open_scene, out, prepare_world, semantics_of
 from handeye.cli.rig import rig_session
 
 commands = typer.Typer(rich_markup_mode=None)
@@ -203,18 +203,20 @@ def evolve_command(
     scene: str = typer.Argument(..., help="A built-in scene, a TOML file, or a picture (PNG/JPEG) of the arm among obstacles and target."),
     seed: int = typer.Option(0, "--seed", min=0, max=SEED_MAX, help="The run's seed: the same seed gives the same run."),
     population: int = typer.Option(400, "--population", min=10, max=100_000, help="Programs per generation (the paper's proportions are kept), at most 100,000."),
-    generations: int = typer.Option(10, "--generations", min=1),
+    # 10,000: a thousand times the paper's 10 generations (hours of a run at the paper's population)
+    generations: int = typer.Option(10, "--generations", min=1, max=10_000, help="Generations of the run, at most 10,000."),
     kinematics: Kinematics = typer.Option("table", "--kinematics", help="table (learned look-up table) or model (fitted mathematical model)."),
     table: Optional[Path] = typer.Option(None, "--table", help="A look-up table file (default: the cached table of the lab's arm and camera)."),
     fitness: Optional[Fitness] = typer.Option(None, "--fitness", help="text (the cost as the paper's text reads it) or printed (as the paper prints it); default: the fitness --semantics reads, text unless it says fitness=printed. Refused beside a --semantics that names another."),
     output: Optional[Path] = typer.Option(None, "-o", "--output", help="Where to save the best program (default: evolved/SCENE-seedN-DIGEST.sexp, DIGEST a short hash of every setting of the run: the scene's image, the table and every option but -o and --json; a run with other settings never overwrites it). Checked before the run; on Ctrl-C the best program so far is saved there."),
     robust: bool = typer.Option(False, "--robust", help="Robust evolution: every program run on perturbed episodes (start, collision margin, slips, vision noise); solved only if it reaches in all."),
     episodes: int = typer.Option(16, "--episodes", min=1, max=1000, help="With --robust: episodes per program and generation, at most 1,000 (each holds its own world's flags)."),
-    slip: float = typer.Option(0.05, "--slip", help="With --robust: probability that an accepted step does not happen."),
-    margin: float = typer.Option(2.0, "--margin", help="With --robust: largest collision margin [px], drawn per episode."),
-    noise: float = typer.Option(0.3, "--noise", help="With --robust: sd of the distance reading's noise [px]."),
-    reach_margin: float = typer.Option(1.0, "--reach-margin", help="With --robust: the target counts as reached only this far inside its rim [px] (run such programs on the robot with the same --reach-margin)."),
-    ranking: str = typer.Option("solved", "--ranking", help="With --robust: solved (rank by episodes solved, then mean cost) or cost (by mean cost alone, the first rule)."),
+    slip: Finite = typer.Option(0.05, "--slip", min=0.0, max=1.0, help="With --robust: probability that an accepted step does not happen."),
+    # the pixel options at most PIXELS_MAX, the longest side of any frame vision reads: no margin or noise is larger than the image
+    margin: Finite = typer.Option(2.0, "--margin", min=0.0, max=PIXELS_MAX, help="With --robust: largest collision margin [px], drawn per episode."),
+    noise: Finite = typer.Option(0.3, "--noise", min=0.0, max=PIXELS_MAX, help="With --robust: sd of the distance reading's noise [px]."),
+    reach_margin: Finite = typer.Option(1.0, "--reach-margin", min=0.0, max=PIXELS_MAX, help="With --robust: the target counts as reached only this far inside its rim [px] (run such programs on the robot with the same --reach-margin)."),
+    ranking: str = typer.Option("solved", "--ranking", help="With --robust: solved (rank by episodes solved, then mean cost) or cost (the cost ranking: by mean cost alone)."),
     exact_generations: int = typer.Option(0, "--exact-generations", min=0, help="With --robust: the first N generations are the paper's exact run (a paper-style start), the rest on episodes."),
     pool_file: Optional[Path] = typer.Option(None, "--pool", help="With --robust: a seeded start's pool, a text file of programs, one S-expression a line (e.g. the solutions of paper-style runs; blank lines and lines starting with # skipped)."),
     pool_draws: int = typer.Option(0, "--pool-draws", min=0, help="With --pool (which needs it): programs drawn from the pool by the run's seed into the first generation on episodes, in place of its last ones."),
@@ -351,9 +353,9 @@ def show_command(
     kinematics: Kinematics = typer.Option("table", "--kinematics", help="table or model (the simulator's kinematics)."),
     table: Optional[Path] = typer.Option(None, "--table", help="A look-up table file."),
     seed: int = typer.Option(0, "--seed", min=0, max=SEED_MAX, help="The robot's seed (servo errors and camera noise)."),
-    fps: float = typer.Option(12.0, "--fps", min=1.0, max=50.0, help="Frames per second."),
+    fps: Finite = typer.Option(12.0, "--fps", min=1.0, max=50.0, help="Frames per second."),
     scale: int = typer.Option(2, "--scale", min=1, max=4, help="Enlarge the camera image this many times."),
-    reach_margin: float = typer.Option(0.0, "--reach-margin", min=0.0, help="With --robot: the target counts as reached only when the fingertip is seen this far inside its rim [px] (the rule of `evolve --robust --reach-margin`)."),
+    reach_margin: Finite = typer.Option(0.0, "--reach-margin", min=0.0, max=PIXELS_MAX, help="With --robot: the target counts as reached only when the fingertip is seen this far inside its rim [px] (the rule of `evolve --robust --reach-margin`)."),
     semantics_text: str = typer.Option("default", "--semantics", help=SEMANTICS_HELP),
     as_json: bool = typer.Option(False, "--json", help="Print JSON."),
     rig_spec: Optional[str] = typer.Option(None, "--rig", help="With --robot: run on a real arm (its rig file, or replay:recording.npz) instead of the lab's; SCENE is then the bench's label."),
@@ -421,7 +423,7 @@ def plan_command(
     method: Method = typer.Option("bfs", "--method", help="bfs (the optimum on the 5-degree lattice), rrtconnect or prm (OMPL, continuous joint space)."),
     kinematics: Kinematics = typer.Option("table", "--kinematics", help="table or model."),
     table: Optional[Path] = typer.Option(None, "--table", help="A look-up table file."),
-    time_limit: float = typer.Option(5.0, "--time-limit", min=0.001, max=86400.0, help="The sampling planners' budget [s], at most a day."),
+    time_limit: Finite = typer.Option(5.0, "--time-limit", min=0.001, max=86400.0, help="The sampling planners' budget [s], at most a day."),
     seed: int = typer.Option(1, "--seed", min=1, max=SEED_MAX, help="OMPL's random seed (the sampling planners)."),
     as_json: bool = typer.Option(False, "--json", help="Print JSON."),
 ) -> None:

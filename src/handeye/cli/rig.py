@@ -18,7 +18,7 @@ from typing import Optional
 
 import typer
 
-from handeye.cli.common import EXIT_FAILED, check_folder, check_output, err, fail, open_scene, out, write_png
+from handeye.cli.common import EXIT_FAILED, Finite, check_folder, check_output, err, fail, open_scene, out, write_png
 
 rig_app = typer.Typer(no_args_is_help=True, help="A real arm: emulate one, check it, jog it, record and replay a session.")
 
@@ -175,8 +175,10 @@ def emulate_command(
     folder: Optional[Path] = typer.Option(None, "--dir", help="The emulator's folder (its camera's video file); default: beside the rig file."),
     clear_bench: bool = typer.Option(False, "--clear-bench", help="Take the obstacles away (the target stays), as for a calibration sweep."),
     seed: int = typer.Option(0, "--seed", min=0, max=2**63 - 1, help="Seed of the emulated servos' and camera's noise."),
-    time_scale: float = typer.Option(0.0, "--time-scale", min=0.0, help="Moves take T x this (0: at once, 1: as long as the commands ask)."),
-    settle_ms: int = typer.Option(0, "--settle-ms", min=0, help="settle_ms written into the rig file for every joint."),
+    # 100: a move a hundred times as long as its command asks, far slower than any servo (0 and 1 are the real uses)
+    time_scale: Finite = typer.Option(0.0, "--time-scale", min=0.0, max=100.0, help="Moves take T x this (0: at once, 1: as long as the commands ask), at most 100."),
+    # 60,000: what a rig file takes for a joint's settle_ms (handeye.rig.config: a minute, no servo takes longer to come to rest)
+    settle_ms: int = typer.Option(0, "--settle-ms", min=0, max=60_000, help="settle_ms written into the rig file for every joint, at most 60,000 (a minute)."),
 ) -> None:
     """Emulate an SSC-32 on a pseudo-terminal driving the lab's arm in SCENE, with a camera filming it into a video file; runs until stopped.
     An existing --rig-out is written over only if this command wrote it and its emulator is not running; each emulator needs a folder of its own."""

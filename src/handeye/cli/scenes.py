@@ -9,13 +9,23 @@ from typing import Optional
 import typer
 from rich.table import Table
 
-from handeye.cli.common import EXIT_FAILED, SEED_MAX, check_folder, check_output, err, fail, open_scene, out, progress_bar, write_image, write_png
+from handeye.cli.common import EXIT_FAILED, SEED_MAX, Finite, check_folder, check_output, err, fail, open_scene, out, progress_bar, write_image, write_png
 from handeye.cli.rig import rig_session
 
 commands = typer.Typer(rich_markup_mode=None)
 
 
 scene_app = typer.Typer(no_args_is_help=True, rich_markup_mode=None, help="List, inspect and render scenes.")
+
+
+#: the most sweeps a table averages: 33 times the default 3; the table counts a pose's readable sweeps in a byte
+#: (255 at most), and the sweep keeps every repeat's reads (2.7 MB a repeat of the lab's 110,593 poses: 265 MB
+#: at 100, where a million repeats asked for terabytes and ended in a MemoryError)
+REPEATS_MAX = 100
+
+#: the most identical simulated arms a sweep shares: every one is a process, started at once; 256 is more cores
+#: than a large server has (a sweep has a chunk of work per shoulder angle and repeat, a few hundred)
+WORKERS_MAX = 256
 
 
 def _scene_summary(scene) -> dict:
@@ -86,7 +96,7 @@ def _render(scene, pose, seed: int):
 def scene_render(
     scene: str = typer.Argument(..., help="A built-in scene name or a TOML file."),
     output: Path = typer.Option(..., "-o", "--output", help="The PNG to write."),
-    pose: Optional[tuple[float, float, float]] = typer.Option(None, "--pose", help="Shoulder, elbow, wrist [deg]; default: the scene's initial pose."),
+    pose: Optional[tuple[Finite, Finite, Finite]] = typer.Option(None, "--pose", help="Shoulder, elbow, wrist [deg]; default: the scene's initial pose."),
     seed: int = typer.Option(0, "--seed", min=0, max=SEED_MAX, help="Seed of the servo and camera noise."),
 ) -> None:
     """Render what the lab's camera sees of a scene."""
@@ -138,9 +148,9 @@ def _table(scene, repeats: int = 3, workers: int = 2, output: Optional[Path] = N
 @commands.command("calibrate")
 def calibrate_command(
     scene: str = typer.Argument("problem1", help="A scene naming the arm and camera (its obstacles are cleared for the sweep)."),
-    repeats: int = typer.Option(3, "--repeats", min=1, help="Sweeps to average."),
+    repeats: int = typer.Option(3, "--repeats", min=1, max=REPEATS_MAX, help=f"Sweeps to average, at most {REPEATS_MAX}."),
     output: Optional[Path] = typer.Option(None, "-o", "--output", help="Also write the table here (.npz)."),
-    workers: int = typer.Option(2, "--workers", min=1, help="Identical simulated arms sharing the sweep (a real arm: 1)."),
+    workers: int = typer.Option(2, "--workers", min=1, max=WORKERS_MAX, help=f"Identical simulated arms sharing the sweep (a real arm: 1), at most {WORKERS_MAX}."),
     rebuild: bool = typer.Option(False, "--rebuild", help="Sweep again even if a sound table is cached."),
     as_json: bool = typer.Option(False, "--json", help="Print JSON."),
     rig_spec: Optional[str] = typer.Option(None, "--rig", help="Sweep a real arm by its rig file (or replay:recording.npz) instead of the lab's; SCENE is then only a label. Clear the bench first."),
@@ -258,7 +268,8 @@ def see_command(
 @commands.command("eye-test")
 def eye_test_command(
     scene: str = typer.Argument(..., help="A built-in scene name or a TOML file."),
-    poses: int = typer.Option(2000, "--poses", min=1, help="Random collision-free poses to test."),
+    # a million: 500 times the default, nine times the poses of the lab's whole lattice (110,593), each tested once
+    poses: int = typer.Option(2000, "--poses", min=1, max=1_000_000, help="Random collision-free poses to test, at most 1,000,000."),
     seed: int = typer.Option(0, "--seed", min=0, max=SEED_MAX, help="Seed of the poses, the servos and the camera noise."),
     as_json: bool = typer.Option(False, "--json", help="Print JSON."),
 ) -> None:
@@ -283,7 +294,7 @@ def eye_test_command(
 def figure_distortion(
     output: Path = typer.Option(..., "-o", "--output", help="The figure to write: a .png, .pdf or .svg file."),
     scene: str = typer.Option("problem1", "--scene", help="The scene naming the arm and camera."),
-    repeats: int = typer.Option(3, "--repeats", min=1, help="Sweeps of the look-up table the figure is drawn from (as calibrate's)."),
+    repeats: int = typer.Option(3, "--repeats", min=1, max=REPEATS_MAX, help=f"Sweeps of the look-up table the figure is drawn from (as calibrate's), at most {REPEATS_MAX}."),
 ) -> None:
     """The paper's Figure 8: the finger's imaged length over the workspace against its average."""
     output = check_output(output, (".png", ".pdf", ".svg"), "the figure")  # before the table, which may take a sweep
