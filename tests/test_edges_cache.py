@@ -60,8 +60,6 @@ def test_calibrate_with_the_cache_a_file_exits_2_before_the_sweep(blocked, no_sw
     assert blocker.read_text() == "not a folder"
 
 
-@pytest.mark.xfail(strict=True, reason="the command line's prepare_world (handeye.cli.common) does not yet catch "
-                   "handeye.kinematics.table.TableError (CacheError is one) as it catches SceneSetupError: remove this mark once it does")
 def test_experiment_with_the_cache_a_file_exits_2_before_the_sweep(blocked, no_sweep, tmp_path):
     """`handeye experiment`: the same refusal, before the sweep a missing table would need."""
     cache, blocker = blocked

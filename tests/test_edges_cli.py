@@ -292,3 +292,15 @@ def test_a_second_emulator_does_not_take_a_running_ones_rig_file_or_folder(tmp_p
     finally:
         process.kill()
     assert process.returncode == 0 and "stopped:" in stdout
+
+
+def test_a_program_file_that_is_a_fifo_or_a_dangling_link_is_named(tmp_path, no_table):
+    """`run PROGRAM`: a FIFO named as one (it was waited on), a dangling link as a link (it was 'no such file')."""
+    import os
+
+    fifo, link = tmp_path / "p.sexp", tmp_path / "gone.sexp"
+    os.mkfifo(fifo)
+    link.symlink_to(tmp_path / "nowhere.sexp")
+    for path, words in ((fifo, "is a FIFO, not a regular file"), (link, "is a symbolic link to")):
+        done = subprocess.run([sys.executable, "-m", "handeye.cli", "run", str(path), "problem1"], capture_output=True, text=True, timeout=120)
+        assert done.returncode == 2 and f"{path}: {words}" in done.stderr and "Traceback" not in done.stderr, done.stderr

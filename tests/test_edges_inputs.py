@@ -248,7 +248,6 @@ def test_read_image_with_the_camera_size_reads_a_frame_of_that_size(tmp_path):
             read_image(path, size=(320, 240))
 
 
-@pytest.mark.xfail(strict=True, reason="needs the command line's `see` to call read_image(image, size=the camera's (320, 240))")
 def test_see_refuses_a_frame_that_is_not_the_cameras_size(tmp_path):
     """The README: a picture that is not the camera's 320 x 240 is bad input, as from evolve, run and show."""
     path = tmp_path / "big.png"

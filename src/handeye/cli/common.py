@@ -120,31 +120,9 @@ def progress_bar(description: str):
     return bar, update
 
 
-def _check_picture_table(scene: str, table: Path, rig=None) -> None:
-    """``--table`` with a picture: the table must be of the arm and camera a picture's world is made with (the
-    lab's default arm, problem1's, whose table a picture gets without --table; a real rig's own), as it must be
-    of a scene's arm (``study.worlds`` checks that one). A table of another arm could match the picture's arm
-    within a few pixels and make the world of the wrong kinematics without a word."""
-    from handeye.kinematics.table import LookupTable, TableError
-    from handeye.study.rig import Rig
-    from handeye.study.worlds import SceneSetupError, _check_table_fits, is_image
-
-    if not is_image(scene):
-        return
-    try:
-        loaded = LookupTable.load(table)
-    except TableError:
-        return  # prepare names what is wrong with the file
-    arm = "the lab's default arm and camera (problem1's)" if rig is None else "the rig's arm and camera"
-    rig = rig if rig is not None else Rig()
-    try:
-        _check_table_fits(loaded, table, rig.scene("problem1"), rig)
-    except SceneSetupError as exc:
-        raise fail(f"{exc}; {scene} is a picture, and a picture's table must be of {arm}")
-
-
 def prepare_world(scene: str, kinematics: str, table: Optional[Path], quiet: bool, rig=None):
     """The simulated world of a scene (photographed by ``rig``, the lab's by default); a missing table is built first, with its progress bar."""
+    from handeye.kinematics.table import TableError
     from handeye.study.bench import SceneError
     from handeye.study.worlds import SceneSetupError, SceneUnreadableError, prepare
 
@@ -159,12 +137,10 @@ def prepare_world(scene: str, kinematics: str, table: Optional[Path], quiet: boo
 
     log = (lambda m: None) if quiet else (lambda m: err.print(m, highlight=False))
     try:
-        if table is not None:
-            _check_picture_table(scene, table, rig)
         return prepare(scene, kinematics=kinematics, table_path=table, progress=progress, log=log, **({} if rig is None else {"rig": rig}))
     except SceneUnreadableError as exc:  # a usable image vision cannot read: the work failed, as in `see`
         raise fail(str(exc), EXIT_FAILED)
-    except (SceneError, SceneSetupError) as exc:
+    except (SceneError, SceneSetupError, TableError) as exc:  # TableError: a cache folder that cannot hold the table, before any sweep
         raise fail(str(exc))
     finally:
         if started[0]:

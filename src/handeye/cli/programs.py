@@ -22,6 +22,9 @@ Method = Literal["bfs", "rrtconnect", "prm"]
 
 
 def _read_program(program: str):
+    import os
+
+    from handeye.files import InputError, check_input_file
     from handeye.program import TERMINALS, ProgramError, parse
 
     path = Path(program)
@@ -36,6 +39,11 @@ def _read_program(program: str):
 
     if on_disk(path.is_dir):
         raise fail(f"{program}: is a folder; a program is an S-expression, given inline or in a text file")
+    if on_disk(lambda: os.path.lexists(path)):  # a FIFO would be waited on, a dangling link called no such file
+        try:
+            check_input_file(path)
+        except InputError as exc:
+            raise fail(f"{program}: {exc.problem}; a program is an S-expression, given inline or in a text file")
     try:
         if path.suffix in (".sexp", ".lisp", ".txt") or on_disk(path.is_file):
             try:
@@ -428,11 +436,8 @@ def plan_command(
     as_json: bool = typer.Option(False, "--json", help="Print JSON."),
 ) -> None:
     """A planning baseline in the simulator: the shortest lattice path, or RRT-Connect / PRM. Exits 1 when no path is found (the JSON says "found": false)."""
-    from handeye.planning import METHODS
     from handeye.planning.scenes import plan_scene
 
-    if method not in METHODS:
-        raise fail(f"--method must be one of {', '.join(METHODS)}, got {method!r}")
     prepared = prepare_world(scene, kinematics, table, as_json)
     try:
         result = plan_scene(method, prepared, time_limit=time_limit, seed=seed)

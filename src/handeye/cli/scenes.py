@@ -220,6 +220,7 @@ def see_command(
     overlay: Optional[Path] = typer.Option(None, "--overlay", help="Write the frame with what was found drawn on it."),
 ) -> None:
     """Find the target, the obstacles and the arm's joints in a camera image."""
+    from handeye.study.rig import Rig
     from handeye.vision import JOINT_NAMES, VisionError, draw_overlay, draw_regions, observe, read_image
 
     if overlay is not None:
@@ -231,7 +232,8 @@ def see_command(
         if same:
             raise fail(f"--overlay {overlay}: is the frame being read; write the overlay to another file")
     try:
-        frame = read_image(image)
+        camera = Rig().camera
+        frame = read_image(image, size=(camera.width, camera.height))  # the camera's frame, refused by its header's size before decoding
     except ValueError as exc:
         raise fail(str(exc))
     try:

@@ -143,6 +143,12 @@ def prepare(
         observation = _observe(spec, image, vision_of(rig))  # before any table is built: a picture vision cannot read costs no sweep
     if table is not None and scene is not None:
         _check_table_fits(table, table_path, scene, rig)
+    elif table is not None:  # a picture's table is of the arm its world is made with: a table of another arm could match the picture's within pixels
+        arm = "the lab's default arm and camera (problem1's)" if rig.ground_truth else "the rig's arm and camera"
+        try:
+            _check_table_fits(table, table_path, rig.scene("problem1"), rig)
+        except SceneSetupError as exc:
+            raise SceneSetupError(f"{exc}; {spec} is a picture, and a picture's table must be of {arm}") from None
     if table is None:
         table, _, _ = table_for(scene if scene is not None else rig.scene("problem1"), rig, repeats=repeats, workers=workers, progress=progress, log=log)
     if scene is not None:
