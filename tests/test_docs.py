@@ -17,8 +17,6 @@ README_LIMIT = 15 * 1024  # bytes
 ISSUE = re.compile(r"\bissues?\s*#?\s*\d", re.I)
 ISO_DATE = re.compile(r"20\d\d-\d\d-\d\d")
 HEXISH = re.compile(r"\b[0-9a-f]{7,12}\b")  # a commit hash has both a digit and a letter (see _history)
-# generated blocks are data printed from the results snapshot (tests/test_readme_figures.py), not prose
-GENERATED = re.compile(r"<!-- figures:([a-z0-9-]+) -->\n.*?<!-- /figures:\1 -->", re.S)
 
 
 def _hook():
@@ -82,9 +80,10 @@ def test_the_readme_is_at_most_15_kb():
 
 @pytest.mark.parametrize("path", _prose_files(), ids=lambda p: str(p.relative_to(ROOT)))
 def test_the_prose_carries_no_history(path):
-    """No issue numbers, ISO dates or commit hashes in the README and the documentation's prose."""
-    prose = GENERATED.sub("", path.read_text(encoding="utf-8"))
-    assert not _history(prose), f"{path.relative_to(ROOT)}: {_history(prose)}: history goes to CHANGELOG.md or benchmarks/results/"
+    """No issue numbers, ISO dates or commit hashes in the README and the documentation, their generated blocks
+    (printed from the snapshot) included."""
+    text = path.read_text(encoding="utf-8")
+    assert not _history(text), f"{path.relative_to(ROOT)}: {_history(text)}: history goes to CHANGELOG.md or benchmarks/results/"
 
 
 def test_the_generated_pages_carry_no_history():
