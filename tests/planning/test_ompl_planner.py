@@ -193,7 +193,10 @@ def test_ctrl_c_while_ompl_plans_is_a_keyboard_interrupt_after_it_stops(closed_s
     from handeye.planning import sampling
 
     world, joints, observation, _ = closed_scene
-    before = signal.getsignal(signal.SIGINT)
+    # Ctrl-C as a user's shell leaves it, Python's own handler: the planner takes SIGINT over only from that one (a test
+    # run before this one in the same process, or the test runner, may have left another in place)
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    before = signal.default_int_handler
     sent = threading.Event()
     sent_at = []
     real = sampling._pose_valid
@@ -207,13 +210,17 @@ def test_ctrl_c_while_ompl_plans_is_a_keyboard_interrupt_after_it_stops(closed_s
 
     monkeypatch.setattr(sampling, "_pose_valid", checked)
     started = time.perf_counter()
-    with pytest.raises(KeyboardInterrupt):
-        plan(method, world, joints, observation, time_limit=time_limit, seed=3)
-    ended = time.perf_counter()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            plan(method, world, joints, observation, time_limit=time_limit, seed=3)
+        ended = time.perf_counter()
+        after = signal.getsignal(signal.SIGINT)
+    finally:
+        signal.signal(signal.SIGINT, previous)
     assert sent.is_set()  # the interrupt came while OMPL planned
     if method == "prm":
         assert ended - started >= time_limit  # PRM plans to its time limit before it can stop
         assert "PRM plans to its time limit" in capsys.readouterr().err
     else:
         assert ended - sent_at[0] < time_limit  # RRT-Connect stops at once: its 60 s limit is never reached
-    assert signal.getsignal(signal.SIGINT) is before
+    assert after is before
