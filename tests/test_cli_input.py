@@ -125,8 +125,7 @@ def test_no_progress_bar_when_the_table_is_cached(monkeypatch):
     for sweeps, bar_shown in ((False, False), (True, True)):
         stream = io.StringIO()
         console = Console(file=stream, force_terminal=False, width=100)
-        monkeypatch.setattr(common, "err", console)  # the bar's console
-        monkeypatch.setattr(scenes, "err", console)  # the log's
+        monkeypatch.setattr(common, "err", console)  # the bar's console and the log's
 
         def table_for(scene, rig, progress=None, log=None, **kwargs):
             log("look-up table from the cache: somewhere")

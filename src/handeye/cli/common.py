@@ -120,31 +120,45 @@ def progress_bar(description: str):
     return bar, update
 
 
+def lazy_progress(description: str):
+    """(progress, stop): a progress callback whose bar appears only when the work first reports, so that work with
+    nothing to do (a table from the cache) shows no bar, and the stop that ends a bar that appeared."""
+    bar, update = progress_bar(description)
+    started = [False]
+
+    def progress(done: int, total: int) -> None:
+        if not started[0]:
+            started[0] = True
+            bar.start()
+        update(done, total)
+
+    def stop() -> None:
+        if started[0]:
+            bar.stop()
+
+    return progress, stop
+
+
+def log_for(quiet: bool):
+    """A status line on stderr, or nothing when ``quiet`` (under --json)."""
+    return (lambda m: None) if quiet else (lambda m: err.print(m, highlight=False))
+
+
 def prepare_world(scene: str, kinematics: str, table: Optional[Path], quiet: bool, rig=None):
     """The simulated world of a scene (photographed by ``rig``, the lab's by default); a missing table is built first, with its progress bar."""
     from handeye.kinematics.table import TableError
     from handeye.study.bench import SceneError
     from handeye.study.worlds import SceneSetupError, SceneUnreadableError, prepare
 
-    bar, update = progress_bar("calibrating (no cached table)")
-    started = [False]
-
-    def progress(done, total):
-        if not started[0]:
-            started[0] = True
-            bar.start()
-        update(done, total)
-
-    log = (lambda m: None) if quiet else (lambda m: err.print(m, highlight=False))
+    progress, stop = lazy_progress("calibrating (no cached table)")
     try:
-        return prepare(scene, kinematics=kinematics, table_path=table, progress=progress, log=log, **({} if rig is None else {"rig": rig}))
+        return prepare(scene, kinematics=kinematics, table_path=table, progress=progress, log=log_for(quiet), **({} if rig is None else {"rig": rig}))
     except SceneUnreadableError as exc:  # a usable image vision cannot read: the work failed, as in `see`
         raise fail(str(exc), EXIT_FAILED)
     except (SceneError, SceneSetupError, TableError) as exc:  # TableError: a cache folder that cannot hold the table, before any sweep
         raise fail(str(exc))
     finally:
-        if started[0]:
-            bar.stop()
+        stop()
 
 
 SEMANTICS_HELP = "The paper's ambiguous readings: a variant (default, v0.1, termination=move, ...) or readings KEY=VALUE joined by commas (docs/semantics.md, 'Readings')."

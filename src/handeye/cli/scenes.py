@@ -9,7 +9,7 @@ from typing import Optional
 import typer
 from rich.table import Table
 
-from handeye.cli.common import EXIT_FAILED, SEED_MAX, Finite, check_folder, check_output, err, fail, open_scene, out, progress_bar, write_image, write_png
+from handeye.cli.common import EXIT_FAILED, SEED_MAX, Finite, check_folder, check_output, fail, lazy_progress, log_for, open_scene, out, write_image, write_png
 from handeye.cli.rig import rig_session
 
 commands = typer.Typer(rich_markup_mode=None)
@@ -124,25 +124,15 @@ def _table(scene, repeats: int = 3, workers: int = 2, output: Optional[Path] = N
     from handeye.kinematics.table import TableError
     from handeye.study.rig import Rig, table_for
 
-    bar, update = progress_bar("calibrating")
-    started = [False]
-
-    def progress(done, total):  # the bar appears only when a sweep reports, not for a cached table
-        if not started[0]:
-            started[0] = True
-            bar.start()
-        update(done, total)
-
-    log = (lambda m: None) if quiet else (lambda m: err.print(m, highlight=False))
+    progress, stop = lazy_progress("calibrating")  # the bar appears only when a sweep reports, not for a cached table
     try:
-        return table_for(scene, rig or Rig(), repeats=repeats, workers=workers, output=output, rebuild=rebuild, progress=progress, log=log)
+        return table_for(scene, rig or Rig(), repeats=repeats, workers=workers, output=output, rebuild=rebuild, progress=progress, log=log_for(quiet))
     except TableError as exc:
         raise fail(str(exc))
     except OSError as exc:
         raise fail(f"{output or 'the table cache'}: cannot write: {exc.strerror or exc}")
     finally:
-        if started[0]:
-            bar.stop()
+        stop()
 
 
 @commands.command("calibrate")
