@@ -39,7 +39,6 @@ from handeye.study.robust import trial_programs as _robust_trials
 from handeye.presentation.figures import distortion_figure
 from handeye.study.rig import Rig, table_for
 from handeye.study.transfer import PAPER_COUNTS, TRIALS, select_programs, transfer
-from handeye.study.warmup import Warmup
 from handeye.presentation.viewer import problem_data
 from handeye.study.worlds import prepare
 
@@ -189,12 +188,7 @@ def reproduce(out_dir: Path, settings: ReproduceSettings = ReproduceSettings(), 
     out_dir.mkdir(parents=True, exist_ok=True)
     results_db = Results(out_dir / "results.sqlite")
     bar = progress_factory("calibrating") if progress_factory else None
-    warmup = Warmup()  # a sweep leaves time to compile the simulator's and GP's kernels once, for every worker
-    try:
-        table, _, built = table_for(rig.scene(problems[0]), rig, workers=workers, progress=bar, log=status, on_sweep=warmup.start if workers > 1 else None)
-        warmup.wait()
-    finally:
-        warmup.stop()
+    table, _, built = table_for(rig.scene(problems[0]), rig, workers=workers, progress=bar, log=status)
     clock.lap("look-up table" + (" (swept)" if built else " (from the cache)"))
     prepared_worlds = {(name, k): prepare(name, kinematics=k, rig=rig, log=lambda m: None) for name in problems for k in ("table", "model")}
     clock.lap("simulated worlds")

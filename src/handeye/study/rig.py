@@ -70,11 +70,10 @@ def table_for(
     progress: Callable[[int, int], None] | None = None,
     log: Callable[[str], None] = lambda message: None,
     approach: str = "reset",
-    on_sweep: Callable[[], None] | None = None,
 ) -> tuple[LookupTable, Path, bool]:
     """The look-up table of the scene's arm and camera, from the cache or swept
-    anew in the empty workspace (``approach``: :func:`handeye.kinematics.table.calibrate`'s;
-    ``on_sweep`` is called as a sweep starts). Returns (table, cache path, built now)."""
+    anew in the empty workspace (``approach``: :func:`handeye.kinematics.table.calibrate`'s).
+    Returns (table, cache path, built now)."""
     bench = scene.cleared()
     if rig.max_workers is not None:
         workers = min(workers, rig.max_workers)  # a real rig is one arm
@@ -86,8 +85,6 @@ def table_for(
     built = table is None
     if built:
         log(f"calibrating: {why}; sweeping every joint combination {repeats} times in the empty workspace")
-        if on_sweep is not None:
-            on_sweep()
         table = calibrate(rig.factory(bench), scene.arm.ranges, repeats=repeats, seed=seed, workers=workers, rig=description, progress=progress, approach=approach)
         table.save(path)
     else:
