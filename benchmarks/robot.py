@@ -18,6 +18,11 @@ Three figures per built-in problem, all CPU time of this one process
   symbols, seeded), each on a fresh robot, construction included, with the
   steps they moved.
 
+``look_us``: where one look's CPU goes (problem 1, ``--steps`` moves of a random walk, each part timed
+around its own call): the robot's step; the exposure (the true joints, the gain draw, the arm's outlines,
+the box copied from the bench, the four anti-aliased fills, the box's lighting, the noise draws); the window
+rendered with its noise; the marker mask; the contours, fills and weighed centres (``_locate``).
+
 ``digest`` hashes every reading (joints, trajectories, outcomes): the same
 digest before and after a speed-up shows the runs are unchanged.
 
@@ -139,6 +144,56 @@ def trials(scene, programs: int, digest) -> dict:
     }
 
 
+def breakdown(scene, steps: int) -> dict:
+    """Microseconds a look, part by part (see the module's text), over a random walk of ``steps`` commands."""
+    import cv2 as _cv2
+
+    from handeye.lab.camera import _fill_arm, _level, _offsets
+    from handeye.vision import LAB_VISION, WINDOW_MARGIN, _locate, marker_binary
+
+    robot = Rig().robot(scene, seed=np.random.SeedSequence([5, 1]))
+    camera, backdrop = robot.camera, robot._backdrop
+    rng = np.random.default_rng(3)
+    names = sorted(MOTIONS)
+    parts = dict.fromkeys(["step", "true_joints", "gain_draw", "outline", "box_copy", "fills", "lighting", "noise_draws", "window", "marker_mask", "locate"], 0.0)
+    looks = 0
+    draws = np.random.default_rng(99)
+    clock = time.perf_counter
+    for _ in range(steps):
+        joint, direction = MOTIONS[names[rng.integers(len(names))]]
+        t0 = clock()
+        moved = robot.step(joint, direction).moved
+        parts["step"] += clock() - t0
+        if not moved:
+            continue
+        looks += 1
+        # the exposure's own steps, as Camera.expose takes them (their draws from a long-lived twin generator, as the
+        # robot's is: a fresh generator's first draws cost twice as much)
+        t = [clock()]
+        joints = robot.true_joints(); t.append(clock())
+        level = _level(draws); t.append(clock())
+        pixels, (x0, y0, x1, y1), _ = camera._arm_outline(joints, scene.arm, to_box=True); t.append(clock())
+        box = backdrop.plain[y0:y1, x0:x1].copy(); t.append(clock())
+        _fill_arm(box, [pixels[part] for part in camera._arm_template(scene.arm)[5]]); t.append(clock())
+        _cv2.multiply(box, camera._vignette[y0:y1, x0:x1], scale=(1.0 + camera.params.gain_jitter * level / 2.0) / 255); t.append(clock())
+        _level(draws), _offsets(draws); t.append(clock())
+        exposure = robot.exposure()  # the real one (its draws from the robot's own generator), not timed
+        t.append(clock())
+        window, corner = exposure.window(WINDOW_MARGIN); t.append(clock())
+        binary = marker_binary(window); t.append(clock())
+        try:
+            _locate(window, corner, exposure.shape, LAB_VISION, binary=binary, binary_corner=corner)
+        except Exception:
+            pass
+        t.append(clock())
+        for name, a, b in zip(["true_joints", "gain_draw", "outline", "box_copy", "fills", "lighting", "noise_draws"], t[:7], t[1:8]):
+            parts[name] += b - a
+        parts["window"] += t[9] - t[8]
+        parts["marker_mask"] += t[10] - t[9]
+        parts["locate"] += t[11] - t[10]
+    return {name: round(value / max(looks, 1) * 1e6, 1) for name, value in parts.items()} | {"looks": looks}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=1000)
@@ -154,6 +209,7 @@ def main() -> None:
     out["step_us_mean"] = round(float(np.mean([out[n]["step_us"] for n in BUILTIN])), 1)
     if all("window_step_us" in out[n] for n in BUILTIN):
         out["window_step_us_mean"] = round(float(np.mean([out[n]["window_step_us"] for n in BUILTIN])), 1)
+    out["look_us"] = breakdown(load_scene("problem1"), args.steps)
     out["digest"] = digest.hexdigest()[:16]
     print(json.dumps(out))
 

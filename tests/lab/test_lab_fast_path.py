@@ -12,6 +12,8 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from handeye.lab.arm import ArmParams, ServoParams
 from handeye.lab.camera import Camera, CameraParams
@@ -293,3 +295,19 @@ def test_a_changed_capture_is_not_exposed(scenes):
     patched = LabRobot(scene)
     patched.capture = lambda: np.zeros((240, 320, 3), np.uint8)
     assert not patched.exposes
+
+
+@settings(max_examples=200, deadline=None)
+@given(seed=st.integers(0, 2**63 - 1), normals=st.lists(st.integers(0, 3), min_size=1, max_size=20))
+def test_noise_offsets_are_numpys_bounded_integers(seed, normals):
+    """The noise pool's cut (camera._offsets, from one raw 64-bit output) is rng.integers(0, 64, size=2) to the bit,
+    frame after frame, with the frame's normal draws (its gain and offset levels) between."""
+    from handeye.lab.camera import _NOISE_MARGIN, _offsets
+
+    assert _NOISE_MARGIN == 64  # _offsets keeps 6 bits of each half
+    ours, numpys = np.random.default_rng(seed), np.random.default_rng(seed)
+    for count in normals:
+        ours.normal(size=count)
+        numpys.normal(size=count)
+        assert _offsets(ours) == tuple(int(v) for v in numpys.integers(0, _NOISE_MARGIN, size=2))
+    assert ours.normal() == numpys.normal()  # and the stream after them the same

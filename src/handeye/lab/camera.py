@@ -292,8 +292,8 @@ class Camera:
         if not backdrop.noise:
             return Exposure(lit, box, x0, y0, None, 0, 0)
         noise = backdrop.noise[_level(rng) + 4]
-        dy, dx = rng.integers(0, _NOISE_MARGIN, size=2)
-        return Exposure(lit, box, x0, y0, noise, int(dy), int(dx))
+        dy, dx = _offsets(rng)
+        return Exposure(lit, box, x0, y0, noise, dy, dx)
 
     def background_bounds(self, scene: Scene, backdrop: "Backdrop") -> tuple[np.ndarray, np.ndarray]:
         """(low, high), (H, W, 3) uint8, read-only: the least and the greatest value each pixel of a frame
@@ -414,6 +414,15 @@ def _level(rng: np.random.Generator) -> int:
     """A standard normal quantised to halves and clipped to +-2: an integer in [-4, 4].
     (Python's ``round`` of a float rounds half to even, as ``np.round`` does.)"""
     return max(-4, min(4, round(rng.normal() * 2.0)))
+
+
+def _offsets(rng: np.random.Generator) -> tuple[int, int]:
+    """Where a frame cuts the noise pool: ``rng.integers(0, 64, size=2)``, the same draws to the bit (a test holds
+    them so), from one raw 64-bit output at a tenth of the cost. numpy draws a bounded integer below 2**32 from a
+    32-bit output each (the raw output's low half, then its high half), and for a range of 64, a power of two that
+    divides 2**32, Lemire's method keeps the top 6 bits and never rejects."""
+    raw = rng.bit_generator.random_raw()
+    return (raw & 0xFFFFFFFF) >> 26, raw >> 58
 
 
 _SUPERSAMPLE = 4  # sub-pixels per pixel side for the bench's shapes
