@@ -32,7 +32,7 @@ def test_a_shared_trial_gives_the_rows_of_the_paper_and_control_jobs(semantics):
     scene, rig = load_scene("problem1"), Rig()
     starts = perturbed_starts(scene, seed=0)
     snapshot = json.loads(SNAPSHOT.read_text())["problems"]["problem1"]["transfer"]["table"]["per_program"]
-    programs = [(snapshot[2]["run"], snapshot[2]["program"]), EVOLVED[0], STILL]  # the snapshot's: the robust study's third paper program
+    programs = [(snapshot[1]["run"], snapshot[1]["program"]), EVOLVED[0], STILL]  # the snapshot's: the robust study's second paper program
     shared = robust_jobs(programs, starts, 6, 0, 1.0, (0.0,))
     control, paper = robust_jobs(programs, starts, 6, 0, 1.0), robust_jobs(programs, starts, 6, 0, 0.0)
     differ = 0
