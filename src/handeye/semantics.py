@@ -47,6 +47,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 from dataclasses import asdict, dataclass, fields, replace
 
 TERMINATIONS = ("evaluation", "move")
@@ -58,7 +59,7 @@ SMALLEST_PROGRAM = 4  # symbols in the smallest grown program, (if-not a b c)
 SIZE_PRESSURES = ("none", "lexicographic")
 FITNESSES = ("text", "printed")
 
-_PIXELS = {"dead_band": MAX_DEAD_BAND, "reach_margin": MAX_REACH_MARGIN}  # the readings in pixels, and their most
+_PIXELS = {"dead_band": MAX_DEAD_BAND, "reach_margin": MAX_REACH_MARGIN}  # the readings in pixels, and the most each may be
 _CHOICES = {"termination": TERMINATIONS, "solution": SOLUTIONS, "conditions": CONDITIONS, "size_pressure": SIZE_PRESSURES, "fitness": FITNESSES}
 
 
@@ -202,7 +203,7 @@ def parse_semantics(text: str) -> Semantics:
                 number = float(value)
             except ValueError:
                 raise SemanticsError(f"semantics: {key} must be a number of pixels, got {value.strip()!r}") from None
-            if number != number or number in (float("inf"), float("-inf")):
+            if not math.isfinite(number):
                 raise SemanticsError(f"semantics: {key} must be a finite number of pixels, got {value.strip()!r}")
             values[key] = number
         else:

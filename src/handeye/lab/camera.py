@@ -75,7 +75,8 @@ def _densify(polygon: np.ndarray, spacing: float) -> np.ndarray:
 
 
 _SHIFT = 4  # fixed-point bits for sub-pixel drawing
-_NOISE_MARGIN = 64  # [px] the noise pool is this much larger than the frame
+_NOISE_BITS = 6  # a frame cuts the noise pool at offsets below 2**_NOISE_BITS (see _offsets)
+_NOISE_MARGIN = 1 << _NOISE_BITS  # [px] the noise pool is this much larger than the frame
 
 
 _CIRCLE = np.stack([np.cos(np.linspace(0, 2 * np.pi, 20, endpoint=False)), np.sin(np.linspace(0, 2 * np.pi, 20, endpoint=False))], axis=1)
@@ -417,12 +418,12 @@ def _level(rng: np.random.Generator) -> int:
 
 
 def _offsets(rng: np.random.Generator) -> tuple[int, int]:
-    """Where a frame cuts the noise pool: ``rng.integers(0, 64, size=2)``, the same draws to the bit (a test holds
-    them so), from one raw 64-bit output at a tenth of the cost. numpy draws a bounded integer below 2**32 from a
-    32-bit output each (the raw output's low half, then its high half), and for a range of 64, a power of two that
-    divides 2**32, Lemire's method keeps the top 6 bits and never rejects."""
+    """Where a frame cuts the noise pool: ``rng.integers(0, _NOISE_MARGIN, size=2)``, the same draws to the bit (a
+    test holds them so), from one raw 64-bit output at a tenth of the cost. numpy draws a bounded integer below 2**32
+    from a 32-bit output each (the raw output's low half, then its high half), and for a range that is a power of two
+    dividing 2**32, Lemire's method keeps that many top bits and never rejects."""
     raw = rng.bit_generator.random_raw()
-    return (raw & 0xFFFFFFFF) >> 26, raw >> 58
+    return (raw & 0xFFFFFFFF) >> (32 - _NOISE_BITS), raw >> (64 - _NOISE_BITS)
 
 
 _SUPERSAMPLE = 4  # sub-pixels per pixel side for the bench's shapes
